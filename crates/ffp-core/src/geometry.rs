@@ -1,0 +1,340 @@
+//! View geometry exactly as `CONVENTIONS.md` states it.
+//!
+//! Angles `(alpha, beta, gamma)` in degrees give `R = R1(alpha) R2(beta) R3(gamma)` in the seed paper's
+//! row-vector convention; the rows `r1, r2, r3` of `R` are the image's u axis, v axis and the viewing
+//! direction in absolute (mm) coordinates. The point at image coordinates `(s1, s2)` and depth `t` is
+//! `x = s1 r1 + s2 r2 + t r3`.
+//!
+//! The paper's scaling matrices are `S_S = diag(d1, d2, d3)` (mm per sample) and
+//! `S_R = diag(p1, p2, 1)` (mm per image unit; depth is measured in mm). In the row-vector
+//! convention an image point `y = (u, v, t)` (pixel units, depth in mm, relative to the centre) lands
+//! at sample index `i = y T` with `T = S_R R S_S^-1`. By the linear transformation theorem of the
+//! Fourier transform, a plane frequency `nu` (cycles per image unit) corresponds to the sample
+//! frequency `kappa = nu T^-T` (cycles per sample), and spectra scale by `|det T^-1|`.
+
+use glam::{DMat3, DVec3};
+
+use crate::{CoreError, Result, Spacing};
+
+/// View angles in degrees, validated finite.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Angles {
+    /// Rotation about the first axis, degrees.
+    pub alpha_deg: f64,
+    /// Rotation about the second axis, degrees.
+    pub beta_deg: f64,
+    /// Rotation about the third axis, degrees.
+    pub gamma_deg: f64,
+}
+
+impl Angles {
+    /// Validated angles.
+    ///
+    /// # Errors
+    /// [`CoreError::BadAngles`] if any is not finite.
+    pub fn new(alpha_deg: f64, beta_deg: f64, gamma_deg: f64) -> Result<Self> {
+        let a = [alpha_deg, beta_deg, gamma_deg];
+        if a.iter().all(|x| x.is_finite()) {
+            Ok(Self {
+                alpha_deg,
+                beta_deg,
+                gamma_deg,
+            })
+        } else {
+            Err(CoreError::BadAngles(a))
+        }
+    }
+
+    /// The three angles as an array.
+    #[must_use]
+    pub fn to_array(self) -> [f64; 3] {
+        [self.alpha_deg, self.beta_deg, self.gamma_deg]
+    }
+}
+
+/// `(cos, sin)` of an angle in degrees, exact at multiples of 90 degrees so that axis-aligned views
+/// are exactly axis-aligned (`f64::sin(PI)` is 1.2e-16, not 0).
+#[must_use]
+pub fn cos_sin_deg(angle_deg: f64) -> (f64, f64) {
+    let r = angle_deg.rem_euclid(360.0);
+    if r == 0.0 {
+        (1.0, 0.0)
+    } else if r == 90.0 {
+        (0.0, 1.0)
+    } else if r == 180.0 {
+        (-1.0, 0.0)
+    } else if r == 270.0 {
+        (0.0, -1.0)
+    } else {
+        let (s, c) = r.to_radians().sin_cos();
+        (c, s)
+    }
+}
+
+/// A rotation given by its rows `r1, r2, r3` (u axis, v axis, viewing direction).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rotation {
+    rows: [DVec3; 3],
+}
+
+impl Rotation {
+    /// `R = R1(alpha) R2(beta) R3(gamma)` from CONVENTIONS.md.
+    #[must_use]
+    pub fn from_angles(angles: Angles) -> Self {
+        let (ca, sa) = cos_sin_deg(angles.alpha_deg);
+        let (cb, sb) = cos_sin_deg(angles.beta_deg);
+        let (cc, sc) = cos_sin_deg(angles.gamma_deg);
+        let r1 = paper_matrix([[1.0, 0.0, 0.0], [0.0, ca, sa], [0.0, -sa, ca]]);
+        let r2 = paper_matrix([[cb, 0.0, -sb], [0.0, 1.0, 0.0], [sb, 0.0, cb]]);
+        let r3 = paper_matrix([[cc, sc, 0.0], [-sc, cc, 0.0], [0.0, 0.0, 1.0]]);
+        Self::from_paper_matrix(r1 * r2 * r3)
+    }
+
+    /// Rotation from a matrix in the paper's element order (`m.row(i)` is `r_{i+1}`).
+    #[must_use]
+    pub fn from_paper_matrix(m: DMat3) -> Self {
+        Self {
+            rows: [m.row(0), m.row(1), m.row(2)],
+        }
+    }
+
+    /// The identity: u along the first array axis, v along the second, rays along the third.
+    #[must_use]
+    pub fn identity() -> Self {
+        Self {
+            rows: [DVec3::X, DVec3::Y, DVec3::Z],
+        }
+    }
+
+    /// The image u axis in absolute coordinates.
+    #[must_use]
+    pub fn u_axis(&self) -> DVec3 {
+        self.rows[0]
+    }
+
+    /// The image v axis in absolute coordinates.
+    #[must_use]
+    pub fn v_axis(&self) -> DVec3 {
+        self.rows[1]
+    }
+
+    /// The viewing (ray) direction in absolute coordinates.
+    #[must_use]
+    pub fn view_dir(&self) -> DVec3 {
+        self.rows[2]
+    }
+
+    /// The rows `r1, r2, r3`.
+    #[must_use]
+    pub fn rows(&self) -> [DVec3; 3] {
+        self.rows
+    }
+
+    /// `R` as a matrix with the paper's element order (`m.row(i)` is `r_{i+1}`).
+    #[must_use]
+    pub fn paper_matrix(&self) -> DMat3 {
+        DMat3::from_cols(self.rows[0], self.rows[1], self.rows[2]).transpose()
+    }
+
+    /// Absolute position of image coordinates `(s1, s2)` mm at depth `t` mm.
+    #[must_use]
+    pub fn world_from_view(&self, s1: f64, s2: f64, t: f64) -> DVec3 {
+        s1 * self.rows[0] + s2 * self.rows[1] + t * self.rows[2]
+    }
+
+    /// Image coordinates `(s1, s2, t)` of an absolute position.
+    #[must_use]
+    pub fn view_from_world(&self, x: DVec3) -> DVec3 {
+        DVec3::new(
+            self.rows[0].dot(x),
+            self.rows[1].dot(x),
+            self.rows[2].dot(x),
+        )
+    }
+}
+
+/// Builds a `DMat3` whose `(i, j)` element is `m[i][j]`, so that the paper's formulas read as written.
+#[must_use]
+pub fn paper_matrix(m: [[f64; 3]; 3]) -> DMat3 {
+    DMat3::from_cols_array_2d(&m).transpose()
+}
+
+/// The row-vector product `v M` of the paper's convention.
+#[must_use]
+pub fn row_times(v: DVec3, m: DMat3) -> DVec3 {
+    m.transpose() * v
+}
+
+/// The paper's view transform for one volume spacing, image pixel spacing and rotation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewTransform {
+    /// The rotation `R`.
+    pub rotation: Rotation,
+    /// Voxel spacing `(d1, d2, d3)` mm.
+    pub spacing: Spacing,
+    /// Pixel spacing `(p1, p2)` mm.
+    pub pixel_mm: [f64; 2],
+}
+
+impl ViewTransform {
+    /// `S_S = diag(d1, d2, d3)`, mm per sample.
+    #[must_use]
+    pub fn s_s(&self) -> DMat3 {
+        DMat3::from_diagonal(DVec3::from_array(self.spacing.mm()))
+    }
+
+    /// `S_R = diag(p1, p2, 1)`, mm per image unit (depth in mm).
+    #[must_use]
+    pub fn s_r(&self) -> DMat3 {
+        DMat3::from_diagonal(DVec3::new(self.pixel_mm[0], self.pixel_mm[1], 1.0))
+    }
+
+    /// `T = S_R R S_S^-1`: image units (row vector) to sample index offsets from the centre voxel.
+    #[must_use]
+    pub fn t(&self) -> DMat3 {
+        self.s_r() * self.rotation.paper_matrix() * self.s_s().inverse()
+    }
+
+    /// `T^-T = S_R^-1 R S_S`, computed in closed form: plane frequency (cycles per image unit, row
+    /// vector) to sample frequency (cycles per sample).
+    #[must_use]
+    pub fn t_inv_transpose(&self) -> DMat3 {
+        self.s_r().inverse() * self.rotation.paper_matrix() * self.s_s()
+    }
+
+    /// `|det T^-1| = d1 d2 d3 / (p1 p2)`, the spectral scale of the linear transformation theorem.
+    #[must_use]
+    pub fn abs_det_t_inv(&self) -> f64 {
+        self.spacing.voxel_volume_mm3() / (self.pixel_mm[0] * self.pixel_mm[1])
+    }
+
+    /// Sample index offset (from the centre voxel) of image point `y = (u, v, t)`: `y T`.
+    #[must_use]
+    pub fn sample_from_image(&self, y: DVec3) -> DVec3 {
+        row_times(y, self.t())
+    }
+
+    /// Sample frequency (cycles per sample) of plane frequency `nu` (cycles per image unit): `nu T^-T`.
+    #[must_use]
+    pub fn sample_freq_from_plane_freq(&self, nu: DVec3) -> DVec3 {
+        row_times(nu, self.t_inv_transpose())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_mat_eq(a: DMat3, b: [[f64; 3]; 3], tol: f64) {
+        for (i, row) in b.iter().enumerate() {
+            for (j, want) in row.iter().enumerate() {
+                let got = a.row(i)[j];
+                assert!(
+                    (got - want).abs() <= tol,
+                    "element ({i},{j}): got {got}, want {want}\n{a}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn single_axis_rotations_by_hand() {
+        // alpha = 90: R1 = [[1,0,0],[0,0,1],[0,-1,0]]
+        let r = Rotation::from_angles(Angles::new(90.0, 0.0, 0.0).unwrap());
+        assert_mat_eq(
+            r.paper_matrix(),
+            [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+            0.0,
+        );
+        let r = Rotation::from_angles(Angles::new(0.0, 90.0, 0.0).unwrap());
+        assert_mat_eq(
+            r.paper_matrix(),
+            [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]],
+            0.0,
+        );
+        let r = Rotation::from_angles(Angles::new(0.0, 0.0, 90.0).unwrap());
+        assert_mat_eq(
+            r.paper_matrix(),
+            [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+            0.0,
+        );
+    }
+
+    #[test]
+    fn three_angle_rotation_by_hand() {
+        // R1(30) R2(20) R3(10) multiplied out by hand from the conventions' matrices.
+        let (c1, s1) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let (c2, s2) = (20f64.to_radians().cos(), 20f64.to_radians().sin());
+        let (c3, s3) = (10f64.to_radians().cos(), 10f64.to_radians().sin());
+        let want = [
+            [c2 * c3, c2 * s3, -s2],
+            [s1 * s2 * c3 - c1 * s3, s1 * s2 * s3 + c1 * c3, s1 * c2],
+            [c1 * s2 * c3 + s1 * s3, c1 * s2 * s3 - s1 * c3, c1 * c2],
+        ];
+        let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+        assert_mat_eq(r.paper_matrix(), want, 1e-15);
+        // Orthonormal rows, determinant +1.
+        let m = r.paper_matrix();
+        assert!((m * m.transpose() - DMat3::IDENTITY).abs_diff_eq(DMat3::ZERO, 1e-15));
+        assert!((m.determinant() - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn zero_angles_are_identity() {
+        let r = Rotation::from_angles(Angles::default());
+        assert_eq!(r, Rotation::identity());
+    }
+
+    #[test]
+    fn rotation_by_360_is_identity() {
+        let r = Rotation::from_angles(Angles::new(360.0, -720.0, 360.0).unwrap());
+        assert_eq!(r, Rotation::identity());
+    }
+
+    #[test]
+    fn rejects_non_finite_angles() {
+        assert!(Angles::new(f64::NAN, 0.0, 0.0).is_err());
+        assert!(Angles::new(0.0, f64::INFINITY, 0.0).is_err());
+    }
+
+    #[test]
+    fn inverse_transpose_matches_numeric_inverse() {
+        for (angles, d, p) in [
+            ([30.0, 20.0, 10.0], [1.0, 1.0, 1.0], [1.0, 1.0]),
+            ([-47.0, 88.0, 133.0], [0.3, 0.3, 5.0], [0.3, 0.7]),
+            ([0.0, 90.0, 0.0], [0.9, 1.1, 2.5], [0.5, 0.5]),
+        ] {
+            let vt = ViewTransform {
+                rotation: Rotation::from_angles(
+                    Angles::new(angles[0], angles[1], angles[2]).unwrap(),
+                ),
+                spacing: Spacing::new(d).unwrap(),
+                pixel_mm: p,
+            };
+            let numeric = vt.t().inverse().transpose();
+            assert!(
+                vt.t_inv_transpose().abs_diff_eq(numeric, 1e-12),
+                "{angles:?}"
+            );
+            let det = vt.t().inverse().determinant().abs();
+            assert!((vt.abs_det_t_inv() - det).abs() <= 1e-12 * det);
+        }
+    }
+
+    #[test]
+    fn transform_maps_image_points_to_samples() {
+        let vt = ViewTransform {
+            rotation: Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap()),
+            spacing: Spacing::new([0.5, 1.0, 2.0]).unwrap(),
+            pixel_mm: [0.25, 0.75],
+        };
+        let (u, v, t) = (3.0, -2.0, 1.5);
+        let x = vt.rotation.world_from_view(u * 0.25, v * 0.75, t);
+        let i = vt.sample_from_image(DVec3::new(u, v, t));
+        assert!((i - x / DVec3::new(0.5, 1.0, 2.0)).length() < 1e-12);
+        // Phase invariance: nu . y == kappa . i for any pair.
+        let nu = DVec3::new(0.11, -0.27, 0.0);
+        let kappa = vt.sample_freq_from_plane_freq(nu);
+        assert!((nu.dot(DVec3::new(u, v, t)) - kappa.dot(i)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,544 @@
+//! Interpolation kernels behind one abstraction, with their Fourier transforms for deapodization.
+//!
+//! A kernel `phi(z)` of support width `w` samples interpolates a grid `g` at a continuous coordinate
+//! `x` as `sum_i phi(x - i) g[i]` over the `w` taps `i = ceil(x - w/2) ..`. Weights are computed once
+//! per axis per sample (separable: the 3D weight is the product), never once per tap.
+//!
+//! - [`Nearest`] and [`Linear`] are the classic image-space choices; [`Linear`] on all three axes is
+//!   trilinear interpolation, the seed paper's k-space interpolator.
+//! - [`Cubic`] is Keys' cubic convolution with `a = -1/2` (Catmull-Rom). It is interpolating (it
+//!   returns the samples at the grid points, so MPR at a voxel plane reproduces the array), needs no
+//!   prefilter (unlike the cubic B-spline), and reproduces quadratics, so it is third-order accurate
+//!   where trilinear is second.
+//! - [`ExpSemicircle`] (`exp(beta (sqrt(1 - (2z/w)^2) - 1))`, Barnett et al.'s FINUFFT kernel) and
+//!   [`KaiserBessel`] are gridding kernels: not interpolating, but nearly band-limited, so that after
+//!   dividing the volume by their Fourier transform (deapodization) and oversampling the grid, the
+//!   error of a plane sample falls exponentially with `w`.
+
+use crate::{CoreError, Result};
+
+/// The widest kernel supported, in taps per axis.
+pub const MAX_WIDTH: usize = 16;
+
+/// An interpolation kernel on a unit-spaced grid.
+pub trait Kernel: Copy + Send + Sync {
+    /// Number of taps per axis.
+    fn width(&self) -> usize;
+
+    /// The kernel at offset `z` (samples); zero for `|z| >= width / 2`.
+    fn eval(&self, z: f64) -> f64;
+
+    /// Writes the `width()` tap weights for continuous coordinate `x` into `out` and returns the
+    /// index of the first tap, `ceil(x - width / 2)`.
+    #[inline]
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+    fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
+        let w = self.width();
+        let start = (x - 0.5 * w as f64).ceil();
+        let mut z = x - start;
+        for o in out.iter_mut().take(w) {
+            *o = self.eval(z) as f32;
+            z -= 1.0;
+        }
+        start as i64
+    }
+
+    /// Fourier transform `int phi(z) exp(-2 pi i xi z) dz` at `xi` cycles per sample (real: the
+    /// kernels are even). The default integrates numerically, exactly enough for deapodization:
+    /// composite 16-point Gauss-Legendre on each unit interval of the support, whose ends are the
+    /// kernels' knots.
+    #[allow(clippy::cast_precision_loss)]
+    fn fourier(&self, xi: f64) -> f64 {
+        let (nodes, weights) = gauss_legendre_16();
+        let half = 0.5 * self.width() as f64;
+        let mut sum = 0.0;
+        for j in 0..self.width() {
+            let a = -half + j as f64;
+            for (t, wt) in nodes.iter().zip(weights.iter()) {
+                let z = a + 0.5 * (t + 1.0);
+                sum += 0.5 * wt * self.eval(z) * (2.0 * std::f64::consts::PI * xi * z).cos();
+            }
+        }
+        sum
+    }
+}
+
+/// Nearest-neighbour: one tap, the box of width 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Nearest;
+
+impl Kernel for Nearest {
+    fn width(&self) -> usize {
+        1
+    }
+    #[inline]
+    fn eval(&self, z: f64) -> f64 {
+        // Half-open box (-1/2, 1/2]: a point exactly between two samples takes the lower one, never
+        // both, matching the tap `ceil(x - 1/2)` of `weights`.
+        if z > -0.5 && z <= 0.5 { 1.0 } else { 0.0 }
+    }
+    #[inline]
+    #[allow(clippy::cast_possible_truncation)]
+    fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
+        out[0] = 1.0;
+        (x - 0.5).ceil() as i64
+    }
+    fn fourier(&self, xi: f64) -> f64 {
+        sinc(xi)
+    }
+}
+
+/// Linear interpolation (the triangle of width 2); trilinear on three axes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Linear;
+
+impl Kernel for Linear {
+    fn width(&self) -> usize {
+        2
+    }
+    #[inline]
+    fn eval(&self, z: f64) -> f64 {
+        (1.0 - z.abs()).max(0.0)
+    }
+    #[inline]
+    #[allow(clippy::cast_possible_truncation)]
+    fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
+        let start = (x - 1.0).ceil();
+        let f = x - start; // in (0, 1]
+        out[0] = (1.0 - f) as f32;
+        out[1] = f as f32;
+        start as i64
+    }
+    fn fourier(&self, xi: f64) -> f64 {
+        let s = sinc(xi);
+        s * s
+    }
+}
+
+/// Keys' cubic convolution kernel with `a = -1/2` (Catmull-Rom), width 4.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Cubic;
+
+impl Kernel for Cubic {
+    fn width(&self) -> usize {
+        4
+    }
+    #[inline]
+    fn eval(&self, z: f64) -> f64 {
+        let z = z.abs();
+        if z < 1.0 {
+            (1.5 * z - 2.5) * z * z + 1.0
+        } else if z < 2.0 {
+            ((-0.5 * z + 2.5) * z - 4.0) * z + 2.0
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The exponential of semicircle kernel `exp(beta (sqrt(1 - (2z/w)^2) - 1))` on `|z| < w/2`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExpSemicircle {
+    width: usize,
+    beta: f64,
+    inv_half: f64,
+}
+
+impl ExpSemicircle {
+    /// A kernel of `width` taps and shape parameter `beta`.
+    ///
+    /// # Errors
+    /// [`CoreError::BadKernel`] unless `2 <= width <= MAX_WIDTH` and `beta` is positive and finite.
+    #[allow(clippy::cast_precision_loss)]
+    pub fn new(width: usize, beta: f64) -> Result<Self> {
+        check_width(width, beta)?;
+        Ok(Self {
+            width,
+            beta,
+            inv_half: 2.0 / width as f64,
+        })
+    }
+
+    /// FINUFFT's rule for oversampling `sigma`: `beta = 0.97 pi (1 - 1/(2 sigma)) w`
+    /// (`2.30 w` at `sigma = 2`).
+    ///
+    /// # Errors
+    /// As [`ExpSemicircle::new`], or if `sigma <= 1`.
+    #[allow(clippy::cast_precision_loss)]
+    pub fn for_oversampling(width: usize, sigma: f64) -> Result<Self> {
+        if !(sigma.is_finite() && sigma > 1.0) {
+            return Err(CoreError::BadKernel(format!(
+                "oversampling {sigma} must exceed 1"
+            )));
+        }
+        let beta = if (sigma - 2.0).abs() < 1e-12 {
+            2.30 * width as f64
+        } else {
+            0.97 * std::f64::consts::PI * (1.0 - 0.5 / sigma) * width as f64
+        };
+        Self::new(width, beta)
+    }
+
+    /// The shape parameter.
+    #[must_use]
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+}
+
+impl Kernel for ExpSemicircle {
+    fn width(&self) -> usize {
+        self.width
+    }
+    #[inline]
+    fn eval(&self, z: f64) -> f64 {
+        let t = z * self.inv_half;
+        let s = 1.0 - t * t;
+        if s > 0.0 {
+            (self.beta * (s.sqrt() - 1.0)).exp()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The Kaiser-Bessel kernel `I0(beta sqrt(1 - (2z/w)^2)) / I0(beta)` on `|z| < w/2`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KaiserBessel {
+    width: usize,
+    beta: f64,
+    inv_half: f64,
+    inv_i0_beta: f64,
+}
+
+impl KaiserBessel {
+    /// A kernel of `width` taps and shape parameter `beta`.
+    ///
+    /// # Errors
+    /// [`CoreError::BadKernel`] unless `2 <= width <= MAX_WIDTH` and `beta` is positive and finite.
+    #[allow(clippy::cast_precision_loss)]
+    pub fn new(width: usize, beta: f64) -> Result<Self> {
+        check_width(width, beta)?;
+        Ok(Self {
+            width,
+            beta,
+            inv_half: 2.0 / width as f64,
+            inv_i0_beta: 1.0 / bessel_i0(beta),
+        })
+    }
+
+    /// Beatty et al.'s rule `beta = pi sqrt(t^2 - 0.8)`, `t = w (1 - 1/(2 sigma))`.
+    ///
+    /// # Errors
+    /// As [`KaiserBessel::new`], or if `sigma <= 1`.
+    #[allow(clippy::cast_precision_loss)]
+    pub fn for_oversampling(width: usize, sigma: f64) -> Result<Self> {
+        if !(sigma.is_finite() && sigma > 1.0) {
+            return Err(CoreError::BadKernel(format!(
+                "oversampling {sigma} must exceed 1"
+            )));
+        }
+        let t = width as f64 * (1.0 - 0.5 / sigma);
+        Self::new(width, std::f64::consts::PI * (t * t - 0.8).max(0.01).sqrt())
+    }
+}
+
+impl Kernel for KaiserBessel {
+    fn width(&self) -> usize {
+        self.width
+    }
+    #[inline]
+    fn eval(&self, z: f64) -> f64 {
+        let t = z * self.inv_half;
+        let s = 1.0 - t * t;
+        if s > 0.0 {
+            bessel_i0(self.beta * s.sqrt()) * self.inv_i0_beta
+        } else {
+            0.0
+        }
+    }
+}
+
+fn check_width(width: usize, beta: f64) -> Result<()> {
+    if !(2..=MAX_WIDTH).contains(&width) {
+        return Err(CoreError::BadKernel(format!(
+            "width {width} must be 2 to {MAX_WIDTH}"
+        )));
+    }
+    if !(beta.is_finite() && beta > 0.0) {
+        return Err(CoreError::BadKernel(format!(
+            "beta {beta} must be positive and finite"
+        )));
+    }
+    Ok(())
+}
+
+/// A kernel chosen at run time. The resampler is generic over [`Kernel`]; [`KernelSpec::with`]
+/// hands the concrete kernel to a generic function so each one gets its own compiled loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KernelSpec {
+    /// [`Nearest`].
+    Nearest,
+    /// [`Linear`] (trilinear in 3D).
+    Linear,
+    /// [`Cubic`] (Keys, `a = -1/2`).
+    Cubic,
+    /// [`ExpSemicircle`].
+    ExpSemicircle(ExpSemicircle),
+    /// [`KaiserBessel`].
+    KaiserBessel(KaiserBessel),
+}
+
+/// A generic operation over any kernel, for [`KernelSpec::with`].
+pub trait WithKernel {
+    /// The result.
+    type Output;
+    /// Runs with the concrete kernel.
+    fn run<K: Kernel>(self, kernel: K) -> Self::Output;
+}
+
+impl KernelSpec {
+    /// Calls `op` with the concrete kernel.
+    pub fn with<O: WithKernel>(&self, op: O) -> O::Output {
+        match *self {
+            Self::Nearest => op.run(Nearest),
+            Self::Linear => op.run(Linear),
+            Self::Cubic => op.run(Cubic),
+            Self::ExpSemicircle(k) => op.run(k),
+            Self::KaiserBessel(k) => op.run(k),
+        }
+    }
+
+    /// Taps per axis.
+    #[must_use]
+    pub fn width(&self) -> usize {
+        match self {
+            Self::Nearest => 1,
+            Self::Linear => 2,
+            Self::Cubic => 4,
+            Self::ExpSemicircle(k) => k.width,
+            Self::KaiserBessel(k) => k.width,
+        }
+    }
+
+    /// The kernel's Fourier transform at `xi` cycles per sample.
+    #[must_use]
+    pub fn fourier(&self, xi: f64) -> f64 {
+        match self {
+            Self::Nearest => Nearest.fourier(xi),
+            Self::Linear => Linear.fourier(xi),
+            Self::Cubic => Cubic.fourier(xi),
+            Self::ExpSemicircle(k) => k.fourier(xi),
+            Self::KaiserBessel(k) => k.fourier(xi),
+        }
+    }
+
+    /// A short name for reports: `nearest`, `linear`, `cubic`, `es(w=6,beta=13.8)`, `kb(...)`.
+    #[must_use]
+    pub fn name(&self) -> String {
+        match self {
+            Self::Nearest => "nearest".into(),
+            Self::Linear => "linear".into(),
+            Self::Cubic => "cubic".into(),
+            Self::ExpSemicircle(k) => format!("es(w={},beta={:.3})", k.width, k.beta),
+            Self::KaiserBessel(k) => format!("kb(w={},beta={:.3})", k.width, k.beta),
+        }
+    }
+}
+
+/// `sin(pi x) / (pi x)`.
+#[must_use]
+pub fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-8 {
+        1.0
+    } else {
+        let px = std::f64::consts::PI * x;
+        px.sin() / px
+    }
+}
+
+/// The modified Bessel function `I0` by its power series (converges for all arguments; used only
+/// with `x` below about 60, where 1e-15 relative accuracy takes fewer than 100 terms).
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn bessel_i0(x: f64) -> f64 {
+    let q = 0.25 * x * x;
+    let mut term = 1.0;
+    let mut sum = 1.0;
+    let mut k = 1.0;
+    while term > 1e-17 * sum {
+        term *= q / (k * k);
+        sum += term;
+        k += 1.0;
+    }
+    sum
+}
+
+/// Nodes and weights of 16-point Gauss-Legendre quadrature on `[-1, 1]`.
+fn gauss_legendre_16() -> ([f64; 16], [f64; 16]) {
+    const X: [f64; 8] = [
+        0.095_012_509_837_637_44,
+        0.281_603_550_779_258_9,
+        0.458_016_777_657_227_4,
+        0.617_876_244_402_643_8,
+        0.755_404_408_355_003,
+        0.865_631_202_387_831_7,
+        0.944_575_023_073_232_6,
+        0.989_400_934_991_649_9,
+    ];
+    const W: [f64; 8] = [
+        0.189_450_610_455_068_5,
+        0.182_603_415_044_923_6,
+        0.169_156_519_395_002_5,
+        0.149_595_988_816_576_7,
+        0.124_628_971_255_533_9,
+        0.095_158_511_682_492_78,
+        0.062_253_523_938_647_89,
+        0.027_152_459_411_754_09,
+    ];
+    let mut x = [0.0; 16];
+    let mut w = [0.0; 16];
+    for i in 0..8 {
+        x[2 * i] = -X[i];
+        x[2 * i + 1] = X[i];
+        w[2 * i] = W[i];
+        w[2 * i + 1] = W[i];
+    }
+    (x, w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn all_kernels() -> Vec<KernelSpec> {
+        vec![
+            KernelSpec::Nearest,
+            KernelSpec::Linear,
+            KernelSpec::Cubic,
+            KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(6, 2.0).unwrap()),
+            KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(5, 1.25).unwrap()),
+            KernelSpec::KaiserBessel(KaiserBessel::for_oversampling(7, 2.0).unwrap()),
+        ]
+    }
+
+    struct WeightsOf(f64);
+    impl WithKernel for WeightsOf {
+        type Output = (i64, Vec<f64>, Vec<f64>);
+        fn run<K: Kernel>(self, k: K) -> Self::Output {
+            let mut w = [0.0f32; MAX_WIDTH];
+            let start = k.weights(self.0, &mut w);
+            #[allow(clippy::cast_precision_loss)]
+            let direct = (0..k.width())
+                .map(|j| k.eval(self.0 - (start + j as i64) as f64))
+                .collect();
+            (
+                start,
+                w[..k.width()].iter().map(|&x| f64::from(x)).collect(),
+                direct,
+            )
+        }
+    }
+
+    #[test]
+    fn weights_match_pointwise_evaluation() {
+        for spec in all_kernels() {
+            for x in [-3.7, -0.5, 0.0, 0.25, 0.5, 1.0, 2.999, 17.3] {
+                let (start, fast, direct) = spec.with(WeightsOf(x));
+                #[allow(clippy::cast_precision_loss)]
+                let span = (
+                    x - start as f64,
+                    x - start as f64 - spec.width() as f64 + 1.0,
+                );
+                // Every tap lies within half the width of x.
+                let half = 0.5 * f64::from(u32::try_from(spec.width()).unwrap());
+                assert!(
+                    span.0 <= half && span.1 > -half - 1e-12,
+                    "{} x={x} start={start}",
+                    spec.name()
+                );
+                for (a, b) in fast.iter().zip(&direct) {
+                    assert!(
+                        (a - b).abs() < 1e-6,
+                        "{} at x={x}: {fast:?} vs {direct:?}",
+                        spec.name()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn interpolating_kernels_are_exact_at_grid_points() {
+        for spec in [KernelSpec::Nearest, KernelSpec::Linear, KernelSpec::Cubic] {
+            let (start, w, _) = spec.with(WeightsOf(5.0));
+            for (j, wj) in w.iter().enumerate() {
+                let i = start + i64::try_from(j).unwrap();
+                assert_eq!(*wj, if i == 5 { 1.0 } else { 0.0 }, "{}", spec.name());
+            }
+        }
+    }
+
+    #[test]
+    fn partition_of_unity_for_image_kernels() {
+        for spec in [KernelSpec::Nearest, KernelSpec::Linear, KernelSpec::Cubic] {
+            for x in [0.1, 0.5, 0.77, -2.3] {
+                let (_, w, _) = spec.with(WeightsOf(x));
+                assert!(
+                    (w.iter().sum::<f64>() - 1.0).abs() < 1e-6,
+                    "{}",
+                    spec.name()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fourier_transforms_against_closed_forms() {
+        // The triangle's closed form is sinc^2; the default quadrature must agree with it.
+        #[derive(Clone, Copy)]
+        struct QuadratureTriangle;
+        impl Kernel for QuadratureTriangle {
+            fn width(&self) -> usize {
+                2
+            }
+            fn eval(&self, z: f64) -> f64 {
+                Linear.eval(z)
+            }
+        }
+        for xi in [0.0, 0.1, 0.37, 0.5, 1.3] {
+            let quad = QuadratureTriangle.fourier(xi);
+            assert!((quad - sinc(xi).powi(2)).abs() < 1e-14, "xi={xi}");
+        }
+        // Keys' kernel integrates to 1 (it interpolates constants).
+        assert!((Cubic.fourier(0.0) - 1.0).abs() < 1e-14);
+        // Kaiser-Bessel: w / I0(b) * sinh(sqrt(b^2 - (pi w xi)^2)) / sqrt(b^2 - (pi w xi)^2).
+        let (w, b) = (6.0f64, 14.0f64);
+        let kb = KaiserBessel::new(6, b).unwrap();
+        for xi in [0.0, 0.05, 0.2, 0.31] {
+            let s = (b * b - (std::f64::consts::PI * w * xi).powi(2)).sqrt();
+            let closed = w / bessel_i0(b) * s.sinh() / s;
+            let got = kb.fourier(xi);
+            assert!(
+                (got - closed).abs() < 1e-9 * closed.abs(),
+                "xi={xi}: {got} vs {closed}"
+            );
+        }
+    }
+
+    #[test]
+    fn bessel_i0_known_values() {
+        assert!((bessel_i0(0.0) - 1.0).abs() < 1e-16);
+        assert!((bessel_i0(1.0) - 1.266_065_877_752_008_4).abs() < 1e-15);
+        assert!((bessel_i0(10.0) - 2_815.716_628_466_254).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        assert!(ExpSemicircle::new(1, 2.0).is_err());
+        assert!(ExpSemicircle::new(17, 2.0).is_err());
+        assert!(ExpSemicircle::new(4, f64::NAN).is_err());
+        assert!(ExpSemicircle::for_oversampling(4, 1.0).is_err());
+        assert!(KaiserBessel::new(4, -1.0).is_err());
+    }
+}

@@ -1,0 +1,127 @@
+//! Memory accounting: every large allocation is checked against a limit before it is made.
+
+use crate::{CoreError, Result};
+
+/// Formats a byte count for humans (binary units), e.g. `1.50 GiB`.
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn human_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut value = bytes as f64;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{value:.2} {}", UNITS[unit])
+    }
+}
+
+/// The memory this process may use for one request, in bytes.
+///
+/// Reads `MemAvailable` from `/proc/meminfo` where it exists; the environment variable
+/// `FFP_MEMORY_LIMIT` (bytes, or with a `K`/`M`/`G` suffix) overrides it, which is how tests and users
+/// on shared machines lower it. Falls back to 8 GiB where neither is known.
+#[must_use]
+pub fn memory_limit() -> u64 {
+    if let Some(limit) = std::env::var("FFP_MEMORY_LIMIT")
+        .ok()
+        .and_then(|s| parse_bytes(&s))
+    {
+        return limit;
+    }
+    available_memory().unwrap_or(8 << 30)
+}
+
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// Parses `123`, `64K`, `512M`, `4G` (binary multiples) into bytes.
+#[must_use]
+pub fn parse_bytes(text: &str) -> Option<u64> {
+    let t = text.trim();
+    let (num, shift) = match t.chars().last()?.to_ascii_uppercase() {
+        'K' => (&t[..t.len() - 1], 10),
+        'M' => (&t[..t.len() - 1], 20),
+        'G' => (&t[..t.len() - 1], 30),
+        'T' => (&t[..t.len() - 1], 40),
+        _ => (t, 0),
+    };
+    num.trim().parse::<u64>().ok()?.checked_mul(1u64 << shift)
+}
+
+/// Checks that `needed` bytes for `what` fit within [`memory_limit`].
+///
+/// # Errors
+/// [`CoreError::TooMuchMemory`] naming `what` and both byte counts.
+pub fn check_memory(what: &str, needed: u64) -> Result<()> {
+    let limit = memory_limit();
+    if needed > limit {
+        return Err(CoreError::TooMuchMemory {
+            what: what.to_owned(),
+            needed,
+            needed_h: human_bytes(needed),
+            limit_h: human_bytes(limit),
+        });
+    }
+    Ok(())
+}
+
+/// Bytes for `count` elements of type `T`, or `u64::MAX` when that overflows.
+#[must_use]
+pub fn bytes_for<T>(count: usize) -> u64 {
+    (count as u64).saturating_mul(std::mem::size_of::<T>() as u64)
+}
+
+/// Allocates a vector of `count` copies of `value` after checking the memory limit, and without
+/// aborting the process when the allocator refuses.
+///
+/// # Errors
+/// [`CoreError::TooMuchMemory`] when the request exceeds the limit or the allocator fails.
+pub fn try_alloc<T: Clone>(what: &str, count: usize, value: T) -> Result<Vec<T>> {
+    let needed = bytes_for::<T>(count);
+    check_memory(what, needed)?;
+    let mut v = Vec::new();
+    v.try_reserve_exact(count)
+        .map_err(|_| CoreError::TooMuchMemory {
+            what: what.to_owned(),
+            needed,
+            needed_h: human_bytes(needed),
+            limit_h: "memory the allocator could give".to_owned(),
+        })?;
+    v.resize(count, value);
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_suffixes() {
+        assert_eq!(parse_bytes("64K"), Some(64 << 10));
+        assert_eq!(parse_bytes("4G"), Some(4 << 30));
+        assert_eq!(parse_bytes("17"), Some(17));
+        assert_eq!(parse_bytes("x"), None);
+        assert_eq!(parse_bytes(""), None);
+    }
+
+    #[test]
+    fn human_units() {
+        assert_eq!(human_bytes(512), "512 B");
+        assert_eq!(human_bytes(3 << 30), "3.00 GiB");
+    }
+
+    #[test]
+    fn refuses_absurd_request() {
+        let err = try_alloc::<f32>("test", usize::MAX / 8, 0.0).unwrap_err();
+        assert!(matches!(err, CoreError::TooMuchMemory { .. }), "{err}");
+    }
+}

@@ -1,0 +1,210 @@
+//! Multiplanar reformatting: an oblique slice at any angle and depth, through the shared resampler.
+//!
+//! Pixel `(u, v)` of the slice is the volume's interpolant at `x = s1 r1 + s2 r2 + depth r3`.
+//! Only points inside the box spanned by the voxel centres count; the rest take the volume's minimum,
+//! as CONVENTIONS.md fixes. NaN (missing) voxels that a point's nonzero taps touch make a NaN pixel:
+//! missing stays visibly missing.
+
+use crate::resample::{Edge, Grid3, PlaneSampling, resample_plane};
+use crate::{ImageLattice, KernelSpec, Rotation, Volume};
+
+/// Options of an MPR slice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MprOptions {
+    /// Depth `t` of the slice plane along the viewing direction, mm (default 0: through the origin).
+    pub depth_mm: f64,
+    /// The interpolation kernel (default trilinear).
+    pub kernel: KernelSpec,
+}
+
+impl Default for MprOptions {
+    fn default() -> Self {
+        Self {
+            depth_mm: 0.0,
+            kernel: KernelSpec::Linear,
+        }
+    }
+}
+
+/// An MPR renderer for one volume (keeps the fill value, so repeated slices do no pass over the data).
+#[derive(Debug, Clone, Copy)]
+pub struct Mpr<'v> {
+    volume: &'v Volume<f32>,
+    fill: f32,
+}
+
+impl<'v> Mpr<'v> {
+    /// Prepares slicing of `volume`.
+    #[must_use]
+    pub fn new(volume: &'v Volume<f32>) -> Self {
+        let min = volume.stats().min;
+        Self {
+            volume,
+            fill: if min.is_finite() { min } else { 0.0 },
+        }
+    }
+
+    /// The value of pixels whose point lies outside the volume: the volume's minimum.
+    #[must_use]
+    pub fn fill(&self) -> f32 {
+        self.fill
+    }
+
+    /// The sampling plane of a slice, in voxel index coordinates.
+    #[must_use]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn plane(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        options: &MprOptions,
+    ) -> PlaneSampling<f32> {
+        let d = self.volume.spacing().mm();
+        let n = self.volume.dims().get();
+        let c = self.volume.dims().centre();
+        let [p1, p2] = lattice.pixel_mm();
+        let s0 = lattice.position_mm(0, 0);
+        let x0 = rotation.world_from_view(s0[0], s0[1], options.depth_mm);
+        let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
+        PlaneSampling {
+            origin: [0, 1, 2].map(|a| snap(c[a] as f64 + x0[a] / d[a])),
+            step_u: [0, 1, 2].map(|a| snap(p1 * r1[a] / d[a])),
+            step_v: [0, 1, 2].map(|a| snap(p2 * r2[a] / d[a])),
+            size: lattice.size(),
+            edges: [Edge::Clamp; 3],
+            domain: [0, 1, 2].map(|a| [0.0, (n[a] - 1) as f64]),
+            fill: self.fill,
+            hermitian_centre: None,
+        }
+    }
+
+    /// Renders a slice into `out` (row-major, `M2` rows of `M1`).
+    ///
+    /// # Panics
+    /// If `out.len() != lattice.len()`.
+    pub fn render_into(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        options: &MprOptions,
+        out: &mut [f32],
+    ) {
+        let grid = Grid3::new(self.volume.data(), self.volume.dims().get());
+        resample_plane(
+            &grid,
+            &options.kernel,
+            &self.plane(rotation, lattice, options),
+            out,
+        );
+    }
+
+    /// Renders a slice.
+    #[must_use]
+    pub fn render(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        options: &MprOptions,
+    ) -> Vec<f32> {
+        let mut out = vec![0.0; lattice.len()];
+        self.render_into(rotation, lattice, options, &mut out);
+        out
+    }
+}
+
+/// Rounds coordinates within 1e-9 of an integer to it, so that a depth of `k d` mm or a pixel of
+/// exactly one voxel lands exactly on the voxel plane despite decimal spacings such as 0.7 mm; 1e-9
+/// voxel is far below any interpolation error.
+fn snap(x: f64) -> f64 {
+    let r = x.round();
+    if (x - r).abs() < 1e-9 { r } else { x }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Angles, Dims, Spacing};
+
+    #[allow(clippy::cast_precision_loss)]
+    fn ramp(dims: [usize; 3], d: [f64; 3]) -> Volume<f32> {
+        Volume::from_fn(Dims::new(dims).unwrap(), Spacing::new(d).unwrap(), |i| {
+            (i[0] * 7 + i[1] * 131 + i[2] * 1009) as f32 % 97.0 - 20.0
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn zero_angles_reproduce_array_slices() {
+        for (dims, d) in [
+            ([16, 12, 9], [1.0, 1.0, 1.0]),
+            ([7, 5, 6], [0.7, 0.7, 1.4]),
+            ([5, 8, 1], [1.0, 1.0, 3.0]),
+        ] {
+            let v = ramp(dims, d);
+            let lattice = ImageLattice::new([dims[0], dims[1]], [d[0], d[1]]).unwrap();
+            let mpr = Mpr::new(&v);
+            let c = v.dims().centre();
+            for k in 0..dims[2] {
+                #[allow(clippy::cast_precision_loss)]
+                let depth_mm = (k as f64 - c[2] as f64) * d[2];
+                for kernel in [KernelSpec::Nearest, KernelSpec::Linear, KernelSpec::Cubic] {
+                    let img = mpr.render(
+                        &Rotation::identity(),
+                        &lattice,
+                        &MprOptions { depth_mm, kernel },
+                    );
+                    for i1 in 0..dims[1] {
+                        for i0 in 0..dims[0] {
+                            assert_eq!(
+                                img[i0 + dims[0] * i1],
+                                v.at([i0, i1, k]),
+                                "{dims:?} k={k} {}",
+                                kernel.name()
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ninety_degree_turn_reads_another_axis() {
+        // alpha = 90: r2 = (0, 0, 1), r3 = (0, -1, 0): the v axis runs along the third array axis.
+        let v = ramp([8, 8, 8], [1.0; 3]);
+        let r = Rotation::from_angles(Angles::new(90.0, 0.0, 0.0).unwrap());
+        let lattice = ImageLattice::new([8, 8], [1.0, 1.0]).unwrap();
+        let img = Mpr::new(&v).render(
+            &r,
+            &lattice,
+            &MprOptions {
+                depth_mm: -2.0,
+                ..MprOptions::default()
+            },
+        );
+        // depth -2 along r3 = (0,-1,0) is x2 = +2 -> i2 = 6.
+        for i3 in 0..8 {
+            for i1 in 0..8 {
+                assert_eq!(img[i1 + 8 * i3], v.at([i1, 6, i3]));
+            }
+        }
+    }
+
+    #[test]
+    fn outside_points_take_the_minimum() {
+        let v = ramp([6, 6, 6], [1.0; 3]);
+        let lattice = ImageLattice::new([20, 20], [1.0, 1.0]).unwrap();
+        let mpr = Mpr::new(&v);
+        let img = mpr.render(&Rotation::identity(), &lattice, &MprOptions::default());
+        assert_eq!(img[0], v.stats().min);
+        let far = mpr.render(
+            &Rotation::identity(),
+            &lattice,
+            &MprOptions {
+                depth_mm: 100.0,
+                ..MprOptions::default()
+            },
+        );
+        assert!(far.iter().all(|&x| x == mpr.fill()));
+    }
+}

@@ -1,0 +1,536 @@
+//! The one plane resampler of the project.
+//!
+//! It fills an `M1 x M2` lattice of points `g(a, b) = origin + a step_u + b step_v` (continuous grid
+//! index coordinates) on any plane through a 3D grid, with any [`Kernel`], per-axis [`Edge`] rules, a
+//! domain outside which points take a fill value, and optional conjugate (Hermitian) symmetry. It is
+//! generic over the sample type: MPR calls it with `f32` voxels in image space, Fourier projection with
+//! `Complex<f32>` spectrum samples in k-space. No other copy of this loop exists in the project.
+//!
+//! Rows run in parallel (rayon); each sample computes its separable weights once per axis on the stack
+//! and allocates nothing.
+
+use std::ops::{Add, AddAssign, Mul};
+
+use num_complex::Complex;
+use rayon::prelude::*;
+
+use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel};
+
+/// A value the resampler can interpolate: real voxels or complex spectrum samples.
+pub trait Sample:
+    Copy + Send + Sync + Default + Add<Output = Self> + AddAssign + Mul<f32, Output = Self>
+{
+    /// Complex conjugate (identity for real samples).
+    #[must_use]
+    fn conj(self) -> Self;
+}
+
+impl Sample for f32 {
+    #[inline]
+    fn conj(self) -> Self {
+        self
+    }
+}
+
+impl Sample for Complex<f32> {
+    #[inline]
+    fn conj(self) -> Self {
+        Complex::conj(&self)
+    }
+}
+
+/// A borrowed 3D grid in the conventions' layout (first index fastest).
+#[derive(Debug, Clone, Copy)]
+pub struct Grid3<'a, T> {
+    data: &'a [T],
+    dims: [usize; 3],
+}
+
+impl<'a, T> Grid3<'a, T> {
+    /// Wraps `data` of dimensions `dims`.
+    ///
+    /// # Panics
+    /// If `data.len()` is not the product of `dims`, or a dimension is zero.
+    #[must_use]
+    pub fn new(data: &'a [T], dims: [usize; 3]) -> Self {
+        assert!(
+            !dims.contains(&0),
+            "grid dimensions {dims:?} contain a zero"
+        );
+        assert_eq!(data.len(), dims[0] * dims[1] * dims[2], "grid data length");
+        Self { data, dims }
+    }
+
+    /// The dimensions.
+    #[must_use]
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// The samples.
+    #[must_use]
+    pub fn data(&self) -> &'a [T] {
+        self.data
+    }
+}
+
+/// What a kernel tap beyond the grid's end on one axis reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Edge {
+    /// Zero: the grid is embedded in zeros.
+    Zero,
+    /// The nearest edge sample (constant extension).
+    Clamp,
+    /// Periodic: index modulo the size (spectra of sampled data are periodic).
+    Wrap,
+}
+
+/// Where and how to sample: a lattice of points on a plane, in grid index coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlaneSampling<T> {
+    /// Grid coordinates of lattice point `(0, 0)`.
+    pub origin: [f64; 3],
+    /// Grid-coordinate step from column `a` to `a + 1`.
+    pub step_u: [f64; 3],
+    /// Grid-coordinate step from row `b` to `b + 1`.
+    pub step_v: [f64; 3],
+    /// `[columns, rows]` of the lattice.
+    pub size: [usize; 2],
+    /// Tap rule per axis.
+    pub edges: [Edge; 3],
+    /// Inclusive `[lo, hi]` box per axis (grid coordinates, after any Hermitian reflection); points
+    /// outside it take `fill` and are not interpolated.
+    pub domain: [[f64; 2]; 3],
+    /// The value of points outside `domain`.
+    pub fill: T,
+    /// Conjugate symmetry about a centre `c`: the grid holds only points with `g[0] >= c[0]` of a
+    /// function with `f(2c - g) = conj(f(g))` (the half spectrum of a real volume); points with
+    /// `g[0] < c[0]` are read at `2c - g` and conjugated.
+    pub hermitian_centre: Option<[f64; 3]>,
+}
+
+impl<T: Sample> PlaneSampling<T> {
+    /// Grid coordinates of lattice point `(a, b)`.
+    #[must_use]
+    #[inline]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn point(&self, a: usize, b: usize) -> [f64; 3] {
+        let (a, b) = (a as f64, b as f64);
+        [0, 1, 2].map(|k| self.origin[k] + a * self.step_u[k] + b * self.step_v[k])
+    }
+}
+
+/// Fills `out` (row-major, `size[1]` rows of `size[0]` columns) with the grid resampled on `plane`.
+///
+/// # Panics
+/// If `out.len()` is not `size[0] * size[1]`.
+pub fn resample_plane<T: Sample>(
+    grid: &Grid3<'_, T>,
+    kernel: &KernelSpec,
+    plane: &PlaneSampling<T>,
+    out: &mut [T],
+) {
+    struct Op<'g, 'o, T: Sample> {
+        grid: &'g Grid3<'g, T>,
+        plane: &'g PlaneSampling<T>,
+        out: &'o mut [T],
+    }
+    impl<T: Sample> WithKernel for Op<'_, '_, T> {
+        type Output = ();
+        fn run<K: Kernel>(self, kernel: K) {
+            resample_plane_with(self.grid, kernel, self.plane, self.out);
+        }
+    }
+    kernel.with(Op { grid, plane, out });
+}
+
+/// [`resample_plane`] for a concrete kernel type (one compiled loop per kernel).
+///
+/// # Panics
+/// If `out.len()` is not `size[0] * size[1]`.
+pub fn resample_plane_with<T: Sample, K: Kernel>(
+    grid: &Grid3<'_, T>,
+    kernel: K,
+    plane: &PlaneSampling<T>,
+    out: &mut [T],
+) {
+    let [m1, m2] = plane.size;
+    assert_eq!(out.len(), m1 * m2, "output length must be the lattice size");
+    if m1 == 0 {
+        return;
+    }
+    out.par_chunks_mut(m1).enumerate().for_each(|(b, row)| {
+        for (a, px) in row.iter_mut().enumerate() {
+            *px = sample_at(grid, kernel, plane, plane.point(a, b));
+        }
+    });
+}
+
+/// One lattice point: symmetry, domain, then interpolation. Shared by the parallel loop and by callers
+/// that need a single point (ray casters), so the rules live in one place.
+#[inline]
+#[must_use]
+pub fn sample_at<T: Sample, K: Kernel>(
+    grid: &Grid3<'_, T>,
+    kernel: K,
+    plane: &PlaneSampling<T>,
+    mut g: [f64; 3],
+) -> T {
+    let mut conjugate = false;
+    if let Some(c) = plane.hermitian_centre
+        && g[0] < c[0]
+    {
+        g = [0, 1, 2].map(|k| 2.0 * c[k] - g[k]);
+        conjugate = true;
+    }
+    for (x, [lo, hi]) in g.iter().zip(plane.domain) {
+        // `!(a && b)` rather than `||` so that NaN coordinates take the fill value too.
+        if !(*x >= lo && *x <= hi) {
+            return plane.fill;
+        }
+    }
+    let v = interpolate(grid, kernel, plane.edges, g);
+    if conjugate { v.conj() } else { v }
+}
+
+/// Taps of one axis after the edge rule: indices with nonzero weight, in increasing tap order.
+struct AxisTaps {
+    idx: [usize; MAX_WIDTH],
+    w: [f32; MAX_WIDTH],
+    len: usize,
+    contiguous: bool,
+}
+
+#[inline]
+#[allow(
+    clippy::cast_possible_wrap,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss
+)]
+fn axis_taps<K: Kernel>(kernel: K, x: f64, n: usize, edge: Edge) -> AxisTaps {
+    let mut raw = [0.0f32; MAX_WIDTH];
+    let start = kernel.weights(x, &mut raw);
+    let mut t = AxisTaps {
+        idx: [0; MAX_WIDTH],
+        w: [0.0; MAX_WIDTH],
+        len: 0,
+        contiguous: true,
+    };
+    let n_i = n as i64;
+    for (j, &wj) in raw.iter().enumerate().take(kernel.width()) {
+        // Zero weights are dropped so that a tap of weight 0 cannot turn a NaN voxel into a NaN pixel,
+        // and so that exact grid hits cost one tap.
+        if wj == 0.0 {
+            continue;
+        }
+        let i = start + j as i64;
+        let idx = match edge {
+            Edge::Zero => {
+                if i < 0 || i >= n_i {
+                    continue;
+                }
+                i as usize
+            }
+            Edge::Clamp => i.clamp(0, n_i - 1) as usize,
+            Edge::Wrap => i.rem_euclid(n_i) as usize,
+        };
+        if t.len > 0 && t.idx[t.len - 1] == idx {
+            // Clamped taps fold onto the edge sample.
+            t.w[t.len - 1] += wj;
+            continue;
+        }
+        if t.len > 0 && t.idx[t.len - 1] + 1 != idx {
+            t.contiguous = false;
+        }
+        t.idx[t.len] = idx;
+        t.w[t.len] = wj;
+        t.len += 1;
+    }
+    t
+}
+
+/// Separable interpolation of the grid at continuous index `g`.
+#[inline]
+fn interpolate<T: Sample, K: Kernel>(
+    grid: &Grid3<'_, T>,
+    kernel: K,
+    edges: [Edge; 3],
+    g: [f64; 3],
+) -> T {
+    let [n0, n1, n2] = grid.dims;
+    let t0 = axis_taps(kernel, g[0], n0, edges[0]);
+    let t1 = axis_taps(kernel, g[1], n1, edges[1]);
+    let t2 = axis_taps(kernel, g[2], n2, edges[2]);
+    let data = grid.data;
+    let w0 = &t0.w[..t0.len];
+    let mut acc = T::default();
+    for (&i2, &w2) in t2.idx[..t2.len].iter().zip(&t2.w[..t2.len]) {
+        let mut acc1 = T::default();
+        for (&i1, &w1) in t1.idx[..t1.len].iter().zip(&t1.w[..t1.len]) {
+            let base = n0 * (i1 + n1 * i2);
+            let mut acc0 = T::default();
+            if t0.contiguous && t0.len > 0 {
+                let first = base + t0.idx[0];
+                for (&v, &w) in data[first..first + t0.len].iter().zip(w0) {
+                    acc0 += v * w;
+                }
+            } else {
+                for (&i0, &w) in t0.idx[..t0.len].iter().zip(w0) {
+                    acc0 += data[base + i0] * w;
+                }
+            }
+            acc1 += acc0 * w1;
+        }
+        acc += acc1 * w2;
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::{ExpSemicircle, KaiserBessel};
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    fn kernels() -> Vec<KernelSpec> {
+        vec![
+            KernelSpec::Nearest,
+            KernelSpec::Linear,
+            KernelSpec::Cubic,
+            KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(5, 2.0).unwrap()),
+            KernelSpec::KaiserBessel(KaiserBessel::for_oversampling(6, 1.5).unwrap()),
+        ]
+    }
+
+    /// The slow, obviously right twin: sum over every grid point of the kernel product, with the edge
+    /// rule applied by brute force over an extended index range.
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_possible_wrap,
+        clippy::cast_sign_loss
+    )]
+    fn naive<T: Sample>(
+        data: &[T],
+        dims: [usize; 3],
+        k: &KernelSpec,
+        p: &PlaneSampling<T>,
+        a: usize,
+        b: usize,
+    ) -> T {
+        let mut g = p.point(a, b);
+        let mut conj = false;
+        if let Some(c) = p.hermitian_centre
+            && g[0] < c[0]
+        {
+            g = [0, 1, 2].map(|i| 2.0 * c[i] - g[i]);
+            conj = true;
+        }
+        if (0..3).any(|i| !(g[i] >= p.domain[i][0] && g[i] <= p.domain[i][1])) {
+            return p.fill;
+        }
+        let phi = |z: f64| -> f64 {
+            struct E(f64);
+            impl WithKernel for E {
+                type Output = f64;
+                fn run<K: Kernel>(self, k: K) -> f64 {
+                    k.eval(self.0)
+                }
+            }
+            k.with(E(z))
+        };
+        let reach = 20i64;
+        let mut acc = T::default();
+        let map = |i: i64, n: usize, e: Edge| -> Option<usize> {
+            let n = n as i64;
+            match e {
+                Edge::Zero => (0..n).contains(&i).then_some(i as usize),
+                Edge::Clamp => Some(i.clamp(0, n - 1) as usize),
+                Edge::Wrap => Some(i.rem_euclid(n) as usize),
+            }
+        };
+        for i2 in -reach..(dims[2] as i64 + reach) {
+            let w2 = phi(g[2] - i2 as f64);
+            if w2 == 0.0 {
+                continue;
+            }
+            for i1 in -reach..(dims[1] as i64 + reach) {
+                let w1 = phi(g[1] - i1 as f64);
+                if w1 == 0.0 {
+                    continue;
+                }
+                for i0 in -reach..(dims[0] as i64 + reach) {
+                    let w0 = phi(g[0] - i0 as f64);
+                    if w0 == 0.0 {
+                        continue;
+                    }
+                    if let (Some(j0), Some(j1), Some(j2)) = (
+                        map(i0, dims[0], p.edges[0]),
+                        map(i1, dims[1], p.edges[1]),
+                        map(i2, dims[2], p.edges[2]),
+                    ) {
+                        acc += data[j0 + dims[0] * (j1 + dims[1] * j2)] * ((w0 * w1 * w2) as f32);
+                    }
+                }
+            }
+        }
+        if conj { acc.conj() } else { acc }
+    }
+
+    fn oblique_plane<T: Sample>(
+        dims: [usize; 3],
+        edges: [Edge; 3],
+        fill: T,
+        herm: Option<[f64; 3]>,
+    ) -> PlaneSampling<T> {
+        #[allow(clippy::cast_precision_loss)]
+        let n = dims.map(|d| d as f64);
+        PlaneSampling {
+            origin: [-1.3, -0.7, 0.35 * n[2]],
+            step_u: [0.61, 0.23, 0.11],
+            step_v: [-0.17, 0.57, 0.19],
+            size: [13, 11],
+            edges,
+            domain: [[-2.0, n[0] + 1.0], [-2.0, n[1] + 1.0], [-2.0, n[2] + 1.0]],
+            fill,
+            hermitian_centre: herm,
+        }
+    }
+
+    #[test]
+    fn real_samples_match_naive_for_every_kernel_and_edge() {
+        let dims = [7, 6, 5];
+        let mut rng = StdRng::seed_from_u64(1);
+        let data: Vec<f32> = (0..dims.iter().product())
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let grid = Grid3::new(&data, dims);
+        for k in kernels() {
+            for edge in [Edge::Zero, Edge::Clamp, Edge::Wrap] {
+                let plane = oblique_plane(dims, [edge; 3], -9.0f32, None);
+                let mut out = vec![0.0f32; 13 * 11];
+                resample_plane(&grid, &k, &plane, &mut out);
+                for b in 0..11 {
+                    for a in 0..13 {
+                        let want = naive(&data, dims, &k, &plane, a, b);
+                        let got = out[a + 13 * b];
+                        // f32 accumulation of at most 16^3 products of magnitude <= 1: 1e-5 absolute.
+                        assert!(
+                            (got - want).abs() < 1e-5,
+                            "{} {edge:?} ({a},{b}): {got} vs {want}",
+                            k.name()
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn complex_samples_match_naive_with_hermitian_symmetry() {
+        let dims = [6, 8, 7];
+        let mut rng = StdRng::seed_from_u64(2);
+        let data: Vec<Complex<f32>> = (0..dims.iter().product())
+            .map(|_| Complex::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
+            .collect();
+        let grid = Grid3::new(&data, dims);
+        for k in kernels() {
+            let plane = oblique_plane(
+                dims,
+                [Edge::Clamp, Edge::Wrap, Edge::Wrap],
+                Complex::new(0.0, 0.0),
+                Some([2.0, 0.0, 0.0]),
+            );
+            let mut out = vec![Complex::default(); 13 * 11];
+            resample_plane(&grid, &k, &plane, &mut out);
+            let mut reflected = 0;
+            for b in 0..11 {
+                for a in 0..13 {
+                    reflected += usize::from(plane.point(a, b)[0] < 2.0);
+                    let want = naive(&data, dims, &k, &plane, a, b);
+                    let got = out[a + 13 * b];
+                    assert!(
+                        (got - want).norm() < 1e-5,
+                        "{} ({a},{b}): {got} vs {want}",
+                        k.name()
+                    );
+                }
+            }
+            assert!(
+                reflected > 10,
+                "the test plane must exercise the reflected half"
+            );
+        }
+    }
+
+    #[test]
+    fn trilinear_reproduces_linear_functions() {
+        let dims = [9, 8, 7];
+        #[allow(clippy::cast_precision_loss)]
+        let f = |x: f64, y: f64, z: f64| 0.5 + 0.25 * x - 0.125 * y + 0.0625 * z;
+        let mut data = vec![0.0f32; 9 * 8 * 7];
+        for i2 in 0..7 {
+            for i1 in 0..8 {
+                for i0 in 0..9 {
+                    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+                    {
+                        data[i0 + 9 * (i1 + 8 * i2)] = f(i0 as f64, i1 as f64, i2 as f64) as f32;
+                    }
+                }
+            }
+        }
+        let grid = Grid3::new(&data, dims);
+        let plane = PlaneSampling {
+            origin: [0.3, 0.2, 0.1],
+            step_u: [0.37, 0.29, 0.13],
+            step_v: [0.11, 0.31, 0.27],
+            size: [20, 20],
+            edges: [Edge::Clamp; 3],
+            domain: [[0.0, 8.0], [0.0, 7.0], [0.0, 6.0]],
+            fill: f32::NAN,
+            hermitian_centre: None,
+        };
+        let mut out = vec![0.0f32; 400];
+        resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out);
+        let mut inside = 0;
+        for b in 0..20 {
+            for a in 0..20 {
+                let g = plane.point(a, b);
+                let got = out[a + 20 * b];
+                if got.is_nan() {
+                    assert!((0..3).any(|i| g[i] > plane.domain[i][1]));
+                    continue;
+                }
+                inside += 1;
+                #[allow(clippy::cast_possible_truncation)]
+                let want = f(g[0], g[1], g[2]) as f32;
+                // Weights and values are f32: a few ulps of values up to ~3.
+                assert!(
+                    (got - want).abs() < 2e-6,
+                    "({a},{b}) at {g:?}: {got} vs {want}"
+                );
+            }
+        }
+        assert!(inside > 100);
+    }
+
+    #[test]
+    fn zero_weight_taps_do_not_spread_nan() {
+        let mut data = vec![1.0f32; 27];
+        data[13] = f32::NAN; // the centre voxel (1, 1, 1)
+        let grid = Grid3::new(&data, [3, 3, 3]);
+        let plane = PlaneSampling {
+            origin: [0.0, 0.0, 1.0],
+            step_u: [1.0, 0.0, 0.0],
+            step_v: [0.0, 1.0, 0.0],
+            size: [3, 3],
+            edges: [Edge::Clamp; 3],
+            domain: [[0.0, 2.0]; 3],
+            fill: 0.0,
+            hermitian_centre: None,
+        };
+        let mut out = vec![0.0f32; 9];
+        resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out);
+        assert!(out[4].is_nan());
+        assert_eq!(out.iter().filter(|v| v.is_nan()).count(), 1, "{out:?}");
+    }
+}
