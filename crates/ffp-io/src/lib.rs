@@ -1,0 +1,149 @@
+//! Volume readers and image writers of ffp, following `CONVENTIONS.md` (Files).
+//!
+//! Writers (format picked by the file name's extension):
+//! - [`write_image`]: `.npy` (float32 little-endian, shape `(M2, M1)`, C order), `.tif`/`.tiff`
+//!   (32-bit float gray), `.png` (8- or 16-bit, after window/level and LUT), `.gif`.
+//! - [`write_stack`]: `.npy` of shape `(K, M2, M1)`, multi-page `.tif`/`.tiff`, animated `.gif`.
+//! - [`write_volume`]: NIfTI-1 `.nii` / `.nii.gz` (float32, spacing in `pixdim`, qform and sform
+//!   the scaled identity with voxel `floor(n/2)` at 0 mm), or `.npy` of shape `(n3, n2, n1)`.
+//!
+//! Pictures (PNG, GIF) map values through a [`Window`] (default: [`Window::auto`], min..max of the
+//! finite values) and a [`Lut`]; NaN pixels become black and are counted in the returned
+//! [`WriteSummary`]. Float files keep NaN as NaN.
+//!
+//! ```
+//! use ffp_io::{ImageF32, ImageWriteOptions, write_image};
+//!
+//! let dir = std::env::temp_dir().join("ffp-io-doc");
+//! std::fs::create_dir_all(&dir)?;
+//! let image = ImageF32::new([4, 3], (0..12).map(|i| i as f32).collect()).unwrap();
+//! let summary = write_image(&dir.join("ramp.png"), &image, &ImageWriteOptions::default())?;
+//! assert_eq!(summary.nan_count, 0);
+//! write_image(&dir.join("ramp.npy"), &image, &ImageWriteOptions::default())?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Hand-written parts, and why: the NPY header (a dozen lines; the NPY crates bring a
+//! Python-literal parser we do not need) and NIfTI (the `nifti` crate reads NIfTI-1 only, without
+//! NIfTI-2, reads all data before any memory check, and its writer needs `ndarray`; the header is a
+//! fixed binary layout).
+
+pub mod error;
+mod file;
+pub mod image;
+pub mod nifti_write;
+pub mod npy;
+pub mod picture;
+pub mod tiff;
+pub mod window;
+
+use std::path::Path;
+
+use ffp_core::Volume;
+
+pub use error::{IoError, Result};
+pub use image::ImageF32;
+pub use picture::{ImageWriteOptions, PngDepth, WriteSummary};
+pub use window::{ColorMap, Lut, Window, WindowChoice};
+
+use file::lower_name;
+
+/// Extensions [`write_image`] accepts.
+pub const IMAGE_EXTENSIONS: &str = ".npy, .tif, .tiff, .png, .gif";
+/// Extensions [`write_stack`] accepts.
+pub const STACK_EXTENSIONS: &str = ".npy, .tif, .tiff (pages), .gif (animated)";
+/// Extensions [`write_volume`] accepts.
+pub const VOLUME_OUT_EXTENSIONS: &str = ".nii, .nii.gz, .npy";
+
+fn count_nan(frames: &[&ImageF32]) -> usize {
+    frames
+        .iter()
+        .map(|f| f.data().iter().filter(|v| v.is_nan()).count())
+        .sum()
+}
+
+/// Writes one image, the format chosen by the extension of `path` (case-insensitive).
+///
+/// # Errors
+/// [`IoError::UnknownFormat`] naming the supported extensions; otherwise the writer's errors.
+pub fn write_image(
+    path: &Path,
+    image: &ImageF32,
+    opts: &ImageWriteOptions,
+) -> Result<WriteSummary> {
+    let name = lower_name(path);
+    if name.ends_with(".npy") {
+        let [m1, m2] = image.size();
+        npy::write_npy_f32(path, &[m2, m1], image.data())?;
+    } else if name.ends_with(".tif") || name.ends_with(".tiff") {
+        tiff::write_tiff(path, &[image])?;
+    } else if name.ends_with(".png") {
+        return picture::write_png(path, image, opts);
+    } else if name.ends_with(".gif") {
+        return picture::write_gif(path, &[image], opts);
+    } else {
+        return Err(IoError::UnknownFormat {
+            path: path.to_owned(),
+            supported: IMAGE_EXTENSIONS,
+        });
+    }
+    Ok(WriteSummary {
+        nan_count: count_nan(&[image]),
+        window: None,
+    })
+}
+
+/// Writes a stack of frames of one size (a cine): `.npy` `(K, M2, M1)`, TIFF pages or animated GIF.
+///
+/// # Errors
+/// [`IoError::UnknownFormat`] naming the supported extensions, [`IoError::BadArgument`] for an
+/// empty stack or frames of different sizes; otherwise the writer's errors.
+pub fn write_stack(
+    path: &Path,
+    frames: &[ImageF32],
+    opts: &ImageWriteOptions,
+) -> Result<WriteSummary> {
+    let refs: Vec<&ImageF32> = frames.iter().collect();
+    let [m1, m2] = image::check_stack(path, &refs)?;
+    let name = lower_name(path);
+    if name.ends_with(".npy") {
+        let mut all = ffp_core::memory::try_alloc("npy stack", frames.len() * m1 * m2, 0.0_f32)
+            .map_err(|e| IoError::from_core_in_write(path, e))?;
+        for (out, f) in all.chunks_exact_mut(m1 * m2).zip(frames) {
+            out.copy_from_slice(f.data());
+        }
+        npy::write_npy_f32(path, &[frames.len(), m2, m1], &all)?;
+    } else if name.ends_with(".tif") || name.ends_with(".tiff") {
+        tiff::write_tiff(path, &refs)?;
+    } else if name.ends_with(".gif") {
+        return picture::write_gif(path, &refs, opts);
+    } else {
+        return Err(IoError::UnknownFormat {
+            path: path.to_owned(),
+            supported: STACK_EXTENSIONS,
+        });
+    }
+    Ok(WriteSummary {
+        nan_count: count_nan(&refs),
+        window: None,
+    })
+}
+
+/// Writes a volume: NIfTI-1 float32 (`.nii`, `.nii.gz`) or `.npy` of shape `(n3, n2, n1)`.
+///
+/// # Errors
+/// [`IoError::UnknownFormat`] naming the supported extensions; otherwise the writer's errors.
+pub fn write_volume(path: &Path, volume: &Volume<f32>) -> Result<()> {
+    let name = lower_name(path);
+    if name.ends_with(".nii") || name.ends_with(".nii.gz") {
+        nifti_write::write_nifti(path, volume)
+    } else if name.ends_with(".npy") {
+        let [n1, n2, n3] = volume.dims().get();
+        npy::write_npy_f32(path, &[n3, n2, n1], volume.data())
+    } else {
+        Err(IoError::UnknownFormat {
+            path: path.to_owned(),
+            supported: VOLUME_OUT_EXTENSIONS,
+        })
+    }
+}
