@@ -297,8 +297,10 @@ mod tests {
             KernelSpec::Nearest,
             KernelSpec::Linear,
             KernelSpec::Cubic,
-            KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(5, 2.0).unwrap()),
-            KernelSpec::KaiserBessel(KaiserBessel::for_oversampling(6, 1.5).unwrap()),
+            // Wide kernels at sigma = 2, whose edge values (below 1e-7) keep their tap polynomials
+            // exact to f32 everywhere, so the naive twin can evaluate the kernel itself.
+            KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(8, 2.0).unwrap()),
+            KernelSpec::KaiserBessel(KaiserBessel::for_oversampling(7, 2.0).unwrap()),
         ]
     }
 
