@@ -1,0 +1,107 @@
+//! Measures the relative L2 error of every kernel width and oversampling against the direct DFT, the
+//! data behind the tolerance rule of `accuracy.rs`. Run: `cargo run --release -p ffp-fourier --example calibrate`.
+#![allow(clippy::unwrap_used)] // a calibration tool: a failure should stop it loudly
+
+use std::sync::atomic::AtomicBool;
+
+use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_fourier::reference::exact_projection;
+use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
+
+#[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
+    let dims = Dims::new(n).unwrap();
+    let c = dims.centre();
+    Volume::from_fn(dims, Spacing::new(d).unwrap(), |i| {
+        let x: Vec<f64> = (0..3)
+            .map(|a| (i[a] as f64 - c[a] as f64) / (n[a] as f64 * 0.5))
+            .collect();
+        let ell = (x[0] - 0.1).powi(2) / 0.5 + (x[1] + 0.05).powi(2) / 0.3 + x[2].powi(2) / 0.6;
+        let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
+        (if ell < 1.0 {
+            1.0 + 0.1 * hash as f64 / 1000.0
+        } else {
+            0.0
+        }) as f32
+    })
+    .unwrap()
+}
+
+fn main() {
+    let cases = [
+        ([24, 24, 24], [1.0, 1.0, 1.0], [30.0, 20.0, 10.0]),
+        ([7, 11, 13], [1.0, 1.0, 1.0], [10.0, 50.0, 70.0]),
+        ([13, 11, 7], [0.9, 1.1, 1.6], [-47.0, 88.0, 133.0]),
+    ];
+    for (n, d, a) in cases {
+        let v = object(n, d);
+        let r = Rotation::from_angles(Angles::new(a[0], a[1], a[2]).unwrap());
+        let lattice = ImageLattice::covering(&v, &r, None).unwrap();
+        let exact = exact_projection(&v, &r, &lattice);
+        let den: f64 = exact.iter().map(|x| x * x).sum::<f64>().sqrt();
+        println!("case {n:?} {d:?} {a:?} image {:?}", lattice.size());
+        for sigma in [1.25, 1.5, 2.0] {
+            let mut line = format!("  sigma {sigma:4}:");
+            for w in 2..=10 {
+                let acc = Accuracy::Manual {
+                    family: KernelFamily::ExpSemicircle,
+                    width: Some(w),
+                    sigma,
+                    deapodize: true,
+                };
+                let s = Spectrum::prepare(
+                    &v,
+                    &PrepareOptions {
+                        accuracy: acc,
+                        crop_to_support: std::env::var("NOCROP").is_err(),
+                        ..Default::default()
+                    },
+                    &|_| {},
+                    &AtomicBool::new(false),
+                )
+                .unwrap();
+                let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+                let num: f64 = img
+                    .iter()
+                    .zip(&exact)
+                    .map(|(g, w)| (f64::from(*g) - w).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                line += &format!(" w{w}={:.1e}", num / den);
+            }
+            println!("{line}");
+        }
+        for (name, acc) in [
+            ("paper", Accuracy::Paper),
+            (
+                "linear s2 deapod",
+                Accuracy::Manual {
+                    family: KernelFamily::Linear,
+                    width: None,
+                    sigma: 2.0,
+                    deapodize: true,
+                },
+            ),
+        ] {
+            let s = Spectrum::prepare(
+                &v,
+                &PrepareOptions {
+                    accuracy: acc,
+                    crop_to_support: std::env::var("NOCROP").is_err(),
+                    ..Default::default()
+                },
+                &|_| {},
+                &AtomicBool::new(false),
+            )
+            .unwrap();
+            let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+            let num: f64 = img
+                .iter()
+                .zip(&exact)
+                .map(|(g, w)| (f64::from(*g) - w).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            println!("  {name}: {:.2e}", num / den);
+        }
+    }
+}

@@ -1,0 +1,356 @@
+//! Per view: the k-space plane through the shared resampler, then a 2D inverse FFT.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use num_complex::Complex;
+use rayon::prelude::*;
+use realfft::{ComplexToReal, RealFftPlanner};
+use rustfft::{Fft, FftPlanner};
+
+use ffp_core::lattice::covering_size;
+use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
+use ffp_core::{ImageLattice, Rotation};
+
+use crate::fft3::C32;
+use crate::spectrum::Spectrum;
+
+/// What one view did and skipped.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ViewReport {
+    /// `[M1, M2]` of the image computed (larger than asked when a zoomed image would wrap).
+    pub computed_size: [usize; 2],
+    /// Plane samples interpolated (the Hermitian half, `M1 (M2/2 + 1)`).
+    pub plane_samples: u64,
+    /// Plane samples not interpolated because they are the conjugates of computed ones.
+    pub mirrored_samples: u64,
+    /// Kernel taps per plane sample.
+    pub taps_per_sample: u64,
+    /// Time of the plane extraction, ms.
+    pub extract_ms: f64,
+    /// Time of the phase, inverse FFT and reordering, ms.
+    pub fft_ms: f64,
+    /// Whole view, ms.
+    pub view_ms: f64,
+}
+
+/// Buffers and plans for one image size, reused across views (no allocation in steady state).
+struct Workspace {
+    size: [usize; 2],
+    ifft: Arc<dyn Fft<f32>>,
+    c2r: Arc<dyn ComplexToReal<f32>>,
+    half: Vec<C32>,
+    trans: Vec<C32>,
+    real: Vec<f32>,
+    chunk_scratch: Vec<Vec<C32>>,
+    col_phase: Vec<C32>,
+    row_phase: Vec<C32>,
+    full: Vec<f32>,
+    /// The unpaired Nyquist column `a = -M1/2` of an even `M1`, all `M2` rows, and its transform.
+    nyquist_fft: Arc<dyn Fft<f32>>,
+    nyquist: Vec<C32>,
+    nyquist_scratch: Vec<C32>,
+    nyquist_real: Vec<f32>,
+}
+
+impl Workspace {
+    fn new(size: [usize; 2]) -> Self {
+        let [m1, m2] = size;
+        let m2h = m2 / 2 + 1;
+        let ifft = FftPlanner::<f32>::new().plan_fft_inverse(m1);
+        let c2r = RealFftPlanner::<f32>::new().plan_fft_inverse(m2);
+        let nyquist_fft = FftPlanner::<f32>::new().plan_fft_inverse(m2);
+        let chunks = rayon::current_num_threads().max(1);
+        let scratch_len = ifft.get_inplace_scratch_len().max(c2r.get_scratch_len());
+        Self {
+            size,
+            half: vec![C32::default(); m1 * m2h],
+            trans: vec![C32::default(); m1 * m2h],
+            real: vec![0.0; m1 * m2],
+            chunk_scratch: (0..chunks)
+                .map(|_| vec![C32::default(); scratch_len])
+                .collect(),
+            col_phase: vec![C32::default(); m1],
+            row_phase: vec![C32::default(); m2h],
+            full: Vec::new(),
+            nyquist: vec![C32::default(); m2],
+            nyquist_scratch: vec![C32::default(); nyquist_fft.get_inplace_scratch_len()],
+            nyquist_real: vec![0.0; m2],
+            nyquist_fft,
+            ifft,
+            c2r,
+        }
+    }
+}
+
+/// Renders views of one prepared spectrum. Holds its buffers, so keep one per image size in use.
+pub struct Projector<'s> {
+    spectrum: &'s Spectrum,
+    workspace: Option<Workspace>,
+}
+
+impl<'s> Projector<'s> {
+    /// A projector over `spectrum`.
+    #[must_use]
+    pub fn new(spectrum: &'s Spectrum) -> Self {
+        Self {
+            spectrum,
+            workspace: None,
+        }
+    }
+
+    /// The image size computed for a requested lattice: the request, widened where it does not cover
+    /// the projected support (a zoomed view would otherwise wrap the rest of the object back in).
+    #[must_use]
+    pub fn computed_size(&self, rotation: &Rotation, lattice: &ImageLattice) -> [usize; 2] {
+        let s = self.spectrum;
+        let d = s.spacing.mm();
+        let c = s.dims.centre();
+        let mut range = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+        // Corners of the transformed box widened by one voxel (the trilinear support, as the default
+        // lattice of ffp-core uses), in absolute mm.
+        for corner in 0..8 {
+            #[allow(clippy::cast_precision_loss)]
+            let x = glam::DVec3::from_array([0, 1, 2].map(|a| {
+                let i = if corner >> a & 1 == 0 {
+                    s.crop.lo[a] as f64 - 1.0
+                } else {
+                    (s.crop.lo[a] + s.crop.size[a]) as f64
+                };
+                (i - c[a] as f64) * d[a]
+            }));
+            let view = rotation.view_from_world(x);
+            for (r, val) in range.iter_mut().zip([view.x, view.y]) {
+                r[0] = r[0].min(val);
+                r[1] = r[1].max(val);
+            }
+        }
+        let p = lattice.pixel_mm();
+        let req = lattice.size();
+        [0, 1].map(|a| req[a].max(covering_size(range[a][0], range[a][1], p[a])))
+    }
+
+    /// Renders the transparent projection of `rotation` on `lattice` into `out` (row-major, `M2`
+    /// rows of `M1`, value x mm).
+    ///
+    /// # Panics
+    /// If `out.len() != lattice.len()`.
+    pub fn render(
+        &mut self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        out: &mut [f32],
+    ) -> ViewReport {
+        assert_eq!(
+            out.len(),
+            lattice.len(),
+            "output length must match the lattice"
+        );
+        let start = Instant::now();
+        let size = self.computed_size(rotation, lattice);
+        if self.workspace.as_ref().is_none_or(|w| w.size != size) {
+            self.workspace = Some(Workspace::new(size));
+        }
+        let spectrum = self.spectrum;
+        let Some(ws) = self.workspace.as_mut() else {
+            unreachable!("workspace was just set")
+        };
+        let computed = ImageLattice::new(size, lattice.pixel_mm()).unwrap_or(*lattice);
+        let mut report = if size == lattice.size() {
+            render_full(spectrum, rotation, &computed, ws, out)
+        } else {
+            let mut full = std::mem::take(&mut ws.full);
+            full.resize(computed.len(), 0.0);
+            let r = render_full(spectrum, rotation, &computed, ws, &mut full);
+            let [m1, m2] = lattice.size();
+            let off = [size[0] / 2 - m1 / 2, size[1] / 2 - m2 / 2];
+            out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
+                let src = (v + off[1]) * size[0] + off[0];
+                row.copy_from_slice(&full[src..src + m1]);
+            });
+            ws.full = full;
+            r
+        };
+        report.view_ms = start.elapsed().as_secs_f64() * 1e3;
+        report
+    }
+
+    /// Renders into a new image.
+    #[must_use]
+    pub fn render_image(
+        &mut self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+    ) -> (Vec<f32>, ViewReport) {
+        let mut out = vec![0.0; lattice.len()];
+        let r = self.render(rotation, lattice, &mut out);
+        (out, r)
+    }
+}
+
+#[allow(clippy::cast_precision_loss, clippy::too_many_lines)]
+fn render_full(
+    s: &Spectrum,
+    rotation: &Rotation,
+    lattice: &ImageLattice,
+    ws: &mut Workspace,
+    out: &mut [f32],
+) -> ViewReport {
+    let t0 = Instant::now();
+    let [m1, m2] = lattice.size();
+    let m2h = m2 / 2 + 1;
+    let [p1, p2] = lattice.pixel_mm();
+    let [f1, f2] = lattice.centre();
+    let d = s.spacing.mm();
+    let l = s.half.padded;
+    let h = s.half.margin as f64;
+    let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
+
+    // Plane point (a, b) in stored grid coordinates: kappa = (a/(M1 p1) r1 + b/(M2 p2) r2) o d o L,
+    // shifted by the h mirrored planes on the first axis. This is nu T^-T scaled by the padded size.
+    let du = [0, 1, 2].map(|k| r1[k] / (m1 as f64 * p1) * d[k] * l[k] as f64);
+    let dv = [0, 1, 2].map(|k| r2[k] / (m2 as f64 * p2) * d[k] * l[k] as f64);
+    let a0 = -(f1 as f64);
+    let plane = PlaneSampling {
+        origin: [a0 * du[0] + h, a0 * du[1], a0 * du[2]],
+        step_u: du,
+        step_v: dv,
+        size: [m1, m2h],
+        edges: [Edge::Clamp, Edge::Wrap, Edge::Wrap],
+        domain: [
+            [h, h + l[0] as f64 / 2.0],
+            [-(l[1] as f64) / 2.0, l[1] as f64 / 2.0],
+            [-(l[2] as f64) / 2.0, l[2] as f64 / 2.0],
+        ],
+        fill: C32::default(),
+        hermitian_centre: Some([h, 0.0, 0.0]),
+    };
+    let grid = Grid3::new(&s.half.data, s.half.stored);
+    resample_plane(&grid, &s.setting.kernel, &plane, &mut ws.half);
+    // The zero frequency is the mass of the transformed box, known exactly: use it, so that every
+    // view conserves mass to float precision whatever the tolerance.
+    ws.half[f1] = C32::new(s.dc, 0.0);
+    let even_m1 = m1 % 2 == 0;
+    if even_m1 {
+        // For an even M1 the column a = -M1/2 has no partner +M1/2 among the plane points, so the
+        // half plane cannot stand for it by conjugate symmetry. It is taken out of the half plane and
+        // added on its own below: all M2 of its samples, inverse transformed along b, real part, as
+        // CONVENTIONS.md's exact answer takes it.
+        for row in ws.half.chunks_mut(m1) {
+            row[0] = C32::default();
+        }
+        let column = PlaneSampling {
+            origin: [0, 1, 2].map(|k| plane.origin[k] - f2 as f64 * dv[k]),
+            size: [1, m2],
+            ..plane
+        };
+        resample_plane(&grid, &s.setting.kernel, &column, &mut ws.nyquist);
+    }
+    let t1 = Instant::now();
+
+    // The shift of the transformed box's centre is a phase ramp, separable in a and b; the
+    // normalization d1 d2 d3 / (M1 p1 M2 p2) of CONVENTIONS.md's inverse DFT rides on the row factor.
+    let c = s.centre_mm;
+    let alpha = (r1[0] * c[0] + r1[1] * c[1] + r1[2] * c[2]) / (m1 as f64 * p1);
+    let beta = (r2[0] * c[0] + r2[1] * c[1] + r2[2] * c[2]) / (m2 as f64 * p2);
+    let scale = s.spacing.voxel_volume_mm3() / (m1 as f64 * p1 * m2 as f64 * p2);
+    let tau = -2.0 * std::f64::consts::PI;
+    for (i, ph) in ws.col_phase.iter_mut().enumerate() {
+        let z = Complex::from_polar(1.0, tau * (i as f64 - f1 as f64) * alpha);
+        *ph = Complex::new(z.re as f32, z.im as f32);
+    }
+    for (b, ph) in ws.row_phase.iter_mut().enumerate() {
+        let z = Complex::from_polar(scale, tau * b as f64 * beta);
+        *ph = Complex::new(z.re as f32, z.im as f32);
+    }
+
+    if even_m1 {
+        let ph_a = ws.col_phase[0];
+        for (j, x) in ws.nyquist.iter_mut().enumerate() {
+            let z = Complex::from_polar(scale, tau * (j as f64 - f2 as f64) * beta);
+            *x *= ph_a * C32::new(z.re as f32, z.im as f32);
+        }
+        ws.nyquist.rotate_left(f2);
+        ws.nyquist_fft
+            .process_with_scratch(&mut ws.nyquist, &mut ws.nyquist_scratch);
+        for (v, y) in ws.nyquist_real.iter_mut().enumerate() {
+            *y = ws.nyquist[(v + m2 - f2) % m2].re;
+        }
+    }
+
+    // Inverse FFT along a for each b (rows of `half`), after moving a = 0 to index 0.
+    let chunks = ws.chunk_scratch.len();
+    let rows_per_chunk = m2h.div_ceil(chunks);
+    let (ifft, col_phase, row_phase) = (&ws.ifft, &ws.col_phase, &ws.row_phase);
+    ws.half
+        .par_chunks_mut(rows_per_chunk * m1)
+        .zip(ws.chunk_scratch.par_iter_mut())
+        .enumerate()
+        .for_each(|(ci, (rows, scratch))| {
+            for (rb, row) in rows.chunks_mut(m1).enumerate() {
+                let ph_b = row_phase[ci * rows_per_chunk + rb];
+                for (x, ph_a) in row.iter_mut().zip(col_phase) {
+                    *x *= ph_a * ph_b;
+                }
+                row.rotate_left(f1);
+            }
+            ifft.process_with_scratch(rows, &mut scratch[..ifft.get_inplace_scratch_len()]);
+        });
+
+    // Transpose to rows of constant a, then complex-to-real along b.
+    let half = &ws.half;
+    ws.trans
+        .par_chunks_mut(m2h)
+        .enumerate()
+        .for_each(|(a, row)| {
+            for (b, x) in row.iter_mut().enumerate() {
+                *x = half[b * m1 + a];
+            }
+            // The DC and (even M2) Nyquist entries of a real signal's half spectrum are real; what
+            // imaginary part they have comes from the unpaired Nyquist row of an even M1, and dropping it
+            // is taking the real part of the full inverse, as the exact answer does.
+            row[0].im = 0.0;
+            if m2 % 2 == 0 {
+                row[m2h - 1].im = 0.0;
+            }
+        });
+    let rows_per_chunk = m1.div_ceil(chunks);
+    let c2r = &ws.c2r;
+    ws.trans
+        .par_chunks_mut(rows_per_chunk * m2h)
+        .zip(ws.real.par_chunks_mut(rows_per_chunk * m2))
+        .zip(ws.chunk_scratch.par_iter_mut())
+        .for_each(|((tin, rout), scratch)| {
+            for (tr, rr) in tin.chunks_mut(m2h).zip(rout.chunks_mut(m2)) {
+                // Lengths match the plan and the DC/Nyquist entries are real, so realfft cannot fail.
+                let _ = c2r.process_with_scratch(tr, rr, &mut scratch[..c2r.get_scratch_len()]);
+            }
+        });
+
+    // Reorder to the conventions' pixel order: pixel (u, v) is FFT index (u - f1, v - f2).
+    let (real, nyquist) = (&ws.real, &ws.nyquist_real);
+    out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
+        let vb = (v + m2 - f2) % m2;
+        for (u, x) in row.iter_mut().enumerate() {
+            *x = real[((u + m1 - f1) % m1) * m2 + vb];
+        }
+        if even_m1 {
+            // exp(2 pi i (-M1/2) (u - f1) / M1) = (-1)^(u - f1), and f1 = M1/2.
+            let y = nyquist[v];
+            for (u, x) in row.iter_mut().enumerate() {
+                *x += if (u + f1) % 2 == 0 { y } else { -y };
+            }
+        }
+    });
+    let t2 = Instant::now();
+    let w = s.setting.kernel.width() as u64;
+    ViewReport {
+        computed_size: [m1, m2],
+        plane_samples: (m1 * m2h) as u64,
+        mirrored_samples: (m1 * (m2 - m2h)) as u64,
+        taps_per_sample: w * w * w,
+        extract_ms: (t1 - t0).as_secs_f64() * 1e3,
+        fft_ms: (t2 - t1).as_secs_f64() * 1e3,
+        view_ms: 0.0,
+    }
+}

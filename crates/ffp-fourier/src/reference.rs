@@ -1,0 +1,97 @@
+//! The exact discrete answer of CONVENTIONS.md by direct summation in f64: the slow, obviously right
+//! twin of the Fourier projector, for tests and reports on small volumes.
+//!
+//! Cost `O(N^3 M1 M2)` for the plane plus `O(M1 M2 (M1 + M2))` for the separable inverse DFT.
+
+use num_complex::Complex;
+use rayon::prelude::*;
+
+use ffp_core::{ImageLattice, Rotation, Volume};
+
+/// The plane frequencies of index `a` for an axis of `m` pixels of spacing `p`: `a / (m p)`, `a` in
+/// `[-floor(m/2), m - floor(m/2))`.
+#[allow(clippy::cast_precision_loss, clippy::cast_possible_wrap)]
+fn freqs(m: usize, p: f64) -> Vec<(i64, f64)> {
+    let f = (m / 2) as i64;
+    (0..m as i64)
+        .map(|i| (i - f, (i - f) as f64 / (m as f64 * p)))
+        .collect()
+}
+
+/// The exact band-limited projection, row-major `M2 x M1`, value x mm. NaN voxels count as 0.
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn exact_projection(
+    volume: &Volume<f32>,
+    rotation: &Rotation,
+    lattice: &ImageLattice,
+) -> Vec<f64> {
+    let [m1, m2] = lattice.size();
+    let [p1, p2] = lattice.pixel_mm();
+    let d = volume.spacing().mm();
+    let n = volume.dims().get();
+    let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
+    let fa = freqs(m1, p1);
+    let fb = freqs(m2, p2);
+    let tau = -2.0 * std::f64::consts::PI;
+    let voxels: Vec<([f64; 3], f64)> = (0..volume.dims().len())
+        .filter_map(|k| {
+            let v = volume.data()[k];
+            if v == 0.0 || v.is_nan() {
+                return None;
+            }
+            let i = [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])];
+            Some((volume.position_mm(i), f64::from(v)))
+        })
+        .collect();
+    let vol = volume.spacing().voxel_volume_mm3();
+    // F on the plane, indexed [b][a].
+    let plane: Vec<Complex<f64>> = fb
+        .par_iter()
+        .flat_map_iter(|&(_, qb)| {
+            let voxels = &voxels;
+            fa.iter().map(move |&(_, qa)| {
+                let k = [0, 1, 2].map(|c| qa * r1[c] + qb * r2[c]);
+                if (0..3).any(|c| k[c].abs() > 0.5 / d[c] * (1.0 + 1e-12)) {
+                    return Complex::new(0.0, 0.0);
+                }
+                let mut acc = Complex::new(0.0, 0.0);
+                for (x, v) in voxels {
+                    acc += Complex::from_polar(*v, tau * (k[0] * x[0] + k[1] * x[1] + k[2] * x[2]));
+                }
+                acc * vol
+            })
+        })
+        .collect();
+    // Inverse 2D DFT, separable: first over a for each pixel column u, then over b.
+    let su: Vec<f64> = (0..m1).map(|u| lattice.position_mm(u, 0)[0]).collect();
+    let sv: Vec<f64> = (0..m2).map(|v| lattice.position_mm(0, v)[1]).collect();
+    let norm = 1.0 / (m1 as f64 * p1 * m2 as f64 * p2);
+    let partial: Vec<Complex<f64>> = (0..m2)
+        .into_par_iter()
+        .flat_map_iter(|bi| {
+            let (plane, fa, su) = (&plane, &fa, &su);
+            su.iter().map(move |&s1| {
+                let mut acc = Complex::new(0.0, 0.0);
+                for (ai, &(_, qa)) in fa.iter().enumerate() {
+                    acc += plane[bi * m1 + ai] * Complex::from_polar(1.0, -tau * qa * s1);
+                }
+                acc
+            })
+        })
+        .collect();
+    (0..m2)
+        .into_par_iter()
+        .flat_map_iter(|v| {
+            let (partial, fb) = (&partial, &fb);
+            let s2 = sv[v];
+            (0..m1).map(move |u| {
+                let mut acc = Complex::new(0.0, 0.0);
+                for (bi, &(_, qb)) in fb.iter().enumerate() {
+                    acc += partial[bi * m1 + u] * Complex::from_polar(1.0, -tau * qb * s2);
+                }
+                acc.re * norm
+            })
+        })
+        .collect()
+}

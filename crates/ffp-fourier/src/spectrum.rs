@@ -1,0 +1,271 @@
+//! Preparation, once per volume and accuracy setting: preprocess, crop to the support, deapodize,
+//! zero-pad by the oversampling factor, and the pruned real-to-complex 3D FFT.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use ffp_core::lattice::next_fft_size;
+use ffp_core::memory::{check_memory, human_bytes, memory_limit};
+use ffp_core::{CoreError, Dims, Spacing, Volume};
+
+use crate::accuracy::{Accuracy, Setting};
+use crate::fft3::{Fft3Input, FftCounts, HalfSpectrum, half_spectrum, stored_bytes};
+use crate::preprocess::{CropBox, Preprocess, support};
+use rayon::prelude::*;
+
+use crate::Result;
+
+/// The spectrum's memory budget when none is given (and the machine has at least this much free):
+/// 3 GiB keeps a 512^3 volume at `--tol 1e-3` (sigma 1.5, 1.85 GB) within a 4 GiB process.
+pub const DEFAULT_SPECTRUM_BUDGET: u64 = 3 << 30;
+
+/// How to prepare a spectrum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrepareOptions {
+    /// Accuracy request (default `--tol 1e-3`).
+    pub accuracy: Accuracy,
+    /// Voxel clean-up before the transform (default: none).
+    pub preprocess: Preprocess,
+    /// Transform only the bounding box of the contributing voxels (default true).
+    pub crop_to_support: bool,
+    /// Bytes the stored spectrum may use (default: [`DEFAULT_SPECTRUM_BUDGET`] or [`memory_limit`],
+    /// whichever is smaller).
+    pub memory_budget: Option<u64>,
+}
+
+impl Default for PrepareOptions {
+    fn default() -> Self {
+        Self {
+            accuracy: Accuracy::default(),
+            preprocess: Preprocess::default(),
+            crop_to_support: true,
+            memory_budget: None,
+        }
+    }
+}
+
+/// What preparation did and what it left out, for `--json` and the app.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PrepareReport {
+    /// Kernel name with its parameters.
+    pub kernel: String,
+    /// Taps per axis.
+    pub width: usize,
+    /// Oversampling asked for.
+    pub sigma: f64,
+    /// The tolerance asked for, if any.
+    pub tolerance: Option<f64>,
+    /// Whether the volume was divided by the kernel's transform.
+    pub deapodize: bool,
+    /// The transformed box.
+    pub crop: CropBox,
+    /// Voxels outside the support that were not transformed.
+    pub voxels_skipped: u64,
+    /// Padded grid `[L0, L1, L2]`.
+    pub padded: [usize; 3],
+    /// Stored half-spectrum dimensions.
+    pub stored: [usize; 3],
+    /// Bytes of the stored spectrum.
+    pub spectrum_bytes: u64,
+    /// Bytes a full complex spectrum of the uncropped volume at the same oversampling would take.
+    pub full_spectrum_bytes: u64,
+    /// 1D transforms run and skipped, per pass.
+    pub ffts: [FftCounts; 3],
+    /// Wall time, ms.
+    pub prepare_ms: f64,
+}
+
+/// A prepared spectrum: everything a view needs.
+#[derive(Debug, Clone)]
+pub struct Spectrum {
+    pub(crate) half: HalfSpectrum,
+    pub(crate) setting: Setting,
+    pub(crate) spacing: Spacing,
+    pub(crate) dims: Dims,
+    pub(crate) crop: CropBox,
+    /// Absolute position (mm) of the transformed box's centre voxel `lo + floor(m/2)`.
+    pub(crate) centre_mm: [f64; 3],
+    /// The spectrum's exact zero-frequency sample: the sum of the transformed values.
+    pub(crate) dc: f32,
+    pub(crate) report: PrepareReport,
+}
+
+/// Padded sizes for a box of `m` voxels at oversampling `sigma` (exactly `m` at `sigma = 1`).
+#[must_use]
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss
+)]
+pub fn padded_sizes(m: [usize; 3], sigma: f64) -> [usize; 3] {
+    m.map(|x| {
+        if sigma <= 1.0 {
+            x
+        } else {
+            next_fft_size((sigma * x as f64).ceil() as usize).max(x)
+        }
+    })
+}
+
+/// Mirrored planes for a kernel of `width` taps: the stencil's half width plus one.
+#[must_use]
+pub fn margin_for(width: usize) -> usize {
+    width.div_ceil(2) + 1
+}
+
+impl Spectrum {
+    /// Prepares the spectrum of `volume`, reporting progress in `[0, 1]` and stopping when `cancel`
+    /// is set.
+    ///
+    /// # Errors
+    /// [`FourierError::Core`] with [`CoreError::TooMuchMemory`] (naming the bytes) before anything
+    /// large is allocated; [`FourierError::BadTolerance`] and friends for bad requests;
+    /// [`FourierError::Cancelled`].
+    pub fn prepare(
+        volume: &Volume<f32>,
+        options: &PrepareOptions,
+        progress: &(dyn Fn(f32) + Sync),
+        cancel: &AtomicBool,
+    ) -> Result<Self> {
+        let start = Instant::now();
+        let dims = volume.dims();
+        let n = dims.get();
+        let pre = options.preprocess;
+        let crop = if options.crop_to_support {
+            support(volume, &pre)
+        } else {
+            CropBox::whole(n)
+        };
+        let m = crop.size;
+        let budget = options
+            .memory_budget
+            .unwrap_or_else(|| memory_limit().min(DEFAULT_SPECTRUM_BUDGET));
+        let bytes_at =
+            |sigma: f64, width: usize| stored_bytes(padded_sizes(m, sigma), margin_for(width));
+        let fits = |sigma: f64| bytes_at(sigma, 8) <= budget;
+        let setting = options.accuracy.resolve(&fits)?;
+        let width = setting.kernel.width();
+        let padded = padded_sizes(m, setting.sigma);
+        let margin = margin_for(width);
+        let needed = stored_bytes(padded, margin);
+        if needed > budget {
+            return Err(CoreError::TooMuchMemory {
+                what: format!(
+                    "the half spectrum ({}x{}x{} padded)",
+                    padded[0], padded[1], padded[2]
+                ),
+                needed,
+                needed_h: human_bytes(needed),
+                limit_h: human_bytes(budget),
+            }
+            .into());
+        }
+        check_memory("the half spectrum", needed)?;
+
+        // Deapodization: 1 / phi_hat(j_c / L) per axis, j_c the centred source index.
+        #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+        let deapod: [Vec<f32>; 3] = [0, 1, 2].map(|a| {
+            (0..m[a])
+                .map(|j| {
+                    if setting.deapodize {
+                        let jc = j as f64 - (m[a] / 2) as f64;
+                        (1.0 / setting.kernel.fourier(jc / padded[a] as f64)) as f32
+                    } else {
+                        1.0
+                    }
+                })
+                .collect()
+        });
+        let data = volume.data();
+        let row = |j1: usize, j2: usize, out: &mut [f32]| {
+            let (i1, i2) = (crop.lo[1] + j1, crop.lo[2] + j2);
+            let base = crop.lo[0] + n[0] * (i1 + n[1] * i2);
+            let f12 = deapod[1][j1] * deapod[2][j2];
+            for ((o, &v), &f0) in out.iter_mut().zip(&data[base..base + m[0]]).zip(&deapod[0]) {
+                *o = pre.apply(v) * f0 * f12;
+            }
+        };
+        let input = Fft3Input {
+            source: m,
+            row: &row,
+            padded,
+            margin,
+            progress,
+            cancel,
+        };
+        let (half, ffts) = half_spectrum(&input)?;
+        #[allow(clippy::cast_possible_truncation)]
+        let dc = (0..m[1] * m[2])
+            .into_par_iter()
+            .map(|r| {
+                let base =
+                    crop.lo[0] + n[0] * (crop.lo[1] + r % m[1] + n[1] * (crop.lo[2] + r / m[1]));
+                data[base..base + m[0]]
+                    .iter()
+                    .map(|&v| f64::from(pre.apply(v)))
+                    .sum::<f64>()
+            })
+            .sum::<f64>() as f32;
+
+        let spacing = volume.spacing();
+        let d = spacing.mm();
+        let c = dims.centre();
+        #[allow(clippy::cast_precision_loss)]
+        let centre_mm =
+            [0, 1, 2].map(|a| (crop.lo[a] as f64 + (m[a] / 2) as f64 - c[a] as f64) * d[a]);
+        let full = padded_sizes(n, setting.sigma);
+        let full_spectrum_bytes = (full[0] as u64)
+            .saturating_mul(full[1] as u64)
+            .saturating_mul(full[2] as u64)
+            .saturating_mul(8);
+        let report = PrepareReport {
+            kernel: setting.kernel.name(),
+            width,
+            sigma: setting.sigma,
+            tolerance: setting.tolerance,
+            deapodize: setting.deapodize,
+            crop,
+            voxels_skipped: (dims.len() - crop.len()) as u64,
+            padded,
+            stored: half.stored,
+            spectrum_bytes: needed,
+            full_spectrum_bytes,
+            ffts,
+            prepare_ms: start.elapsed().as_secs_f64() * 1e3,
+        };
+        Ok(Self {
+            half,
+            setting,
+            spacing,
+            dims,
+            crop,
+            centre_mm,
+            dc,
+            report,
+        })
+    }
+
+    /// What preparation did.
+    #[must_use]
+    pub fn report(&self) -> &PrepareReport {
+        &self.report
+    }
+
+    /// The resolved accuracy setting.
+    #[must_use]
+    pub fn setting(&self) -> &Setting {
+        &self.setting
+    }
+
+    /// Dimensions of the volume the spectrum was prepared from.
+    #[must_use]
+    pub fn dims(&self) -> Dims {
+        self.dims
+    }
+
+    /// Spacing of that volume.
+    #[must_use]
+    pub fn spacing(&self) -> Spacing {
+        self.spacing
+    }
+}

@@ -1,0 +1,246 @@
+//! The Fourier projector against its independent references: the direct f64 DTFT of CONVENTIONS.md,
+//! plain sums along an axis, and exact invariants.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed unwrap is a failed test
+
+use std::sync::atomic::AtomicBool;
+
+use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_fourier::reference::exact_projection;
+use ffp_fourier::{Accuracy, PrepareOptions, Projector, Spectrum};
+
+fn rel_l2(got: &[f32], want: &[f64]) -> (f64, usize) {
+    let (mut num, mut den, mut worst, mut worst_i) = (0.0, 0.0, 0.0, 0);
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        let e = (f64::from(*g) - w).abs();
+        if e > worst {
+            worst = e;
+            worst_i = i;
+        }
+        num += e * e;
+        den += w * w;
+    }
+    ((num / den).sqrt(), worst_i)
+}
+
+/// A test object with hard edges (an off-centre ellipsoid), smooth structure (a Gaussian), and
+/// random texture, so that every frequency is present.
+#[allow(clippy::cast_precision_loss)]
+fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
+    let dims = Dims::new(n).unwrap();
+    let c = dims.centre();
+    Volume::from_fn(dims, Spacing::new(d).unwrap(), |i| {
+        let x: Vec<f64> = (0..3)
+            .map(|a| (i[a] as f64 - c[a] as f64) / (n[a] as f64 * 0.5))
+            .collect();
+        let ell = (x[0] - 0.1).powi(2) / 0.5 + (x[1] + 0.05).powi(2) / 0.3 + x[2].powi(2) / 0.6;
+        let gauss = (-(x[0] * x[0] + (x[1] - 0.2).powi(2) + x[2] * x[2]) * 6.0).exp();
+        let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
+        #[allow(clippy::cast_possible_truncation)]
+        let v = if ell < 1.0 {
+            1.0 + 0.1 * hash as f64 / 1000.0
+        } else {
+            0.0
+        } + 2.0 * gauss;
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            v as f32
+        }
+    })
+    .unwrap()
+}
+
+fn render(
+    v: &Volume<f32>,
+    accuracy: Accuracy,
+    angles: [f64; 3],
+    pixel: Option<[f64; 2]>,
+) -> (Vec<f32>, Vec<f64>) {
+    let opts = PrepareOptions {
+        accuracy,
+        ..PrepareOptions::default()
+    };
+    let s = Spectrum::prepare(v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let r = Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
+    let lattice = ImageLattice::covering(v, &r, pixel).unwrap();
+    let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+    (img, exact_projection(v, &r, &lattice))
+}
+
+#[test]
+fn meets_requested_tolerance_against_direct_dft() {
+    let cases = [
+        ([16, 16, 16], [1.0, 1.0, 1.0], [30.0, 20.0, 10.0], None),
+        (
+            [13, 11, 7],
+            [0.9, 1.1, 1.6],
+            [-47.0, 88.0, 133.0],
+            Some([0.8, 1.2]),
+        ),
+        ([12, 9, 10], [0.5, 0.5, 1.5], [0.0, 90.0, 0.0], None),
+    ];
+    for (n, d, angles, pixel) in cases {
+        let v = object(n, d);
+        for tol in [
+            1e-1,
+            1e-2,
+            1e-3,
+            1e-4,
+            1e-5,
+            1e-6,
+            ffp_fourier::accuracy::FLOAT32_FLOOR,
+        ] {
+            let (img, exact) = render(&v, Accuracy::Tolerance(tol), angles, pixel);
+            let (err, worst) = rel_l2(&img, &exact);
+            assert!(
+                err <= tol,
+                "{n:?} {d:?} {angles:?} tol {tol}: error {err:.3e}, worst pixel {worst}: {} vs {}",
+                img[worst],
+                exact[worst]
+            );
+        }
+    }
+}
+
+#[test]
+fn paper_method_is_far_less_accurate() {
+    let v = object([16, 16, 16], [1.0; 3]);
+    let (img, exact) = render(&v, Accuracy::Paper, [30.0, 20.0, 10.0], None);
+    let (paper, _) = rel_l2(&img, &exact);
+    let (img, exact) = render(&v, Accuracy::Tolerance(1e-3), [30.0, 20.0, 10.0], None);
+    let (ours, _) = rel_l2(&img, &exact);
+    assert!(
+        paper > 1e-2 && ours < paper / 10.0,
+        "paper {paper:.3e}, ours {ours:.3e}"
+    );
+}
+
+#[test]
+fn axis_aligned_view_is_the_plain_sum() {
+    let (n, d) = ([10, 9, 7], [1.0, 1.0, 2.5]);
+    let v = object(n, d);
+    let r = Rotation::identity();
+    let lattice = ImageLattice::new([n[0], n[1]], [d[0], d[1]]).unwrap();
+    let opts = PrepareOptions {
+        accuracy: Accuracy::Tolerance(1e-5),
+        ..PrepareOptions::default()
+    };
+    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+    let want: Vec<f64> = (0..n[0] * n[1])
+        .map(|k| {
+            (0..n[2])
+                .map(|i3| f64::from(v.at([k % n[0], k / n[0], i3])))
+                .sum::<f64>()
+                * d[2]
+        })
+        .collect();
+    // The band-limited interpolant at the voxel positions is the samples, so the projection at pixels
+    // on voxel columns is exactly the sum: only the requested tolerance separates them.
+    let (err, _) = rel_l2(&img, &want);
+    assert!(err < 1e-5, "error {err:.3e}");
+}
+
+#[test]
+fn mass_is_conserved_to_float_precision() {
+    let v = object([15, 12, 9], [0.7, 1.0, 1.3]);
+    let mass = v.mass();
+    for tol in [1e-1, 1e-3] {
+        for angles in [[30.0, 20.0, 10.0], [0.0, 0.0, 0.0], [90.0, 45.0, -60.0]] {
+            let (img, _) = render(&v, Accuracy::Tolerance(tol), angles, None);
+            let p = v.spacing().min_mm();
+            let total: f64 = img.iter().map(|&x| f64::from(x)).sum::<f64>() * p * p;
+            assert!(
+                (total - mass).abs() <= 1e-6 * mass,
+                "tol {tol} {angles:?}: {total} vs {mass}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rotation_by_360_degrees_is_the_same_view() {
+    let v = object([12, 12, 12], [1.0; 3]);
+    let (a, _) = render(&v, Accuracy::Tolerance(1e-3), [30.0, 20.0, 10.0], None);
+    let (b, _) = render(&v, Accuracy::Tolerance(1e-3), [390.0, 380.0, -350.0], None);
+    let (err, _) = rel_l2(&a, &b.iter().map(|&x| f64::from(x)).collect::<Vec<_>>());
+    // Angles differ by exact multiples of 360; only the last bits of sin/cos can differ.
+    assert!(err < 1e-6, "{err:e}");
+}
+
+#[test]
+fn a_sphere_looks_the_same_from_everywhere() {
+    let n = 17;
+    let dims = Dims::new([n; 3]).unwrap();
+    #[allow(clippy::cast_precision_loss)]
+    let v = Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
+        let r2: f64 = i.iter().map(|&x| (x as f64 - 8.0).powi(2)).sum();
+        // A smooth radial bump, nearly band-limited so that its samples' interpolant is near-isotropic.
+        #[allow(clippy::cast_possible_truncation)]
+        let v = (-r2 / 8.0).exp() as f32;
+        v
+    })
+    .unwrap();
+    let lattice = ImageLattice::new([32, 32], [1.0, 1.0]).unwrap();
+    let opts = PrepareOptions {
+        accuracy: Accuracy::Tolerance(1e-4),
+        ..PrepareOptions::default()
+    };
+    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let mut p = Projector::new(&s);
+    let (front, _) = p.render_image(&Rotation::identity(), &lattice);
+    let front64: Vec<f64> = front.iter().map(|&x| f64::from(x)).collect();
+    for angles in [
+        [37.0, 0.0, 0.0],
+        [0.0, 71.0, 0.0],
+        [13.0, -29.0, 161.0],
+        [90.0, 90.0, 90.0],
+    ] {
+        let r = Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
+        let (img, _) = p.render_image(&r, &lattice);
+        let (err, _) = rel_l2(&img, &front64);
+        // A Gaussian of sigma 2 voxels is band-limited to about 1e-4 at the voxels' Nyquist frequency,
+        // so its interpolant differs from a rotated copy by about that much.
+        assert!(err < 2e-3, "{angles:?}: {err:.3e}");
+    }
+}
+
+#[test]
+fn thin_and_prime_volumes() {
+    for (n, angles) in [
+        ([1, 9, 8], [20.0, 30.0, 40.0]),
+        ([7, 11, 13], [10.0, 50.0, 70.0]),
+        ([5, 3, 1], [0.0, 0.0, 33.0]),
+    ] {
+        let v = object(n, [1.0; 3]);
+        let (img, exact) = render(&v, Accuracy::Tolerance(1e-4), angles, None);
+        let (err, _) = rel_l2(&img, &exact);
+        assert!(err <= 1e-4, "{n:?}: {err:.3e}");
+    }
+}
+
+#[test]
+fn zoomed_view_does_not_wrap() {
+    let v = object([16, 16, 16], [1.0; 3]);
+    let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    let small = ImageLattice::new([12, 10], [0.5, 0.5]).unwrap();
+    let s = Spectrum::prepare(
+        &v,
+        &PrepareOptions::default(),
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let mut p = Projector::new(&s);
+    let (img, report) = p.render_image(&r, &small);
+    assert!(report.computed_size[0] > 12);
+    // The same pixels of a covering image computed directly.
+    let big = ImageLattice::new(report.computed_size, [0.5, 0.5]).unwrap();
+    let exact = exact_projection(&v, &r, &big);
+    let [bm1, bm2] = report.computed_size;
+    let want: Vec<f64> = (0..10)
+        .flat_map(|vv| (0..12).map(move |u| (u, vv)))
+        .map(|(u, vv)| exact[(vv + bm2 / 2 - 5) * bm1 + u + bm1 / 2 - 6])
+        .collect();
+    let (err, _) = rel_l2(&img, &want);
+    assert!(err < 1e-3, "{err:.3e}");
+}
