@@ -31,9 +31,15 @@
 pub mod error;
 mod file;
 pub mod image;
+pub mod metaimage;
+pub mod nifti;
 pub mod nifti_write;
 pub mod npy;
+pub mod nrrd;
 pub mod picture;
+pub mod raw;
+pub mod read;
+pub mod sample;
 pub mod tiff;
 pub mod window;
 
@@ -44,6 +50,8 @@ use ffp_core::Volume;
 pub use error::{IoError, Result};
 pub use image::ImageF32;
 pub use picture::{ImageWriteOptions, PngDepth, WriteSummary};
+pub use read::{LoadedVolume, RawOptions, ReadOptions, VOLUME_IN_EXTENSIONS, read_volume};
+pub use sample::{DataType, Endian};
 pub use window::{ColorMap, Lut, Window, WindowChoice};
 
 use file::lower_name;

@@ -1,0 +1,322 @@
+#!/usr/bin/env python3
+"""Writes the small volume fixtures of ffp-io with independent tools (nibabel, pynrrd, SimpleITK).
+
+Run once, commit the output (a few KB):
+
+    python3 -m venv /work/venv && /work/venv/bin/pip install numpy nibabel pynrrd SimpleITK
+    /work/venv/bin/python scripts/make_io_fixtures.py
+
+Each fixture holds v[i1, i2, i3] = i1 + 10 i2 + 100 i3 (minus an offset for signed types), so any
+axis mix-up shows. `tests/data/fixtures/manifest.json` records what each tool says about its file:
+dimensions, spacing (mm), the stored sample type, every voxel value after scaling (first index
+fastest), and the world_from_voxel affine in RAS+ mm (ITK's and NRRD's LPS converted by negating
+x and y), which ffp-io's test `fixtures.rs` compares against.
+"""
+
+import json
+import os
+import pathlib
+import shutil
+import struct
+
+import nibabel as nib
+import nrrd
+import numpy as np
+import SimpleITK as sitk
+
+OUT = pathlib.Path(__file__).resolve().parent.parent / "tests" / "data" / "fixtures"
+DIMS = (5, 4, 3)
+manifest = {}
+
+
+def ramp(dims=DIMS, offset=0.0):
+    i1, i2, i3 = np.meshgrid(*[np.arange(n) for n in dims], indexing="ij")
+    return (i1 + 10 * i2 + 100 * i3).astype(np.float64) - offset
+
+
+def flat(values):
+    """Values in ffp's order: first index fastest (Fortran order of an [i1, i2, i3] array)."""
+    return [float(v) for v in np.asarray(values, dtype=np.float64).ravel(order="F")]
+
+
+def record(name, dims, spacing, dtype, values, affine, notes_contain=()):
+    manifest[name] = {
+        "dims": list(dims),
+        "spacing": [float(s) for s in spacing],
+        "dtype": dtype,
+        "values": flat(values),
+        "orientation": None if affine is None else [[float(x) for x in row] for row in affine],
+        "notes_contain": list(notes_contain),
+    }
+
+
+def rotation_affine(zooms, shift):
+    """A 90-degree turn about z (i1 -> +y, i2 -> -x) with zooms and a shift, in RAS mm."""
+    r = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], dtype=np.float64)
+    a = np.eye(4)
+    a[:3, :3] = r * np.asarray(zooms)
+    a[:3, 3] = shift
+    return a
+
+
+def nifti_fixtures():
+    zooms = (0.8, 1.25, 2.5)
+    aff = rotation_affine(zooms, (10.0, -20.0, 30.0))
+    types = {"u8": np.uint8, "i8": np.int8, "u16": np.uint16, "i16": np.int16,
+             "u32": np.uint32, "i32": np.int32, "f32": np.float32, "f64": np.float64}
+    for name, t in types.items():
+        offset = 100.0 if np.issubdtype(t, np.signedinteger) else 0.0
+        data = ramp(offset=offset)
+        if t is np.int8:
+            data = ramp(offset=100.0) // 4  # int8 holds -128..127: keep the ramp small
+        img = nib.Nifti1Image(data.astype(t), aff)
+        img.header.set_xyzt_units("mm")
+        img.header.set_data_dtype(t)
+        f = f"nifti1_{name}.nii"
+        nib.save(img, OUT / f)
+        record(f, DIMS, zooms, name, np.asarray(nib.load(OUT / f).dataobj, dtype=np.float64), nib.load(OUT / f).affine)
+
+    # int16 with scl_slope / scl_inter, gzip, big-endian header.
+    raw = ramp(offset=100.0).astype(np.int16)
+    hdr = nib.Nifti1Header(endianness=">")
+    hdr.set_data_dtype(np.int16)
+    img = nib.Nifti1Image(raw, aff, header=hdr)
+    img.header.set_slope_inter(0.5, -1024.0)
+    img.header.set_xyzt_units("mm")
+    f = "nifti1_i16_scaled_be.nii.gz"
+    nib.save(img, OUT / f)
+    loaded = nib.load(OUT / f)
+    assert loaded.header.endianness == ">"
+    record(f, DIMS, zooms, "i16", loaded.get_fdata(), loaded.affine, ["scl_slope 0.5"])
+
+    # qform only (sform code 0), units in metres would be rare: keep mm, flip qfac.
+    flip = aff.copy()
+    flip[:3, 2] *= -1
+    img = nib.Nifti1Image(ramp().astype(np.float32), None)
+    img.set_qform(flip, code=1)
+    img.set_sform(None, code=0)
+    img.header.set_xyzt_units("mm")
+    f = "nifti1_qform_only.nii"
+    nib.save(img, OUT / f)
+    loaded = nib.load(OUT / f)
+    assert int(loaded.header["sform_code"]) == 0
+    record(f, DIMS, zooms, "f32", loaded.get_fdata(), loaded.header.get_qform(), ["qform"])
+
+    # 4D: the first volume is opened.
+    data4 = np.stack([ramp(), ramp() + 1000], axis=3).astype(np.float32)
+    img = nib.Nifti1Image(data4, aff)
+    img.header.set_xyzt_units("mm")
+    f = "nifti1_4d.nii.gz"
+    nib.save(img, OUT / f)
+    record(f, DIMS, zooms, "f32", data4[..., 0], nib.load(OUT / f).affine, ["2 volumes"])
+
+    # NIfTI-2.
+    img = nib.Nifti2Image(ramp().astype(np.float32), aff)
+    img.header.set_xyzt_units("mm")
+    f = "nifti2_f32.nii"
+    nib.save(img, OUT / f)
+    record(f, DIMS, zooms, "f32", nib.load(OUT / f).get_fdata(), nib.load(OUT / f).affine)
+
+    # .hdr + .img pair.
+    img = nib.Nifti1Pair(ramp().astype(np.uint16), aff)
+    img.header.set_xyzt_units("mm")
+    nib.save(img, OUT / "nifti1_pair.hdr")
+    loaded = nib.load(OUT / "nifti1_pair.hdr")
+    record("nifti1_pair.hdr", DIMS, zooms, "u16", loaded.get_fdata(), loaded.affine)
+
+
+def lps_to_ras(a):
+    a = np.array(a, dtype=np.float64)
+    a[:2, :] *= -1
+    return a
+
+
+def nrrd_fixtures():
+    # Raw little-endian int16 with space directions (LPS) and an origin.
+    dirs = np.array([[0.0, 0.9, 0.0], [-1.1, 0.0, 0.0], [0.0, 0.0, 2.0]])  # rows: axis steps
+    origin = np.array([5.0, 6.0, -7.0])
+    data = ramp(offset=100.0).astype("<i2")
+    header = {"space": "left-posterior-superior", "space directions": dirs, "space origin": origin,
+              "encoding": "raw", "endian": "little"}
+    f = "nrrd_raw_le_i16.nrrd"
+    nrrd.write(str(OUT / f), data, header)
+    back, _ = nrrd.read(str(OUT / f))
+    aff = np.eye(4)
+    aff[:3, :3] = dirs.T
+    aff[:3, 3] = origin
+    record(f, DIMS, (0.9, 1.1, 2.0), "i16", back, lps_to_ras(aff))
+
+    # gzip big-endian float32 with spacings only (no orientation).
+    data = ramp().astype(">f4")
+    f = "nrrd_gzip_be_f32.nrrd"
+    nrrd.write(str(OUT / f), data, {"spacings": [0.5, 0.75, 3.0], "encoding": "gzip", "endian": "big"})
+    back, _ = nrrd.read(str(OUT / f))
+    record(f, DIMS, (0.5, 0.75, 3.0), "f32", back, None)
+
+    # Detached header with raw data file, uint8, RAS space.
+    data = ramp().astype(np.uint8)
+    header = {"space": "right-anterior-superior", "space directions": np.diag([1.5, 1.5, 1.5]),
+              "encoding": "raw"}
+    f = "nrrd_detached_u8.nhdr"
+    nrrd.write(str(OUT / f), data, header, detached_header=True)
+    back, hdr = nrrd.read(str(OUT / f))
+    aff = np.eye(4)
+    aff[:3, :3] = np.diag([1.5, 1.5, 1.5])
+    record(f, DIMS, (1.5, 1.5, 1.5), "u8", back, aff)
+
+    # gzip double, text encoding, 2D.
+    data = ramp().astype(np.float64)
+    f = "nrrd_text_f64.nrrd"
+    nrrd.write(str(OUT / f), data, {"spacings": [1.0, 2.0, 3.0], "encoding": "ascii"})
+    back, _ = nrrd.read(str(OUT / f))
+    record(f, DIMS, (1.0, 2.0, 3.0), "f64", back, None)
+
+
+def itk_image(values_ijk, pixel):
+    # SimpleITK arrays are indexed [i3, i2, i1].
+    img = sitk.GetImageFromArray(np.transpose(values_ijk, (2, 1, 0)).astype(pixel))
+    img.SetSpacing((0.7, 0.9, 1.6))
+    img.SetOrigin((-3.0, 4.0, 12.5))
+    # Direction: columns are axis directions in LPS; a 90-degree turn about z.
+    img.SetDirection((0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+    return img
+
+
+def itk_affine(img):
+    d = np.array(img.GetDirection()).reshape(3, 3)
+    a = np.eye(4)
+    a[:3, :3] = d * np.array(img.GetSpacing())
+    a[:3, 3] = img.GetOrigin()
+    return lps_to_ras(a)
+
+
+def metaimage_fixtures():
+    cases = [("meta_f32.mha", np.float32, False, "f32", 0.0),
+             ("meta_i16_compressed.mha", np.int16, True, "i16", 100.0),
+             ("meta_u8.mhd", np.uint8, False, "u8", 0.0)]
+    for f, pixel, compress, name, offset in cases:
+        img = itk_image(ramp(offset=offset), pixel)
+        sitk.WriteImage(img, str(OUT / f), useCompression=compress)
+        back = sitk.ReadImage(str(OUT / f))
+        values = np.transpose(sitk.GetArrayFromImage(back), (2, 1, 0))
+        record(f, DIMS, back.GetSpacing(), name, values, itk_affine(back))
+
+    # A big-endian MetaImage: ITK always writes little-endian, so this one header is written here by
+    # hand following the MetaIO keys, and its data with numpy.
+    data = ramp(offset=100.0)
+    (OUT / "meta_be_i32.raw").write_bytes(data.astype(">i4").tobytes(order="F"))
+    (OUT / "meta_be_i32.mhd").write_text(
+        "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = True\n"
+        "DimSize = 5 4 3\nElementSpacing = 2 2 2\nElementType = MET_INT\n"
+        "ElementDataFile = meta_be_i32.raw\n")
+    record("meta_be_i32.mhd", DIMS, (2, 2, 2), "i32", data, None)
+
+
+BAD = OUT.parent / "bad"
+
+
+def bad_fixtures():
+    """Broken files, each derived from a good fixture, with the error kind expected of ffp-io:
+    file (malformed: the file's fault), unsupported, limit (too large for memory)."""
+    expect = {}
+
+    def put(name, data, kind):
+        (BAD / name).write_bytes(data)
+        expect[name] = kind
+
+    good = (OUT / "nifti1_f32.nii").read_bytes()
+    hdr = bytearray(good[:352])
+
+    def nifti_with(**patch):
+        h = bytearray(hdr)
+        for (off, fmt), value in patch.values():
+            struct.pack_into(fmt, h, off, *value)
+        return bytes(h)
+
+    put("empty.nii", b"", "file")
+    put("truncated_header.nii", good[:100], "file")
+    put("truncated_data.nii", good[:-7], "file")
+    put("wrong_magic.nii", nifti_with(m=((344, "4s"), (b"abc\0",))) + good[352:], "file")
+    put("not_nifti.nii", b"hello world, this is not a volume" * 20, "file")
+    put("dim0_zero.nii", nifti_with(d=((40, "<h"), (0,))) + good[352:], "file")
+    put("negative_dim.nii", nifti_with(d=((42, "<h"), (-5,))) + good[352:], "file")
+    put("huge_dims.nii", nifti_with(d=((42, "<3h"), (32767, 32767, 32767))) + good[352:], "limit")
+    put("complex_type.nii", nifti_with(t=((70, "<2h"), (32, 64))) + good[352:], "unsupported")
+    put("unknown_type.nii", nifti_with(t=((70, "<2h"), (99, 8))) + good[352:], "file")
+    put("vox_offset_inside.nii", nifti_with(v=((108, "<f"), (100.0,))) + good[352:], "file")
+    inf = bytearray(good)
+    struct.pack_into("<f", inf, 352 + 4 * 7, float("inf"))
+    put("infinite_value.nii", bytes(inf), "file")
+    put("analyze_no_magic.hdr", nifti_with(m=((344, "4s"), (b"\0\0\0\0",))), "unsupported")
+    put("pair_without_img.hdr", nifti_with(m=((344, "4s"), (b"ni1\0",)), v=((108, "<f"), (0.0,))), "file")
+    # NIfTI-2 whose dimensions overflow 64-bit byte counts.
+    n2 = bytearray((OUT / "nifti2_f32.nii").read_bytes())
+    struct.pack_into("<3q", n2, 24, 2**40, 2**40, 2**40)
+    put("overflow_dims_nifti2.nii", bytes(n2), "file")
+    gz = (OUT / "nifti1_4d.nii.gz").read_bytes()
+    put("truncated_gzip.nii.gz", gz[: len(gz) // 2], "file")
+    corrupt = bytearray(gz)
+    for k in range(40, 80):
+        corrupt[k] ^= 0x5A
+    put("corrupt_gzip.nii.gz", bytes(corrupt), "file")
+
+    nrrd_good = (OUT / "nrrd_raw_le_i16.nrrd").read_bytes()
+    head, body = nrrd_good.split(b"\n\n", 1)
+    put("truncated.nrrd", nrrd_good[:-9], "file")
+    put("no_magic.nrrd", b"NRRX0004\n" + head.split(b"\n", 1)[1] + b"\n\n" + body, "file")
+    put("no_sizes.nrrd", head.replace(b"sizes: 5 4 3\n", b"") + b"\n\n" + body, "file")
+    put("bad_sizes.nrrd", head.replace(b"sizes: 5 4 3", b"sizes: 5 x 3") + b"\n\n" + body, "file")
+    put("block_type.nrrd", head.replace(b"type: int16", b"type: block") + b"\n\n" + body, "unsupported")
+    put("bzip2.nrrd", head.replace(b"encoding: raw", b"encoding: bzip2") + b"\n\n" + body, "unsupported")
+    put("overflow_sizes.nrrd",
+        head.replace(b"sizes: 5 4 3", b"sizes: 18446744073709551615 4 3") + b"\n\n" + body, "file")
+    put("huge_sizes.nrrd", head.replace(b"sizes: 5 4 3", b"sizes: 100000 100000 1000") + b"\n\n" + body,
+        "limit")
+    put("missing_data_file.nhdr",
+        (OUT / "nrrd_detached_u8.nhdr").read_bytes().replace(b"nrrd_detached_u8.raw", b"nowhere.raw"), "file")
+    gz_nrrd = bytearray((OUT / "nrrd_gzip_be_f32.nrrd").read_bytes())
+    gz_start = gz_nrrd.index(b"\n\n") + 2
+    for k in range(gz_start + 12, gz_start + 40):
+        gz_nrrd[k] ^= 0xA5
+    put("corrupt_gzip.nrrd", bytes(gz_nrrd), "file")
+
+    mha = (OUT / "meta_f32.mha").read_bytes()
+    mhead, mbody = mha.split(b"ElementDataFile = LOCAL\n", 1)
+    put("truncated.mha", mha[:-5], "file")
+    put("no_data_file_line.mha", mhead, "file")
+    put("string_type.mha", mhead.replace(b"MET_FLOAT", b"MET_STRING") + b"ElementDataFile = LOCAL\n" + mbody,
+        "unsupported")
+    put("three_channels.mha", mhead.replace(b"NDims = 3\n", b"NDims = 3\nElementNumberOfChannels = 3\n")
+        + b"ElementDataFile = LOCAL\n" + mbody, "unsupported")
+    put("bad_dimsize.mha", mhead.replace(b"DimSize = 5 4 3", b"DimSize = 5 4") + b"ElementDataFile = LOCAL\n"
+        + mbody, "file")
+    zmha = bytearray((OUT / "meta_i16_compressed.mha").read_bytes())
+    z_start = zmha.index(b"ElementDataFile = LOCAL\n") + len(b"ElementDataFile = LOCAL\n")
+    for k in range(z_start + 4, z_start + 30):
+        zmha[k] ^= 0x3C
+    put("corrupt_zlib.mha", bytes(zmha), "file")
+    put("missing_raw.mhd", (OUT / "meta_u8.mhd").read_bytes().replace(b"meta_u8.raw", b"absent.raw"), "file")
+    put("garbage.bin", bytes(range(256)) * 4, "unknown")
+
+    (BAD / "expected.txt").write_text(
+        "# file, then the kind of error ffp-io must give: file | unsupported | limit | io | unknown\n"
+        + "".join(f"{k} {v}\n" for k, v in sorted(expect.items())))
+
+
+def main():
+    for d in (OUT, BAD):
+        if d.exists():
+            shutil.rmtree(d)
+        d.mkdir(parents=True)
+    nifti_fixtures()
+    nrrd_fixtures()
+    metaimage_fixtures()
+    (OUT / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    bad_fixtures()
+    for d in (OUT, BAD):
+        total = sum(p.stat().st_size for p in d.iterdir())
+        print(f"wrote {len(list(d.iterdir()))} files, {total} bytes, to {os.path.relpath(d)}")
+
+
+if __name__ == "__main__":
+    main()
