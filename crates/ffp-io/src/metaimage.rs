@@ -261,21 +261,22 @@ pub fn read_metaimage(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolum
     } else {
         let len = file_len(&data_path)?;
         let skip_bytes = if header_size == -1 {
-            len.checked_sub(start + data_bytes).ok_or_else(|| {
-                IoError::bad_file(
-                    &data_path,
-                    format!("truncated: the file has {len} bytes, the data need {data_bytes}"),
-                )
-            })?
+            len.checked_sub(start.saturating_add(data_bytes))
+                .ok_or_else(|| {
+                    IoError::bad_file(
+                        &data_path,
+                        format!("truncated: the file has {len} bytes, the data need {data_bytes}"),
+                    )
+                })?
         } else {
             u64::try_from(header_size).map_err(|_| bad(format!("bad HeaderSize {header_size}")))?
         };
-        if len < start + skip_bytes + data_bytes {
+        if len < start.saturating_add(skip_bytes).saturating_add(data_bytes) {
             return Err(IoError::bad_file(
                 &data_path,
                 format!(
                     "truncated: {} bytes of voxel data, the header needs {data_bytes}",
-                    len.saturating_sub(start + skip_bytes)
+                    len.saturating_sub(start.saturating_add(skip_bytes))
                 ),
             ));
         }

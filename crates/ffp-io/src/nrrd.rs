@@ -333,21 +333,22 @@ pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
         let len = file_len(&data_path)?;
         let skip_bytes = if byte_skip == -1 {
             // "-1": the data are the last bytes of the file, whatever precedes them.
-            len.checked_sub(data_bytes + start).ok_or_else(|| {
-                IoError::bad_file(
-                    &data_path,
-                    format!("truncated: the file has {len} bytes, the data need {data_bytes}"),
-                )
-            })?
+            len.checked_sub(data_bytes.saturating_add(start))
+                .ok_or_else(|| {
+                    IoError::bad_file(
+                        &data_path,
+                        format!("truncated: the file has {len} bytes, the data need {data_bytes}"),
+                    )
+                })?
         } else {
             u64::try_from(byte_skip).map_err(|_| bad(format!("bad 'byte skip: {byte_skip}'")))?
         };
-        if len < start + skip_bytes + data_bytes {
+        if len < start.saturating_add(skip_bytes).saturating_add(data_bytes) {
             return Err(IoError::bad_file(
                 &data_path,
                 format!(
                     "truncated: {} bytes of voxel data, the header needs {data_bytes}",
-                    len.saturating_sub(start + skip_bytes)
+                    len.saturating_sub(start.saturating_add(skip_bytes))
                 ),
             ));
         }
@@ -365,38 +366,33 @@ pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
     })
 }
 
-/// Reads whitespace-separated numbers (NRRD `text` encoding).
+/// Reads whitespace-separated numbers (NRRD `text` encoding). The text is read first, so the
+/// samples are allocated only as far as the file holds numbers.
 fn read_text_samples<R: Read>(
     path: &Path,
-    r: R,
+    mut r: R,
     count: usize,
     progress: &dyn Fn(f32),
 ) -> Result<Vec<f32>> {
-    let mut out = ffp_core::memory::try_alloc("volume", count, 0.0_f32)
-        .map_err(|e| IoError::from_core_in_file(path, e))?;
     let mut text = String::new();
-    let mut r = r;
     r.read_to_string(&mut text)
         .map_err(|e| IoError::bad_file(path, format!("text data unreadable: {e}")))?;
-    let mut k = 0;
+    let mut out = Vec::with_capacity(count.min(text.len() / 2 + 1));
     #[allow(clippy::cast_possible_truncation)]
     for tok in text
         .split(|c: char| c.is_whitespace() || c == ',')
         .filter(|t| !t.is_empty())
+        .take(count)
     {
-        if k == count {
-            break;
-        }
-        out[k] = tok
+        let v = tok
             .parse::<f64>()
-            .map_err(|_| IoError::bad_file(path, format!("text data: '{tok}' is not a number")))?
-            as f32;
-        k += 1;
+            .map_err(|_| IoError::bad_file(path, format!("text data: '{tok}' is not a number")))?;
+        out.push(v as f32);
     }
-    if k < count {
+    if out.len() < count {
         return Err(IoError::bad_file(
             path,
-            format!("truncated: {k} of {count} text values"),
+            format!("truncated: {} of {count} text values", out.len()),
         ));
     }
     progress(1.0);

@@ -163,15 +163,38 @@ pub(crate) fn read_samples<R: Read>(
     let total_bytes = count.checked_mul(size).ok_or_else(|| {
         IoError::bad_file(path, "the header's dimensions overflow the byte count")
     })?;
-    let mut out = ffp_core::memory::try_alloc("volume", count, 0.0_f32)
+    let needed = ffp_core::memory::bytes_for::<f32>(count);
+    ffp_core::memory::check_memory("volume", needed)
         .map_err(|e| IoError::from_core_in_file(path, e))?;
+    let refused = || {
+        IoError::from_core_in_file(
+            path,
+            ffp_core::CoreError::TooMuchMemory {
+                what: "volume".to_owned(),
+                needed,
+                needed_h: ffp_core::memory::human_bytes(needed),
+                limit_h: "memory the allocator could give".to_owned(),
+            },
+        )
+    };
+    let mut out: Vec<f32> = Vec::new();
+    // A plain file was checked to hold all the samples, so reserve once. A compressed stream may
+    // end early (a tiny corrupt file can claim gigabytes), so grow with the data instead.
+    if !decode.compressed {
+        out.try_reserve_exact(count).map_err(|_| refused())?;
+    }
     // Whole samples per chunk, about 1 MiB, so progress moves and the buffer stays small.
     let chunk_samples = (1 << 20) / size;
     let mut buf = vec![0u8; chunk_samples * size];
-    let mut done = 0usize;
     progress(0.0);
-    for out_chunk in out.chunks_mut(chunk_samples) {
-        let want = out_chunk.len() * size;
+    while out.len() < count {
+        let n = chunk_samples.min(count - out.len());
+        if out.capacity() < out.len() + n {
+            let target = (2 * out.capacity()).clamp(out.len() + n, count);
+            out.try_reserve_exact(target - out.len())
+                .map_err(|_| refused())?;
+        }
+        let want = n * size;
         let filled = read_full(&mut reader, &mut buf[..want]).map_err(|e| {
             if decode.compressed {
                 IoError::bad_file(path, format!("corrupt compressed data: {e}"))
@@ -184,31 +207,28 @@ pub(crate) fn read_samples<R: Read>(
                 path,
                 format!(
                     "truncated: the voxel data end after {} of {total_bytes} bytes",
-                    done * size + filled
+                    out.len() * size + filled
                 ),
             ));
         }
+        let samples = buf[..want].chunks_exact(size);
         #[allow(clippy::cast_possible_truncation)]
         match (decode.dtype, decode.scale) {
             (DataType::F32, None) => {
-                for (o, c) in out_chunk.iter_mut().zip(buf.chunks_exact(4)) {
-                    *o = f32::from_le_bytes(bytes(c, decode.endian));
-                }
+                out.extend(samples.map(|c| f32::from_le_bytes(bytes(c, decode.endian))));
             }
-            (dtype, None) => {
-                for (o, c) in out_chunk.iter_mut().zip(buf.chunks_exact(size)) {
-                    *o = value(c, dtype, decode.endian) as f32;
-                }
-            }
+            (dtype, None) => out.extend(samples.map(|c| value(c, dtype, decode.endian) as f32)),
             (dtype, Some((slope, inter))) => {
-                for (o, c) in out_chunk.iter_mut().zip(buf.chunks_exact(size)) {
-                    *o = (value(c, dtype, decode.endian) * slope + inter) as f32;
-                }
+                out.extend(
+                    samples.map(|c| (value(c, dtype, decode.endian) * slope + inter) as f32),
+                );
             }
         }
-        done += out_chunk.len();
         #[allow(clippy::cast_precision_loss)]
-        progress(done as f32 / count.max(1) as f32);
+        progress(out.len() as f32 / count.max(1) as f32);
+    }
+    if count == 0 {
+        progress(1.0);
     }
     Ok(out)
 }

@@ -1,0 +1,92 @@
+//! A fuzzing substitute that runs on stable in every test run: each fixture, damaged in
+//! deterministic pseudo-random ways (bytes flipped, header digits changed, cut short), must give
+//! a consistent volume or an error, never a panic. The cargo-fuzz targets in `fuzz/` explore
+//! further where nightly is available.
+
+// Test helpers outside #[test] functions panic on failure by design, like the tests themselves.
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+
+use ffp_io::{ReadOptions, read_volume};
+
+fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/fixtures")
+}
+
+/// xorshift64*: a fixed seed keeps the mutants the same on every run.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+fn mutate(rng: &mut Rng, original: &[u8]) -> Vec<u8> {
+    let mut b = original.to_vec();
+    // Headers are at most the first 600 bytes here; damage there finds the parsing bugs.
+    let span = b.len().min(600);
+    match rng.below(4) {
+        0 => {
+            for _ in 0..=rng.below(4) {
+                let k = rng.below(span);
+                b[k] ^= 1 << rng.below(8);
+            }
+        }
+        1 => {
+            let k = rng.below(span);
+            b[k] = [b'0', b'9', b'-', b' ', 0xff, 0, b'\n', b'('][rng.below(8)];
+        }
+        2 => b.truncate(rng.below(b.len())),
+        _ => {
+            let k = rng.below(span.saturating_sub(8));
+            let v: [u8; 8] = rng.next().to_le_bytes();
+            b[k..k + 8].copy_from_slice(&v);
+        }
+    }
+    b
+}
+
+#[test]
+fn damaged_fixtures_never_panic() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ffp-io-mutants");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Detached data files must sit beside their mutated headers.
+    for entry in std::fs::read_dir(fixtures()).unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        std::fs::copy(entry.path(), dir.join(&name)).unwrap();
+    }
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut outcomes = [0usize; 2];
+    for entry in std::fs::read_dir(fixtures()).unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.ends_with(".json") || name.ends_with(".raw") || name.ends_with(".img") {
+            continue;
+        }
+        let original = std::fs::read(entry.path()).unwrap();
+        let target = dir.join(format!("mutant_{name}"));
+        for _ in 0..150 {
+            std::fs::write(&target, mutate(&mut rng, &original)).unwrap();
+            match read_volume(&target, &ReadOptions::default(), &|_| {}) {
+                Ok(v) => {
+                    assert_eq!(v.volume.data().len(), v.volume.dims().len());
+                    outcomes[0] += 1;
+                }
+                Err(e) => {
+                    assert!(!e.to_string().contains('\n'), "{e}");
+                    outcomes[1] += 1;
+                }
+            }
+        }
+    }
+    // Both outcomes occur, so the mutants are neither all harmless nor all fatal.
+    assert!(outcomes[0] > 0 && outcomes[1] > 0, "{outcomes:?}");
+}
