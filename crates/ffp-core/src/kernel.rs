@@ -287,22 +287,27 @@ const TAP_DEGREE: usize = 15;
 /// f32 weights it produces (tested).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct TapPolynomials {
-    /// `coef[k][j]`: coefficient of `s^(TAP_DEGREE - k)` for tap `j` (Horner order, tap-minor so the
-    /// inner loop over taps vectorizes).
+    /// `coef[k][j]`: coefficient of `s^(degree - k)` for tap `j` (Horner order, tap-minor so the
+    /// inner loop runs over taps); rows past `degree` are unused.
     coef: [[f64; MAX_WIDTH]; TAP_DEGREE + 1],
+    /// The degree used: `w + 4` (capped), enough for the smooth interior taps, where a fit of degree
+    /// `w + 3` already reaches FINUFFT's accuracy; only `degree + 1` rows of `w` taps are evaluated.
+    degree: usize,
 }
 
 impl TapPolynomials {
     fn zero() -> Self {
         Self {
             coef: [[0.0; MAX_WIDTH]; TAP_DEGREE + 1],
+            degree: 0,
         }
     }
 
     #[allow(clippy::cast_precision_loss)]
     fn fit<K: Kernel>(kernel: &K) -> Self {
         let w = kernel.width();
-        let n = TAP_DEGREE + 1;
+        let degree = (w + 4).min(TAP_DEGREE);
+        let n = degree + 1;
         // t_mono[k][p]: coefficient of s^p in the Chebyshev polynomial T_k.
         let mut t_mono = vec![vec![0.0f64; n]; n];
         t_mono[0][0] = 1.0;
@@ -342,9 +347,10 @@ impl TapPolynomials {
                 }
             }
             for (p, m) in mono.iter().enumerate() {
-                poly.coef[TAP_DEGREE - p][j] = *m;
+                poly.coef[degree - p][j] = *m;
             }
         }
+        poly.degree = degree;
         poly
     }
 
@@ -355,9 +361,10 @@ impl TapPolynomials {
         let start = (x - half_w).ceil();
         let s = 2.0 * (x - start - (half_w - 1.0)) - 1.0;
         let mut acc = [0.0f64; MAX_WIDTH];
-        for row in &self.coef {
-            for (a, c) in acc.iter_mut().zip(row) {
-                *a = a.mul_add(s, *c);
+        for row in &self.coef[..=self.degree] {
+            for (a, c) in acc.iter_mut().zip(row).take(w) {
+                // Not `mul_add`: without a target FMA unit it is a slow libm call.
+                *a = *a * s + *c;
             }
         }
         for (o, a) in out.iter_mut().zip(&acc).take(w) {

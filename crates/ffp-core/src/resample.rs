@@ -159,12 +159,30 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
     if m1 == 0 {
         return;
     }
-    out.par_chunks_mut(m1).enumerate().for_each(|(b, row)| {
-        for (a, px) in row.iter_mut().enumerate() {
-            *px = sample_at(grid, kernel, plane, plane.point(a, b));
-        }
-    });
+    // Bands of rows in parallel, each walked in tiles of columns: neighbouring lattice points read
+    // overlapping kernel stencils, and a tile keeps the grid lines they share in cache (and their
+    // pages in the TLB) where whole rows of a large lattice would evict them.
+    out.par_chunks_mut(m1 * BAND_ROWS)
+        .enumerate()
+        .for_each(|(band, rows)| {
+            let b0 = band * BAND_ROWS;
+            let nrows = rows.len() / m1;
+            for a0 in (0..m1).step_by(TILE_COLUMNS) {
+                let a1 = (a0 + TILE_COLUMNS).min(m1);
+                for r in 0..nrows {
+                    let row = &mut rows[r * m1..(r + 1) * m1];
+                    for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
+                        *px = sample_at(grid, &kernel, plane, plane.point(a, b0 + r));
+                    }
+                }
+            }
+        });
 }
+
+/// Rows per parallel task of [`resample_plane_with`].
+const BAND_ROWS: usize = 8;
+/// Columns per cache tile of [`resample_plane_with`].
+const TILE_COLUMNS: usize = 32;
 
 /// One lattice point: symmetry, domain, then interpolation. Shared by the parallel loop and by callers
 /// that need a single point (ray casters), so the rules live in one place.
@@ -172,7 +190,7 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
 #[must_use]
 pub fn sample_at<T: Sample, K: Kernel>(
     grid: &Grid3<'_, T>,
-    kernel: K,
+    kernel: &K,
     plane: &PlaneSampling<T>,
     mut g: [f64; 3],
 ) -> T {
@@ -207,7 +225,7 @@ struct AxisTaps {
     clippy::cast_possible_truncation,
     clippy::cast_sign_loss
 )]
-fn axis_taps<K: Kernel>(kernel: K, x: f64, n: usize, edge: Edge) -> AxisTaps {
+fn axis_taps<K: Kernel>(kernel: &K, x: f64, n: usize, edge: Edge) -> AxisTaps {
     let mut raw = [0.0f32; MAX_WIDTH];
     let start = kernel.weights(x, &mut raw);
     let mut t = AxisTaps {
@@ -253,7 +271,7 @@ fn axis_taps<K: Kernel>(kernel: K, x: f64, n: usize, edge: Edge) -> AxisTaps {
 #[inline]
 fn interpolate<T: Sample, K: Kernel>(
     grid: &Grid3<'_, T>,
-    kernel: K,
+    kernel: &K,
     edges: [Edge; 3],
     g: [f64; 3],
 ) -> T {

@@ -269,3 +269,14 @@ impl Spectrum {
         self.spacing
     }
 }
+
+/// Bytes the stored spectrum of an uncropped volume of `dims` would need under `accuracy` and the
+/// default budget: an upper bound for `ffp info` (cropping to the support only lowers it).
+#[must_use]
+pub fn estimate_bytes(dims: [usize; 3], accuracy: &Accuracy) -> u64 {
+    let budget = memory_limit().min(DEFAULT_SPECTRUM_BUDGET);
+    let fits = |sigma: f64| stored_bytes(padded_sizes(dims, sigma), margin_for(8)) <= budget;
+    accuracy.resolve(&fits).map_or(0, |s| {
+        stored_bytes(padded_sizes(dims, s.sigma), margin_for(s.kernel.width()))
+    })
+}

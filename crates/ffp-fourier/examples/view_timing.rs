@@ -1,0 +1,69 @@
+//! Quick per-phase timing of one view, for profiling (the figures of record come from `cargo bench`).
+#![allow(clippy::unwrap_used)] // a developer tool
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
+
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(256);
+    #[allow(clippy::cast_precision_loss)]
+    let v = Volume::from_fn(
+        Dims::new([n; 3]).unwrap(),
+        Spacing::isotropic_mm(1.0),
+        |i| {
+            let r2: f64 = i.iter().map(|&x| (x as f64 / n as f64 - 0.5).powi(2)).sum();
+            if r2 < 0.2 { 1.0 } else { 0.0 }
+        },
+    )
+    .unwrap();
+    let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    let lattice = ImageLattice::covering(&v, &r, None).unwrap();
+    for (name, acc) in [
+        ("paper", Accuracy::Paper),
+        (
+            "linear s2",
+            Accuracy::Manual {
+                family: KernelFamily::Linear,
+                width: None,
+                sigma: 2.0,
+                deapodize: true,
+            },
+        ),
+        ("tol 1e-3", Accuracy::Tolerance(1e-3)),
+        ("tol 1e-6", Accuracy::Tolerance(1e-6)),
+    ] {
+        let t = Instant::now();
+        let s = Spectrum::prepare(
+            &v,
+            &PrepareOptions {
+                accuracy: acc,
+                ..Default::default()
+            },
+            &|_| {},
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        let prep = t.elapsed().as_secs_f64() * 1e3;
+        let mut p = Projector::new(&s);
+        let _ = p.render_image(&r, &lattice);
+        let mut best = f64::INFINITY;
+        let mut ex = 0.0;
+        for _ in 0..5 {
+            let (_, rep) = p.render_image(&r, &lattice);
+            if rep.view_ms < best {
+                best = rep.view_ms;
+                ex = rep.extract_ms;
+            }
+        }
+        println!(
+            "{name:10} {} prep {prep:7.1} ms  view {best:6.2} ms (extract {ex:6.2})  image {:?}",
+            s.report().kernel,
+            lattice.size()
+        );
+    }
+}
