@@ -1,0 +1,51 @@
+//! The error type of the ray caster.
+
+use ffp_core::CoreError;
+use thiserror::Error;
+
+/// Everything that can go wrong when asking for a ray-cast image. Each variant says whose fault it is.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum RaycastError {
+    /// The caller's argument: a sampling step that is not a positive finite number of millimetres.
+    #[error("ray step {0} mm must be positive and finite")]
+    BadStep(f64),
+    /// The caller's argument (or a resource limit): the step is so small against the volume that one
+    /// ray would take more samples than allowed.
+    #[error(
+        "ray step {step_mm} mm needs {samples:.3e} samples per ray, more than the {limit:.0e} allowed"
+    )]
+    TooManySamples {
+        /// The step asked for.
+        step_mm: f64,
+        /// Samples the longest ray would take.
+        samples: f64,
+        /// The most allowed.
+        limit: f64,
+    },
+    /// The caller's argument: a slab thickness that is negative or not finite, or a depth that is not
+    /// finite.
+    #[error(
+        "slab of thickness {thickness_mm} mm at depth {depth_mm} mm: thickness must be >= 0 and both finite"
+    )]
+    BadSlab {
+        /// Thickness asked for.
+        thickness_mm: f64,
+        /// Depth asked for.
+        depth_mm: f64,
+    },
+    /// The caller's argument: the output buffer does not hold one value per pixel.
+    #[error("output buffer has {got} values but the image has {want} pixels")]
+    OutputLength {
+        /// Pixels of the lattice.
+        want: usize,
+        /// Length of the buffer given.
+        got: usize,
+    },
+    /// A resource limit or bad core value, from `ffp-core` (for example the memory for the image).
+    #[error(transparent)]
+    Core(#[from] CoreError),
+}
+
+/// Result alias for the ray caster.
+pub type Result<T, E = RaycastError> = std::result::Result<T, E>;

@@ -1,0 +1,639 @@
+//! The per-ray integrator: which samples a ray takes, with what weights, and how bricks let it skip.
+//!
+//! A ray `g(t) = p + t dir` (continuous voxel index, `t` in mm) samples *nodes* of an arithmetic
+//! progression `g_k = a + k c` at depths `t_k = t0 + k dt`:
+//!
+//! - `Slices`: the crossings of the voxel planes `g_axis = k` of the dominant axis, so `c_axis = 1`,
+//!   `a_axis = 0` and the node's axis coordinate is the integer `k` exactly; `|dt| = 1 / |dir_axis|`.
+//! - `Step(h)`: `t_k = k h`, so `c = h dir`.
+//!
+//! Whole-ray `sum` integrates the zero-padded interpolant, which vanishes continuously at its
+//! support's faces, with the uniform rule `|dt| sum_k f(g_k)` over every node (the trapezoid rule on
+//! the whole line; with `Slices` this is Joseph's projector). Everything else (mip, minip, mean and
+//! slabs that cut the support) works on a closed interval `[ta, tb]`: the nodes inside it plus the
+//! two ends, with trapezoid weights on that non-uniform partition.
+
+use ffp_core::kernel::{Cubic, Linear};
+
+use crate::bricks::{BRICK_SHIFT, Bricks};
+use crate::clip::clip;
+use crate::sampler::{TapRule, VolView};
+use crate::{RayMethod, RayStats};
+
+/// Coordinates within this of an integer are snapped to it (as ffp-core's MPR does), so that
+/// axis-aligned rays and chord ends on voxel planes read voxels exactly; 1e-9 voxel is far below any
+/// interpolation error.
+const SNAP: f64 = 1e-9;
+
+/// Points within this many voxels of the centre box count as inside it (for mip, minip, mean and
+/// the fast lookups), so that a ray lying in a face of the box, such as every ray through a
+/// one-voxel-thick volume seen edge-on, is not lost to a direction component of 1e-17 instead of 0.
+pub(crate) const INSIDE_VOX: f64 = SNAP;
+
+#[inline]
+pub(crate) fn snap(x: f64) -> f64 {
+    let r = x.round();
+    if (x - r).abs() < SNAP { r } else { x }
+}
+
+#[inline]
+#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+fn floor_i64(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
+#[inline]
+#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+fn ceil_i64(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) < x { i + 1 } else { i }
+}
+
+/// Which part of each ray counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Extent {
+    /// The whole line.
+    Full,
+    /// `t` in `[lo, hi]` mm.
+    Slab { lo: f64, hi: f64 },
+}
+
+/// Where nodes lie.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum NodeLattice {
+    /// Voxel planes of `axes[0]`; `axes[1]`, `axes[2]` are the in-plane axes.
+    Slices { axes: [usize; 3] },
+    /// Uniform depths `k h`.
+    Step { h: f64 },
+}
+
+/// The node progression of one ray.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Prog {
+    pub a: [f64; 3],
+    pub c: [f64; 3],
+    pub t0: f64,
+    pub dt: f64,
+    /// Allowed node indices (the slices of the array for `Slices`).
+    pub kmin: i64,
+    pub kmax: i64,
+}
+
+impl Prog {
+    /// Node `k`'s position: the single definition that samplers and bricks both use, so that a
+    /// node's brick is exactly the brick of the cell it is sampled in.
+    #[inline]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn pos(&self, k: i64) -> [f64; 3] {
+        let kf = k as f64;
+        [
+            self.a[0] + kf * self.c[0],
+            self.a[1] + kf * self.c[1],
+            self.a[2] + kf * self.c[2],
+        ]
+    }
+
+    #[inline]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn t(&self, k: i64) -> f64 {
+        self.t0 + k as f64 * self.dt
+    }
+
+    /// Node indices whose depth may lie in `[ta, tb]`: a superset by one node on each side.
+    fn range(&self, ta: f64, tb: f64) -> (i64, i64) {
+        let (ka, kb) = ((ta - self.t0) / self.dt, (tb - self.t0) / self.dt);
+        let lo = floor_i64(ka.min(kb)).saturating_sub(1).max(self.kmin);
+        let hi = ceil_i64(ka.max(kb)).saturating_add(1).min(self.kmax);
+        (lo, hi)
+    }
+}
+
+/// The shrink-to-fit of a superset `[lo, hi]` of an interval of node indices given by a predicate
+/// that holds on an interval (positions and depths are monotone in `k`).
+#[inline]
+fn shrink(mut lo: i64, mut hi: i64, keep: impl Fn(i64) -> bool) -> (i64, i64) {
+    while lo <= hi && !keep(lo) {
+        lo += 1;
+    }
+    while hi >= lo && !keep(hi) {
+        hi -= 1;
+    }
+    (lo, hi)
+}
+
+/// How nodes are looked up.
+pub(crate) trait NodeSampler: Sync {
+    /// Bricks bound this sampler's values (false for the overshooting cubic kernel).
+    const BRICKS: bool;
+    /// The sampler reads only the centre box, so nodes beyond it need the careful lookup (`sum`).
+    const NEEDS_MARGINS: bool;
+    /// Node `k` of `p`, which lies in the centre box up to rounding (NaN if a tap is NaN).
+    fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32;
+    /// Any point (chord ends, margins, NaN fallback) by the careful rules.
+    fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32;
+}
+
+/// Bilinear lookups on the slices of `axes[0]`.
+pub(crate) struct SliceNodes {
+    pub axes: [usize; 3],
+}
+
+impl NodeSampler for SliceNodes {
+    const BRICKS: bool = true;
+    const NEEDS_MARGINS: bool = true;
+    #[inline]
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_truncation
+    )]
+    fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
+        let [_, b, c] = self.axes;
+        let kf = k as f64;
+        // The same expressions as `Prog::pos`, so bricks and lookups agree bit for bit.
+        vol.bilinear(
+            self.axes,
+            k as usize,
+            p.a[b] + kf * p.c[b],
+            p.a[c] + kf * p.c[c],
+        )
+    }
+    fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32 {
+        vol.careful(Linear, g, rule)
+    }
+}
+
+/// Trilinear lookups anywhere along the ray.
+pub(crate) struct StepNodes;
+
+impl NodeSampler for StepNodes {
+    const BRICKS: bool = true;
+    const NEEDS_MARGINS: bool = true;
+    #[inline]
+    fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
+        vol.trilinear(p.pos(k))
+    }
+    fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32 {
+        vol.careful(Linear, g, rule)
+    }
+}
+
+/// Keys cubic lookups (always careful).
+pub(crate) struct CubicNodes {
+    pub rule: TapRule,
+}
+
+impl NodeSampler for CubicNodes {
+    const BRICKS: bool = false;
+    const NEEDS_MARGINS: bool = false;
+    #[inline]
+    fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
+        vol.careful(Cubic, p.pos(k), self.rule)
+    }
+    fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32 {
+        vol.careful(Cubic, g, rule)
+    }
+}
+
+/// A method's running value along one ray.
+pub(crate) trait Acc: Copy {
+    const METHOD: RayMethod;
+    const RULE: TapRule;
+    fn new() -> Self;
+    /// Adds a sample; NaN (missing) is ignored by all but `sum`, which never sees one.
+    fn add(&mut self, v: f32);
+    /// Whether no sample in brick `b` can change this value.
+    fn skip(&self, bricks: &Bricks, b: usize) -> bool;
+    /// `(sum or extremum, count of samples)`.
+    fn parts(&self) -> (f64, f64);
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct SumAcc(f64);
+impl Acc for SumAcc {
+    const METHOD: RayMethod = RayMethod::Sum;
+    const RULE: TapRule = TapRule::ZeroPadded;
+    fn new() -> Self {
+        Self(0.0)
+    }
+    #[inline]
+    fn add(&mut self, v: f32) {
+        self.0 += f64::from(v);
+    }
+    #[inline]
+    fn skip(&self, bricks: &Bricks, b: usize) -> bool {
+        bricks.zero[b]
+    }
+    fn parts(&self) -> (f64, f64) {
+        (self.0, 0.0)
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct MaxAcc(f32);
+impl Acc for MaxAcc {
+    const METHOD: RayMethod = RayMethod::Mip;
+    const RULE: TapRule = TapRule::ClampedMissing;
+    fn new() -> Self {
+        Self(f32::NEG_INFINITY)
+    }
+    #[inline]
+    fn add(&mut self, v: f32) {
+        if v > self.0 {
+            self.0 = v;
+        }
+    }
+    #[inline]
+    fn skip(&self, bricks: &Bricks, b: usize) -> bool {
+        bricks.hi[b] <= self.0
+    }
+    fn parts(&self) -> (f64, f64) {
+        (f64::from(self.0), 0.0)
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct MinAcc(f32);
+impl Acc for MinAcc {
+    const METHOD: RayMethod = RayMethod::Minip;
+    const RULE: TapRule = TapRule::ClampedMissing;
+    fn new() -> Self {
+        Self(f32::INFINITY)
+    }
+    #[inline]
+    fn add(&mut self, v: f32) {
+        if v < self.0 {
+            self.0 = v;
+        }
+    }
+    #[inline]
+    fn skip(&self, bricks: &Bricks, b: usize) -> bool {
+        bricks.lo[b] >= self.0
+    }
+    fn parts(&self) -> (f64, f64) {
+        (f64::from(self.0), 0.0)
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct MeanAcc {
+    sum: f64,
+    count: u64,
+}
+impl Acc for MeanAcc {
+    const METHOD: RayMethod = RayMethod::Mean;
+    const RULE: TapRule = TapRule::ClampedMissing;
+    fn new() -> Self {
+        Self { sum: 0.0, count: 0 }
+    }
+    #[inline]
+    fn add(&mut self, v: f32) {
+        if !v.is_nan() {
+            self.sum += f64::from(v);
+            self.count += 1;
+        }
+    }
+    #[inline]
+    fn skip(&self, _: &Bricks, _: usize) -> bool {
+        false
+    }
+    #[allow(clippy::cast_precision_loss)]
+    fn parts(&self) -> (f64, f64) {
+        (self.sum, self.count as f64)
+    }
+}
+
+/// Everything a ray needs that is the same for the whole view.
+pub(crate) struct Ctx<'a> {
+    pub vol: VolView<'a>,
+    /// Present when skipping is on and the sampler and method can use it.
+    pub bricks: Option<&'a Bricks>,
+    /// `r3 / d`: index units per mm of `t`.
+    pub dir: [f64; 3],
+    pub lattice: NodeLattice,
+    pub extent: Extent,
+    pub miss: f32,
+    /// `n - 1` per axis: the far corner of the centre box.
+    pub centre_hi: [f64; 3],
+    /// The support of the zero-padded interpolant (`[-1, n]` trilinear, `[-2, n + 1]` cubic).
+    pub support: ([f64; 3], [f64; 3]),
+}
+
+impl Ctx<'_> {
+    #[allow(clippy::cast_possible_wrap)]
+    pub fn prog(&self, p: [f64; 3]) -> Prog {
+        match self.lattice {
+            NodeLattice::Slices { axes } => {
+                let ax = axes[0];
+                let inv = 1.0 / self.dir[ax];
+                let mut c = self.dir.map(|x| x * inv);
+                c[ax] = 1.0;
+                let mut a = [0, 1, 2].map(|i| snap(p[i] - p[ax] * c[i]));
+                a[ax] = 0.0;
+                Prog {
+                    a,
+                    c,
+                    t0: -p[ax] * inv,
+                    dt: inv,
+                    kmin: 0,
+                    kmax: self.vol.n[ax] as i64 - 1,
+                }
+            }
+            NodeLattice::Step { h } => Prog {
+                a: p,
+                c: self.dir.map(|x| x * h),
+                t0: 0.0,
+                dt: h,
+                kmin: i64::MIN / 4,
+                kmax: i64::MAX / 4,
+            },
+        }
+    }
+
+    #[inline]
+    fn inside_centre(&self, g: [f64; 3]) -> bool {
+        (0..3).all(|a| g[a] >= -INSIDE_VOX && g[a] <= self.centre_hi[a] + INSIDE_VOX)
+    }
+
+    /// The centre box widened by [`INSIDE_VOX`].
+    fn centre_box(&self) -> ([f64; 3], [f64; 3]) {
+        ([-INSIDE_VOX; 3], self.centre_hi.map(|x| x + INSIDE_VOX))
+    }
+
+    #[inline]
+    fn point_at(&self, p: [f64; 3], t: f64) -> [f64; 3] {
+        [0, 1, 2].map(|a| snap(p[a] + t * self.dir[a]))
+    }
+
+    /// The brick `b` of node `k`, and the first index past the run of nodes from `k` (at most
+    /// `kend + 1`) that share it, computed from the brick's faces and then verified against the
+    /// bricks of the nodes themselves, so that rounding can shorten a run but never let it leave `b`.
+    #[inline]
+    #[allow(clippy::cast_precision_loss)]
+    fn brick_run(&self, bricks: &Bricks, p: &Prog, k: i64, kend: i64) -> (usize, i64) {
+        let cell = self.cells(p.pos(k));
+        let b = bricks.index(cell);
+        let mut next = kend + 1;
+        for (a, &cell_a) in cell.iter().enumerate() {
+            let c = p.c[a];
+            let bc = cell_a >> BRICK_SHIFT;
+            if c > 0.0 && bc + 1 < bricks.nb[a] {
+                let face = ((bc + 1) << BRICK_SHIFT) as f64;
+                next = next.min(ceil_i64((face - p.a[a]) / c));
+            } else if c < 0.0 && bc > 0 {
+                let face = (bc << BRICK_SHIFT) as f64;
+                next = next.min(floor_i64((face - p.a[a]) / c) + 1);
+            }
+        }
+        let mut next = next.max(k + 1);
+        while next > k + 1 && bricks.index(self.cells(p.pos(next - 1))) != b {
+            next -= 1;
+        }
+        (b, next)
+    }
+
+    #[inline]
+    fn cells(&self, g: [f64; 3]) -> [usize; 3] {
+        [0, 1, 2].map(|a| self.vol.cell(a, g[a]).0)
+    }
+
+    /// Node `k` by the fast lookup, falling back to the careful one where a tap is NaN.
+    #[inline]
+    fn eval<S: NodeSampler, A: Acc>(&self, s: &S, p: &Prog, k: i64) -> f32 {
+        let v = s.node(&self.vol, p, k);
+        if v.is_nan() {
+            s.careful(&self.vol, p.pos(k), A::RULE)
+        } else {
+            v
+        }
+    }
+
+    /// Nodes `k0..=k1` (all in the centre box) into `acc`, skipping bricks where allowed.
+    #[inline]
+    #[allow(clippy::cast_sign_loss)]
+    fn run<S: NodeSampler, A: Acc>(
+        &self,
+        s: &S,
+        p: &Prog,
+        k0: i64,
+        k1: i64,
+        acc: &mut A,
+        st: &mut RayStats,
+    ) {
+        if k0 > k1 {
+            return;
+        }
+        match self.bricks {
+            Some(bricks) if S::BRICKS => {
+                let mut k = k0;
+                while k <= k1 {
+                    let (b, next) = self.brick_run(bricks, p, k, k1);
+                    if acc.skip(bricks, b) {
+                        st.samples_skipped += (next - k) as u64;
+                    } else {
+                        for j in k..next {
+                            acc.add(self.eval::<S, A>(s, p, j));
+                        }
+                        st.samples += (next - k) as u64;
+                    }
+                    k = next;
+                }
+            }
+            _ => {
+                for k in k0..=k1 {
+                    acc.add(self.eval::<S, A>(s, p, k));
+                }
+                st.samples += (k1 - k0 + 1) as u64;
+            }
+        }
+    }
+
+    /// Nodes `k0..=k1` of a `sum`: the careful lookup beyond the centre box, the fast one (with
+    /// skipping) inside it, in increasing `k` either way.
+    #[allow(clippy::cast_sign_loss)]
+    fn run_sum<S: NodeSampler>(
+        &self,
+        s: &S,
+        p: &Prog,
+        ray: [f64; 3],
+        k0: i64,
+        k1: i64,
+        st: &mut RayStats,
+    ) -> f64 {
+        let mut acc = SumAcc::new();
+        let acc = &mut acc;
+        if !S::NEEDS_MARGINS {
+            self.run::<S, SumAcc>(s, p, k0, k1, acc, st);
+            return acc.0;
+        }
+        let (clo, chi) = self.centre_box();
+        let (f0, f1) = match clip(ray, self.dir, clo, chi) {
+            Some((tc0, tc1)) => {
+                let (e0, e1) = p.range(tc0, tc1);
+                shrink(e0.max(k0), e1.min(k1), |k| self.inside_centre(p.pos(k)))
+            }
+            None => (k1 + 1, k1),
+        };
+        let careful = |from: i64, to: i64, acc: &mut SumAcc, st: &mut RayStats| {
+            for k in from..=to {
+                acc.add(s.careful(&self.vol, p.pos(k), TapRule::ZeroPadded));
+            }
+            st.samples += (to - from + 1).max(0) as u64;
+        };
+        if f0 > f1 {
+            careful(k0, k1, acc, st);
+        } else {
+            careful(k0, f0 - 1, acc, st);
+            self.run::<S, SumAcc>(s, p, f0, f1, acc, st);
+            careful(f1 + 1, k1, acc, st);
+        }
+        acc.0
+    }
+
+    /// A chord end or other free point, by the method's rules.
+    fn point<S: NodeSampler, A: Acc>(&self, s: &S, g: [f64; 3]) -> f32 {
+        if S::NEEDS_MARGINS && (A::METHOD != RayMethod::Sum || self.inside_centre(g)) {
+            let v = self.vol.trilinear(g);
+            if !v.is_nan() {
+                return v;
+            }
+        }
+        s.careful(&self.vol, g, A::RULE)
+    }
+
+    /// One ray through continuous index `ray` at `t = 0`.
+    #[allow(clippy::too_many_lines)]
+    pub fn cast<S: NodeSampler, A: Acc>(&self, s: &S, ray: [f64; 3], st: &mut RayStats) -> f32 {
+        st.rays += 1;
+        let is_sum = A::METHOD == RayMethod::Sum;
+        let (lo, hi) = if is_sum {
+            self.support
+        } else {
+            self.centre_box()
+        };
+        let Some((c0, c1)) = clip(ray, self.dir, lo, hi) else {
+            st.rays_missed += 1;
+            return self.miss;
+        };
+        let (ta, tb, uniform) = match self.extent {
+            Extent::Full => (c0, c1, is_sum),
+            Extent::Slab { lo, hi } => {
+                let (ta, tb) = (c0.max(lo), c1.min(hi));
+                if ta > tb {
+                    st.rays_missed += 1;
+                    return self.miss;
+                }
+                (ta, tb, is_sum && lo <= c0 && hi >= c1)
+            }
+        };
+        let p = self.prog(ray);
+        let (klo, khi) = p.range(ta, tb);
+        let step = p.dt.abs();
+
+        if uniform {
+            // Whole-line sum: f vanishes at the support's faces, so every node weighs `|dt|`.
+            #[allow(clippy::cast_possible_truncation)]
+            return (self.run_sum(s, &p, ray, klo, khi, st) * step) as f32;
+        }
+
+        // Interval methods: the nodes in [ta, tb] (for mip/minip/mean, the nodes in the centre box
+        // and the slab, classified by their own positions so that nodes on the box's faces count
+        // exactly), plus the two ends.
+        let (k0, k1) = if is_sum {
+            shrink(klo, khi, |k| {
+                let t = p.t(k);
+                t >= ta && t <= tb
+            })
+        } else {
+            shrink(klo, khi, |k| {
+                let t = p.t(k);
+                self.inside_centre(p.pos(k))
+                    && match self.extent {
+                        Extent::Full => true,
+                        Extent::Slab { lo, hi } => t >= lo && t <= hi,
+                    }
+            })
+        };
+        let ga = self.point_at(ray, ta);
+        let gb = self.point_at(ray, tb);
+        let fa = self.point::<S, A>(s, ga);
+        let fb = if tb > ta {
+            self.point::<S, A>(s, gb)
+        } else {
+            fa
+        };
+        st.samples += if tb > ta { 2 } else { 1 };
+
+        let mut acc = A::new();
+        if matches!(A::METHOD, RayMethod::Mip | RayMethod::Minip) {
+            acc.add(fa);
+            acc.add(fb);
+            self.run::<S, A>(s, &p, k0, k1, &mut acc, st);
+            #[allow(clippy::cast_possible_truncation)]
+            let v = acc.parts().0 as f32;
+            return if v.is_finite() { v } else { self.miss };
+        }
+        // sum over a cut slab, or mean: trapezoid weights on ta, the nodes, tb. Nodes weigh |dt|
+        // except the two next to the ends, which take half the gap to their end plus half a step.
+        let mut num = 0.0f64;
+        let mut den = 0.0f64;
+        let mut add = |w: f64, v: f32| {
+            if !v.is_nan() {
+                num += w * f64::from(v);
+                den += w;
+            }
+        };
+        if tb <= ta {
+            // A chord of length 0 (a ray grazing an edge or a corner, or a slab of thickness 0): the
+            // mean is the value there, the sum 0.
+            add(1.0, if is_sum { 0.0 } else { fa });
+        } else if k0 > k1 {
+            add(0.5 * (tb - ta), fa);
+            add(0.5 * (tb - ta), fb);
+        } else if k0 == k1 {
+            // One node (a chord shorter than two steps): its weight directly, without the
+            // cancellation of `|dt| - |dt|/2 - |dt|/2` below.
+            let wa = 0.5 * (p.t(k0) - ta).max(0.0);
+            let wb = 0.5 * (tb - p.t(k0)).max(0.0);
+            add(wa, fa);
+            add(wb, fb);
+            add(wa + wb, self.node_value::<S, A>(s, &p, k0));
+            st.samples += 1;
+        } else {
+            let (ka, kb) = if p.dt > 0.0 { (k0, k1) } else { (k1, k0) };
+            let wa = 0.5 * (p.t(ka) - ta).max(0.0);
+            let wb = 0.5 * (tb - p.t(kb)).max(0.0);
+            add(wa, fa);
+            add(wb, fb);
+            add(wa - 0.5 * step, self.node_value::<S, A>(s, &p, ka));
+            add(wb - 0.5 * step, self.node_value::<S, A>(s, &p, kb));
+            st.samples += 2;
+            if is_sum {
+                num += step * self.run_sum(s, &p, ray, k0, k1, st);
+            } else {
+                self.run::<S, A>(s, &p, k0, k1, &mut acc, st);
+                let (sum, count) = acc.parts();
+                num += step * sum;
+                den += step * count;
+            }
+        }
+        #[allow(clippy::cast_possible_truncation)]
+        if is_sum {
+            num as f32
+        } else if den > 0.0 {
+            (num / den) as f32
+        } else {
+            self.miss
+        }
+    }
+
+    /// Node `k` as the node loops see it: careful beyond the centre box for `sum`.
+    fn node_value<S: NodeSampler, A: Acc>(&self, s: &S, p: &Prog, k: i64) -> f32 {
+        if A::METHOD == RayMethod::Sum && S::NEEDS_MARGINS && !self.inside_centre(p.pos(k)) {
+            s.careful(&self.vol, p.pos(k), TapRule::ZeroPadded)
+        } else {
+            self.eval::<S, A>(s, p, k)
+        }
+    }
+}
