@@ -1,0 +1,284 @@
+//! The catalogue of built-in phantoms, and a phantom placed in a volume ([`Scene`]).
+
+use ffp_core::memory::check_memory;
+use ffp_core::{Dims, Spacing, Volume};
+use glam::DVec3;
+
+use crate::analytic::AnalyticProjection;
+use crate::ct_head::{self, HU_PADDING};
+use crate::ellipsoid::EllipsoidSet;
+use crate::frame::Frame;
+use crate::gaussian::BlobSet;
+use crate::vessels::VesselTree;
+use crate::{PhantomError, blobs, shepp_logan};
+
+/// A built-in phantom.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Phantom {
+    /// The 3D Shepp-Logan head ([`crate::shepp_logan`]).
+    SheppLogan,
+    /// Eight anisotropic Gaussian blobs ([`crate::blobs`]).
+    Blobs,
+    /// An MR-angiography-like vessel tree ([`crate::vessels`]).
+    Vessels,
+    /// A CT head in Hounsfield units ([`crate::ct_head`]).
+    CtHead,
+    /// The CT head with the scanner's padding value outside the reconstruction circle.
+    CtHeadPadded,
+}
+
+impl Phantom {
+    /// Every built-in phantom, in the order help texts list them.
+    pub const ALL: [Self; 5] = [
+        Self::SheppLogan,
+        Self::Blobs,
+        Self::Vessels,
+        Self::CtHead,
+        Self::CtHeadPadded,
+    ];
+
+    /// The name used in `phantom:NAME` specifications.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SheppLogan => "shepp-logan",
+            Self::Blobs => "blobs",
+            Self::Vessels => "vessels",
+            Self::CtHead => "ct-head",
+            Self::CtHeadPadded => "ct-head-padded",
+        }
+    }
+
+    /// A one-line description, for `--help` and menus.
+    #[must_use]
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::SheppLogan => {
+                "3D Shepp-Logan head (Kak & Slaney ellipsoids, Yu-Ye-Wang contrast); exact sum and MIP"
+            }
+            Self::Blobs => {
+                "8 rotated anisotropic Gaussian blobs, nearly band-limited; exact sum and MIP"
+            }
+            Self::Vessels => {
+                "MR angiography: branching bright vessel tree on dim tissue with Rician noise"
+            }
+            Self::CtHead => {
+                "CT head in HU: air -1000, skull 1200, brain, ventricles, sinus, metal 3000; exact sum and MIP"
+            }
+            Self::CtHeadPadded => {
+                "ct-head with the scanner padding value -3024 HU outside the reconstruction circle"
+            }
+        }
+    }
+
+    /// The phantom called `name` (ASCII case is ignored).
+    ///
+    /// # Errors
+    /// [`PhantomError::UnknownName`], listing the known names.
+    pub fn from_name(name: &str) -> Result<Self, PhantomError> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| PhantomError::UnknownName {
+                name: name.to_owned(),
+                known: Self::ALL.map(Self::name).join(", "),
+            })
+    }
+
+    /// One line per phantom, `  name  description`, names padded to a column.
+    #[must_use]
+    pub fn help_list() -> String {
+        let width = Self::ALL.iter().map(|p| p.name().len()).max().unwrap_or(0);
+        Self::ALL
+            .iter()
+            .map(|p| format!("  {:width$}  {}\n", p.name(), p.description()))
+            .collect()
+    }
+
+    /// Whether [`Scene::analytic`] has closed-form projections for this phantom.
+    #[must_use]
+    pub fn has_analytic_projection(self) -> bool {
+        matches!(self, Self::SheppLogan | Self::Blobs | Self::CtHead)
+    }
+
+    /// The phantom placed in a volume of `dims` voxels of `spacing` (see [`Frame`] for the scale).
+    /// Cheap: nothing of the volume's size is allocated.
+    #[must_use]
+    pub fn scene(self, dims: Dims, spacing: Spacing) -> Scene {
+        let frame = Frame::new(dims, spacing);
+        let content = match self {
+            Self::SheppLogan => Content::Ellipsoids(shepp_logan::shepp_logan(&frame)),
+            Self::Blobs => Content::Blobs(blobs::blobs(&frame)),
+            Self::Vessels => Content::Vessels(VesselTree::new(&frame)),
+            Self::CtHead => Content::Ellipsoids(ct_head::ct_head(&frame)),
+            Self::CtHeadPadded => Content::PaddedHead {
+                head: ct_head::ct_head(&frame),
+                radius_mm: ct_head::reconstruction_radius_mm(&frame),
+            },
+        };
+        Scene {
+            phantom: self,
+            frame,
+            content,
+        }
+    }
+
+    /// Generates the phantom as a volume of `dims` voxels of `spacing`: the phantom function sampled
+    /// at the voxel centres (point sampling, no partial-volume averaging), in parallel.
+    ///
+    /// # Errors
+    /// [`PhantomError::Core`] with [`ffp_core::CoreError::TooMuchMemory`] before anything is
+    /// allocated if the volume does not fit.
+    pub fn generate(self, dims: Dims, spacing: Spacing) -> Result<Volume<f32>, PhantomError> {
+        // Refuse before building anything, so a huge request fails at once.
+        check_memory("phantom volume", dims.bytes_for::<f32>())?;
+        self.scene(dims, spacing).generate()
+    }
+}
+
+impl std::fmt::Display for Phantom {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Phantom {
+    type Err = PhantomError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::from_name(s)
+    }
+}
+
+/// What a scene is made of.
+#[derive(Debug, Clone, PartialEq)]
+enum Content {
+    Ellipsoids(EllipsoidSet),
+    Blobs(BlobSet),
+    Vessels(VesselTree),
+    PaddedHead { head: EllipsoidSet, radius_mm: f64 },
+}
+
+/// A phantom placed in one volume's physical frame: a function of absolute position (mm), its
+/// generated samples, and its exact projections where they exist.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    phantom: Phantom,
+    frame: Frame,
+    content: Content,
+}
+
+impl Scene {
+    /// Which phantom this is.
+    #[must_use]
+    pub fn phantom(&self) -> Phantom {
+        self.phantom
+    }
+
+    /// The volume grid and scale.
+    #[must_use]
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// The phantom function at an absolute position (mm). For `vessels` this is the noiseless signal;
+    /// the generated volume adds noise per voxel.
+    #[must_use]
+    pub fn value_mm(&self, x_mm: DVec3) -> f64 {
+        match &self.content {
+            Content::Ellipsoids(set) => set.value_mm(x_mm),
+            Content::Blobs(set) => set.value_mm(x_mm),
+            Content::Vessels(tree) => tree.signal_mm(x_mm),
+            Content::PaddedHead { head, radius_mm } => {
+                if x_mm.x * x_mm.x + x_mm.y * x_mm.y > radius_mm * radius_mm {
+                    HU_PADDING
+                } else {
+                    head.value_mm(x_mm)
+                }
+            }
+        }
+    }
+
+    /// The closed-form projections, for `shepp-logan`, `blobs` and `ct-head`. `None` for `vessels`
+    /// (noise has no closed form) and `ct-head-padded` (the padding is not an object; map it to air
+    /// and compare against `ct-head`).
+    #[must_use]
+    pub fn analytic(&self) -> Option<&dyn AnalyticProjection> {
+        match &self.content {
+            Content::Ellipsoids(set) => Some(set),
+            Content::Blobs(set) => Some(set),
+            Content::Vessels(_) | Content::PaddedHead { .. } => None,
+        }
+    }
+
+    /// The volume: the phantom function at every voxel centre (for `vessels` with noise added), in
+    /// parallel; the result does not depend on the number of threads.
+    ///
+    /// # Errors
+    /// [`PhantomError::Core`] with [`ffp_core::CoreError::TooMuchMemory`] before allocating if the
+    /// volume does not fit.
+    pub fn generate(&self) -> Result<Volume<f32>, PhantomError> {
+        let frame = self.frame;
+        let dims = frame.dims();
+        #[allow(clippy::cast_possible_truncation)]
+        let volume = match &self.content {
+            Content::Vessels(tree) => Volume::from_fn(dims, frame.spacing(), |i| {
+                let x = frame.voxel_position_mm(i);
+                tree.voxel_value(x, dims.index(i) as u64) as f32
+            }),
+            _ => Volume::from_fn(dims, frame.spacing(), |i| {
+                self.value_mm(frame.voxel_position_mm(i)) as f32
+            }),
+        }?;
+        Ok(volume)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for p in Phantom::ALL {
+            assert_eq!(Phantom::from_name(p.name()), Ok(p));
+            assert_eq!(p.to_string().parse::<Phantom>(), Ok(p));
+            assert!(!p.description().is_empty());
+        }
+        assert_eq!(Phantom::from_name("Shepp-Logan"), Ok(Phantom::SheppLogan));
+    }
+
+    #[test]
+    fn unknown_name_lists_known_ones() {
+        let err = Phantom::from_name("shep-logan").unwrap_err();
+        let text = err.to_string();
+        for p in Phantom::ALL {
+            assert!(text.contains(p.name()), "{text}");
+        }
+        assert!(text.contains("shep-logan"));
+    }
+
+    #[test]
+    fn help_lists_every_phantom_once() {
+        let help = Phantom::help_list();
+        assert_eq!(help.lines().count(), Phantom::ALL.len());
+        for p in Phantom::ALL {
+            assert!(help.contains(p.description()));
+        }
+    }
+
+    #[test]
+    fn analytic_availability_matches_flag() {
+        let dims = Dims::new([16; 3]).unwrap();
+        for p in Phantom::ALL {
+            let scene = p.scene(dims, Spacing::isotropic_mm(1.0));
+            assert_eq!(
+                scene.analytic().is_some(),
+                p.has_analytic_projection(),
+                "{p}"
+            );
+            assert_eq!(scene.phantom(), p);
+        }
+    }
+}
