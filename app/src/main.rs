@@ -1,1 +1,272 @@
-fn main() {}
+//! The `ffp` binary: command line and (soon) workstation window. Glue only: the renderers, file
+//! formats and phantoms live in the library crates.
+
+mod cli;
+mod input;
+mod output;
+mod parse;
+mod render;
+
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use serde_json::{Value, json};
+
+use ffp_core::{Angles, ImageLattice};
+
+use cli::{CineArgs, Cli, Command, InfoArgs, PhantomArgs, RenderArgs};
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // --help and --version print in full; a usage error is one line.
+            if matches!(
+                e.kind(),
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion
+            ) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            let text = e.render().to_string();
+            let first = text
+                .lines()
+                .next()
+                .unwrap_or("bad command line")
+                .trim_start_matches("error: ");
+            eprintln!("ffp: error: {first} (see ffp --help)");
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("ffp: error: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Some(Command::Render(a)) => render_cmd(&a),
+        Some(Command::Cine(a)) => cine_cmd(&a),
+        Some(Command::Info(a)) => info_cmd(&a),
+        Some(Command::Phantom(a)) => phantom_cmd(&a),
+        None => bail!(
+            "the workstation window is not part of this build yet; render a view instead, e.g. \
+             ffp render phantom:shepp-logan:128 --method mpr --rot 30,20,10 -o slice.png"
+        ),
+    }
+}
+
+fn stats_json(image: &[f32]) -> Value {
+    let (mut lo, mut hi, mut sum, mut nan) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f64, 0usize);
+    for &x in image {
+        if x.is_nan() {
+            nan += 1;
+        } else {
+            lo = lo.min(x);
+            hi = hi.max(x);
+            sum += f64::from(x);
+        }
+    }
+    json!({"min": lo, "max": hi, "sum": sum, "nan_count": nan})
+}
+
+fn geometry_json(angles: Angles, lattice: &ImageLattice) -> Value {
+    json!({
+        "rot": angles.to_array(),
+        "size": lattice.size(),
+        "pixel_mm": lattice.pixel_mm(),
+    })
+}
+
+fn render_cmd(a: &RenderArgs) -> Result<()> {
+    let input = input::load(&a.input)?;
+    let volume = &input.volume;
+    let (angles, rotation, lattice) = render::geometry(volume, &a.view)?;
+    let picture = output::picture_options(&a.picture, 100)?;
+    let (prepared, prepare_ms, prep_details) = render::prepare(volume, &a.method, &a.view)?;
+    let mut active = prepared.activate();
+    let view = active.render(&rotation, &lattice)?;
+    let image_stats = stats_json(&view.image);
+    let summary = output::write_image(&a.output, lattice.size(), view.image, &picture)
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    if a.json {
+        let mut obj = json!({
+            "method": a.method.method.name(),
+            "input": a.input.input,
+            "dims": volume.dims().get(),
+            "spacing": volume.spacing().mm(),
+            "output": a.output.display().to_string(),
+            "prepare_ms": prepare_ms,
+            "view_ms": view.view_ms,
+            "image": image_stats,
+            "prepare": prep_details,
+            "view": view.details,
+        });
+        merge(&mut obj, geometry_json(angles, &lattice));
+        if let Some(w) = summary.window {
+            obj["window"] = json!({"center": w.center, "width": w.width});
+        }
+        if a.method.method == cli::Method::Mpr {
+            obj["depth_mm"] = json!(a.view.depth);
+        }
+        println!("{obj}");
+    }
+    Ok(())
+}
+
+fn cine_cmd(a: &CineArgs) -> Result<()> {
+    if a.frames == 0 || a.frames > 100_000 {
+        bail!("--frames {} must be between 1 and 100000", a.frames);
+    }
+    if !(1..=3).contains(&a.axis) {
+        bail!("--axis {} must be 1, 2 or 3", a.axis);
+    }
+    let input = input::load(&a.input)?;
+    let volume = &input.volume;
+    let (angles0, _, lattice) = render::geometry(volume, &a.view)?;
+    #[allow(clippy::cast_precision_loss)]
+    let step = a.step.unwrap_or(360.0 / a.frames as f64);
+    if !step.is_finite() {
+        bail!("--step must be finite");
+    }
+    // One image size for every frame: the size asked for, or one covering the box at every angle.
+    let lattice = if a.view.size.is_some() {
+        lattice
+    } else {
+        let mut size = lattice.size();
+        for k in 0..a.frames {
+            let rot = ffp_core::Rotation::from_angles(turned(angles0, a.axis, step, k)?);
+            let l = ImageLattice::covering(volume, &rot, Some(lattice.pixel_mm()))?;
+            size = [size[0].max(l.size()[0]), size[1].max(l.size()[1])];
+        }
+        ImageLattice::new(size, lattice.pixel_mm())?
+    };
+    let needed = (lattice.len() as u64)
+        .saturating_mul(a.frames as u64)
+        .saturating_mul(4);
+    ffp_core::memory::check_memory("the cine frames", needed)?;
+    let picture = output::picture_options(&a.picture, a.delay)?;
+    let (prepared, prepare_ms, prep_details) = render::prepare(volume, &a.method, &a.view)?;
+    let mut active = prepared.activate();
+    let bar = input::progress_bar("views");
+    let mut frames = Vec::with_capacity(a.frames);
+    let mut times = Vec::with_capacity(a.frames);
+    for k in 0..a.frames {
+        let rot = ffp_core::Rotation::from_angles(turned(angles0, a.axis, step, k)?);
+        let view = active.render(&rot, &lattice)?;
+        times.push(view.view_ms);
+        frames.push(
+            ffp_io::ImageF32::new(lattice.size(), view.image).context("internal: frame size")?,
+        );
+        #[allow(clippy::cast_possible_truncation)]
+        bar.set_position(((k + 1) * 1000 / a.frames) as u64);
+    }
+    bar.finish_and_clear();
+    ffp_io::write_stack(&a.output, &frames, &picture)
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    if a.json {
+        #[allow(clippy::cast_precision_loss)]
+        let mean = times.iter().sum::<f64>() / times.len() as f64;
+        let mut obj = json!({
+            "method": a.method.method.name(),
+            "input": a.input.input,
+            "dims": volume.dims().get(),
+            "spacing": volume.spacing().mm(),
+            "output": a.output.display().to_string(),
+            "frames": a.frames,
+            "axis": a.axis,
+            "step_deg": step,
+            "prepare_ms": prepare_ms,
+            "view_ms": mean,
+            "view_ms_each": times,
+            "prepare": prep_details,
+        });
+        merge(&mut obj, geometry_json(angles0, &lattice));
+        println!("{obj}");
+    }
+    Ok(())
+}
+
+fn turned(a: Angles, axis: u8, step: f64, k: usize) -> Result<Angles> {
+    #[allow(clippy::cast_precision_loss)]
+    let d = step * k as f64;
+    let mut v = a.to_array();
+    v[usize::from(axis - 1)] += d;
+    Ok(Angles::new(v[0], v[1], v[2])?)
+}
+
+fn info_cmd(a: &InfoArgs) -> Result<()> {
+    let input = input::load(&a.input)?;
+    let v = &input.volume;
+    let st = v.stats();
+    let dims = v.dims();
+    let volume_bytes = dims.bytes_for::<f32>();
+    let spectrum =
+        ffp_fourier::spectrum::estimate_bytes(dims.get(), &ffp_fourier::Accuracy::default());
+    let obj = json!({
+        "input": a.input.input,
+        "format": input.format,
+        "dims": dims.get(),
+        "spacing": v.spacing().mm(),
+        "dtype": input.dtype,
+        "min": if st.min.is_finite() { json!(st.min) } else { Value::Null },
+        "max": if st.max.is_finite() { json!(st.max) } else { Value::Null },
+        "nan_count": st.nan_count,
+        "orientation": input.orientation,
+        "notes": input.notes,
+        "memory_bytes": {
+            "volume": volume_bytes,
+            "ffp_spectrum_tol_1e-3_at_most": spectrum,
+            "mpr": 0,
+        },
+    });
+    if a.json {
+        println!("{obj}");
+    } else {
+        let d = dims.get();
+        let s = v.spacing().mm();
+        println!("input      {}", a.input.input);
+        println!("format     {} ({})", input.format, input.dtype);
+        println!("dims       {} x {} x {}", d[0], d[1], d[2]);
+        println!("spacing    {} x {} x {} mm", s[0], s[1], s[2]);
+        println!("range      {} .. {}", st.min, st.max);
+        println!("missing    {} NaN voxels", st.nan_count);
+        if let Some(o) = input.orientation {
+            println!("affine     {:?}", o);
+        }
+        for n in &input.notes {
+            println!("note       {n}");
+        }
+        println!(
+            "memory     volume {}",
+            ffp_core::memory::human_bytes(volume_bytes)
+        );
+        println!(
+            "           ffp spectrum at --tol 1e-3: at most {}",
+            ffp_core::memory::human_bytes(spectrum)
+        );
+    }
+    Ok(())
+}
+
+fn phantom_cmd(a: &PhantomArgs) -> Result<()> {
+    let phantom = ffp_phantom::Phantom::from_name(&a.name)?;
+    let dims = ffp_phantom::spec::parse_size(&a.size)?;
+    let spacing = ffp_phantom::spec::parse_spacing(&a.spacing)?;
+    let volume = phantom.generate(dims, spacing)?;
+    ffp_io::write_volume(&a.output, &volume)
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    Ok(())
+}
+
+fn merge(obj: &mut Value, more: Value) {
+    if let (Value::Object(o), Value::Object(m)) = (obj, more) {
+        o.extend(m);
+    }
+}

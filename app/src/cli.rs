@@ -1,0 +1,306 @@
+//! The command line of CONVENTIONS.md (clap). Options beyond the contract are additions, never
+//! changes of meaning.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// ffp: fast views of 3D medical volumes by Fourier projection, ray casting and MPR.
+#[derive(Debug, Parser)]
+#[command(name = "ffp", version, about, long_about = None, arg_required_else_help = false)]
+pub struct Cli {
+    /// What to do (default: the workstation window on a built-in phantom).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render one view to a file.
+    Render(RenderArgs),
+    /// Render a turntable of views to a stack (.npy) or an animation (.gif).
+    Cine(CineArgs),
+    /// Describe a volume: dimensions, spacing, type, value range, missing voxels, memory per method.
+    Info(InfoArgs),
+    /// Write a built-in phantom to a volume file.
+    Phantom(PhantomArgs),
+}
+
+/// How a view is rendered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Transparent projection by the Fourier projection-slice theorem.
+    Ffp,
+    /// Transparent projection by ray casting.
+    Sum,
+    /// Maximum intensity projection.
+    Mip,
+    /// Minimum intensity projection.
+    Minip,
+    /// Mean along the ray inside the volume.
+    Mean,
+    /// An oblique slice (multiplanar reformat).
+    Mpr,
+}
+
+impl Method {
+    /// The name used in `--json` and messages.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ffp => "ffp",
+            Self::Sum => "sum",
+            Self::Mip => "mip",
+            Self::Minip => "minip",
+            Self::Mean => "mean",
+            Self::Mpr => "mpr",
+        }
+    }
+}
+
+/// The k-space interpolation of `--method ffp`, overriding `--tol`'s choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FfpKernel {
+    /// Exponential of semicircle (the `--tol` kernel).
+    Es,
+    /// Kaiser-Bessel.
+    Kb,
+    /// Trilinear.
+    Linear,
+    /// Keys' cubic convolution.
+    Cubic,
+    /// The 1992 paper's method: trilinear, no oversampling, no deapodization.
+    Paper,
+}
+
+/// Image-space interpolation for MPR and ray casting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Interp {
+    /// Nearest neighbour.
+    Nearest,
+    /// Trilinear.
+    Linear,
+    /// Keys' cubic convolution (a = -1/2).
+    Cubic,
+}
+
+/// Look-up tables for pictures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LutArg {
+    /// Linear gray.
+    Gray,
+    /// The seed paper's log-plus-linear table for projections: compresses the bright end.
+    LogLinear,
+    /// A perceptually ordered colour map (for MIPs and differences).
+    Hot,
+}
+
+/// Options shared by every command that reads a volume.
+#[derive(Debug, Clone, Args)]
+pub struct InputArgs {
+    /// A volume file (.nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .raw), a DICOM folder, or a built-in
+    /// phantom `phantom:NAME[:N1xN2xN3[:D1xD2xD3]]` (shepp-logan, blobs, vessels, ct-head).
+    pub input: String,
+    /// Raw input: dimensions N1xN2xN3 (first index fastest).
+    #[arg(long, value_name = "N1xN2xN3")]
+    pub raw_dims: Option<String>,
+    /// Raw input: sample type (u8, i8, u16, i16, u32, i32, f32, f64).
+    #[arg(long, value_name = "TYPE")]
+    pub raw_type: Option<String>,
+    /// Raw input: voxel spacing in mm (D or D1xD2xD3; default 1).
+    #[arg(long, value_name = "D1xD2xD3")]
+    pub raw_spacing: Option<String>,
+    /// Raw input: byte order (little or big; default little).
+    #[arg(long, value_name = "little|big")]
+    pub raw_endian: Option<String>,
+    /// DICOM folder with several series: the SeriesInstanceUID to open (default: the largest).
+    #[arg(long, value_name = "UID")]
+    pub series: Option<String>,
+}
+
+/// View geometry and image lattice.
+#[derive(Debug, Clone, Args)]
+pub struct ViewArgs {
+    /// View angles alpha,beta,gamma in degrees (CONVENTIONS.md: R = R1(alpha) R2(beta) R3(gamma)).
+    #[arg(
+        long,
+        value_name = "A,B,C",
+        default_value = "0,0,0",
+        allow_hyphen_values = true
+    )]
+    pub rot: String,
+    /// Image size M1xM2 in pixels (default: just covers the projected volume box).
+    #[arg(long, value_name = "M1xM2")]
+    pub size: Option<String>,
+    /// Pixel spacing P1xP2 (or P) in mm (default: the smallest voxel spacing).
+    #[arg(long, value_name = "P1xP2")]
+    pub pixel: Option<String>,
+    /// Depth of the MPR plane (or the slab's centre) along the viewing direction, mm.
+    #[arg(
+        long,
+        value_name = "T",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    pub depth: f64,
+}
+
+/// Renderer settings.
+#[derive(Debug, Clone, Args)]
+pub struct MethodArgs {
+    /// Rendering method.
+    #[arg(long, value_enum, default_value = "ffp")]
+    pub method: Method,
+    /// ffp: relative L2 error allowed against the exact discrete answer (1e-1 down to 5e-7).
+    #[arg(long, value_name = "E")]
+    pub tol: Option<f64>,
+    /// ffp: k-space kernel overriding --tol's choice.
+    #[arg(long, value_enum)]
+    pub kernel: Option<FfpKernel>,
+    /// ffp: kernel width in taps (es, kb; default 6 with --kernel).
+    #[arg(long, value_name = "W")]
+    pub width: Option<usize>,
+    /// ffp: oversampling factor (1 to 4) overriding --tol's choice.
+    #[arg(long, value_name = "S")]
+    pub oversample: Option<f64>,
+    /// ffp: do not divide the volume by the kernel's Fourier transform (with --kernel).
+    #[arg(long)]
+    pub no_deapodize: bool,
+    /// ffp: transform the whole volume, not just the bounding box of its nonzero voxels.
+    #[arg(long)]
+    pub no_crop: bool,
+    /// ffp: values below this become 0 before the transform.
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    pub threshold: Option<f32>,
+    /// ffp: subtract this background level (negative results become 0) before the transform.
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    pub background: Option<f32>,
+    /// ffp: map Hounsfield units to attenuation (air and scanner padding to 0, water to 1).
+    #[arg(long)]
+    pub hu: bool,
+    /// ffp: memory the spectrum may use (bytes, or with K/M/G suffix; default 3G or less if less is free).
+    #[arg(long, value_name = "BYTES")]
+    pub memory: Option<String>,
+    /// mpr, sum, mip, minip, mean: interpolation in image space (the ray caster offers linear and cubic).
+    #[arg(long, value_enum, default_value = "linear")]
+    pub interp: Interp,
+    /// mpr: a thick slab of this many mm centred on the slice plane (see --slab-mode).
+    #[arg(long, value_name = "MM")]
+    pub slab: Option<f64>,
+    /// mpr with --slab: how the slab is combined.
+    #[arg(long, value_enum, default_value = "mip")]
+    pub slab_mode: SlabMode,
+    /// sum, mip, minip, mean: sample every MM along the ray (default: once per crossed voxel slice, Joseph's scheme).
+    #[arg(long, value_name = "MM")]
+    pub step: Option<f64>,
+    /// sum, mip, minip, mean: do not skip bricks that cannot change the result (same image, slower).
+    #[arg(long)]
+    pub no_skip: bool,
+}
+
+/// How a thick slab is combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SlabMode {
+    /// Integral over the slab (value x mm).
+    Sum,
+    /// Maximum over the slab.
+    Mip,
+    /// Minimum over the slab.
+    Minip,
+    /// Mean over the slab.
+    Mean,
+}
+
+/// How pictures are written.
+#[derive(Debug, Clone, Args)]
+pub struct PictureArgs {
+    /// Window for PNG/GIF as CENTER,WIDTH in image units (default: min..max of the image).
+    #[arg(long, value_name = "C,W", allow_hyphen_values = true)]
+    pub window: Option<String>,
+    /// Window for PNG/GIF from percentiles LO,HI of the image's values (e.g. 0.5,99.5).
+    #[arg(long, value_name = "LO,HI", conflicts_with = "window")]
+    pub percentiles: Option<String>,
+    /// Look-up table for PNG/GIF.
+    #[arg(long, value_enum, default_value = "gray")]
+    pub lut: LutArg,
+    /// Write 16-bit PNG.
+    #[arg(long)]
+    pub png16: bool,
+}
+
+/// `ffp render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub input: InputArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    #[command(flatten)]
+    pub method: MethodArgs,
+    #[command(flatten)]
+    pub picture: PictureArgs,
+    /// Output: .npy (float32), .tif/.tiff (float32), .png or .gif (after window/level).
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Print one JSON object describing the render on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `ffp cine`.
+#[derive(Debug, Args)]
+pub struct CineArgs {
+    #[command(flatten)]
+    pub input: InputArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    #[command(flatten)]
+    pub method: MethodArgs,
+    #[command(flatten)]
+    pub picture: PictureArgs,
+    /// Number of views.
+    #[arg(long, value_name = "K", default_value_t = 36)]
+    pub frames: usize,
+    /// The angle that turns: 1 (alpha), 2 (beta) or 3 (gamma).
+    #[arg(long, value_name = "1|2|3", default_value_t = 2)]
+    pub axis: u8,
+    /// Degrees between views (default 360/K).
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub step: Option<f64>,
+    /// Delay between GIF frames, ms.
+    #[arg(long, value_name = "MS", default_value_t = 100)]
+    pub delay: u32,
+    /// Output: .npy stack (K, M2, M1), multi-page .tif, or animated .gif.
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Print one JSON object describing the render on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `ffp info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    #[command(flatten)]
+    pub input: InputArgs,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `ffp phantom`.
+#[derive(Debug, Args)]
+pub struct PhantomArgs {
+    /// shepp-logan, blobs, vessels or ct-head.
+    pub name: String,
+    /// Dimensions N or N1xN2xN3.
+    #[arg(long, value_name = "N1xN2xN3", default_value = "128")]
+    pub size: String,
+    /// Voxel spacing D or D1xD2xD3 in mm.
+    #[arg(long, value_name = "D1xD2xD3", default_value = "1")]
+    pub spacing: String,
+    /// Output volume: .nii, .nii.gz or .npy.
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+}
