@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Writes the small volume fixtures of ffp-io with independent tools (nibabel, pynrrd, SimpleITK).
+"""Writes the small volume fixtures of ffp-io with independent tools (nibabel, pynrrd, SimpleITK,
+pydicom), and the corpus of broken files in tests/data/bad.
 
 Run once, commit the output (a few KB):
 
-    python3 -m venv /work/venv && /work/venv/bin/pip install numpy nibabel pynrrd SimpleITK
+    python3 -m venv /work/venv && /work/venv/bin/pip install numpy nibabel pynrrd SimpleITK pydicom
     /work/venv/bin/python scripts/make_io_fixtures.py
 
 Each fixture holds v[i1, i2, i3] = i1 + 10 i2 + 100 i3 (minus an offset for signed types), so any
@@ -22,6 +23,9 @@ import struct
 import nibabel as nib
 import nrrd
 import numpy as np
+import pydicom
+import pydicom.dataset
+import pydicom.uid
 import SimpleITK as sitk
 
 OUT = pathlib.Path(__file__).resolve().parent.parent / "tests" / "data" / "fixtures"
@@ -212,6 +216,89 @@ def metaimage_fixtures():
     record("meta_be_i32.mhd", DIMS, (2, 2, 2), "i32", data, None)
 
 
+def dicom_slice(path, series_uid, study_uid, pixels, position, orientation, spacing, number,
+                 slope=2.0, intercept=-1024.0, description="CT"):
+    """One CT slice: `pixels` indexed [row, column], int16 stored, HU = stored * slope + intercept."""
+    meta = pydicom.dataset.FileMetaDataset()
+    meta.MediaStorageSOPClassUID = pydicom.uid.CTImageStorage
+    meta.MediaStorageSOPInstanceUID = pydicom.uid.generate_uid(entropy_srcs=[str(path)])
+    meta.TransferSyntaxUID = pydicom.uid.ExplicitVRLittleEndian
+    ds = pydicom.dataset.FileDataset(str(path), {}, file_meta=meta, preamble=b"\0" * 128)
+    ds.SOPClassUID = meta.MediaStorageSOPClassUID
+    ds.SOPInstanceUID = meta.MediaStorageSOPInstanceUID
+    ds.StudyInstanceUID = study_uid
+    ds.SeriesInstanceUID = series_uid
+    ds.SeriesDescription = description
+    ds.Modality = "CT"
+    ds.InstanceNumber = number
+    ds.ImagePositionPatient = [float(x) for x in position]
+    ds.ImageOrientationPatient = [float(x) for x in orientation]
+    ds.PixelSpacing = [float(x) for x in spacing]
+    ds.SliceThickness = 99.0  # deliberately wrong: spacing must come from the positions
+    ds.Rows, ds.Columns = pixels.shape
+    ds.SamplesPerPixel = 1
+    ds.PhotometricInterpretation = "MONOCHROME2"
+    ds.BitsAllocated = 16
+    ds.BitsStored = 16
+    ds.HighBit = 15
+    ds.PixelRepresentation = 1
+    ds.RescaleSlope = slope
+    ds.RescaleIntercept = intercept
+    ds.PixelData = pixels.astype("<i2").tobytes()
+    ds.save_as(str(path), enforce_file_format=True)
+
+
+def dicom_fixtures():
+    """A CT series of 4 slices (files named out of order) beside a smaller second series."""
+    folder = OUT / "dicom_ct"
+    folder.mkdir()
+    study = pydicom.uid.generate_uid(entropy_srcs=["ffp study"])
+    series = pydicom.uid.generate_uid(entropy_srcs=["ffp series 1"])
+    other = pydicom.uid.generate_uid(entropy_srcs=["ffp series 2"])
+    # Rows along -y... a tilted frame: row direction (along a row, i.e. columns increasing) and
+    # column direction, in LPS.
+    row_dir = np.array([0.0, 1.0, 0.0])
+    col_dir = np.array([0.0, 0.0, -1.0])
+    normal = np.cross(row_dir, col_dir)
+    spacing = (0.6, 0.7)  # (between rows, between columns)
+    step = 2.5
+    origin = np.array([-10.0, 20.0, 30.0])
+    n1, n2, n3 = 6, 5, 4  # columns, rows, slices
+    values = ramp((n1, n2, n3), offset=100.0)  # [i1 = column, i2 = row, i3 = slice]
+    order = [2, 0, 3, 1]
+    for file_k, k in enumerate(order):
+        dicom_slice(folder / f"IM{file_k:04d}", series, study, values[:, :, k].T.astype(np.int16),
+                    origin + k * step * normal, list(row_dir) + list(col_dir), spacing, k + 1)
+    for k in range(2):
+        dicom_slice(folder / f"OTHER{k}", other, study, np.zeros((3, 3), np.int16),
+                    origin + k * normal, list(row_dir) + list(col_dir), (1.0, 1.0), k + 1,
+                    description="scout")
+    (folder / "README.txt").write_text("not a DICOM file: the reader must skip it\n")
+    aff = np.eye(4)
+    aff[:3, 0] = row_dir * spacing[1]
+    aff[:3, 1] = col_dir * spacing[0]
+    aff[:3, 2] = normal * step
+    aff[:3, 3] = origin
+    record("dicom_ct", (n1, n2, n3), (spacing[1], spacing[0], step), "i16", values * 2.0 - 1024.0,
+           lps_to_ras(aff), ["2 series", "scout"])
+
+    # A series with one slice missing: opened, and the gap reported.
+    folder = OUT / "dicom_gap"
+    folder.mkdir()
+    uid = pydicom.uid.generate_uid(entropy_srcs=["ffp gap"])
+    kept = [0, 1, 3, 4]
+    vals = ramp((3, 3, 5))
+    for k in kept:
+        dicom_slice(folder / f"S{k}", uid, study, vals[:, :, k].T.astype(np.int16),
+                    np.array([0.0, 0.0, 1.5 * k]), [1, 0, 0, 0, 1, 0], (1.0, 1.0), k + 1,
+                    slope=1.0, intercept=0.0)
+    aff = np.eye(4)
+    aff[2, 2] = 1.5
+    record("dicom_gap", (3, 3, 4), (1.0, 1.0, 1.5), "i16", vals[:, :, kept], lps_to_ras(aff),
+           ["missing"])
+    return study
+
+
 BAD = OUT.parent / "bad"
 
 
@@ -298,6 +385,22 @@ def bad_fixtures():
     put("missing_raw.mhd", (OUT / "meta_u8.mhd").read_bytes().replace(b"meta_u8.raw", b"absent.raw"), "file")
     put("garbage.bin", bytes(range(256)) * 4, "unknown")
 
+    # DICOM folders: inconsistent sizes, two slices at one position, nothing readable.
+    study = pydicom.uid.generate_uid(entropy_srcs=["ffp bad study"])
+    for name, kind in [("dicom_mixed_sizes", "file"), ("dicom_same_position", "file"),
+                       ("dicom_empty", "file")]:
+        (BAD / name).mkdir()
+        expect[name] = kind
+    uid = pydicom.uid.generate_uid(entropy_srcs=["ffp bad 1"])
+    for k, shape in enumerate([(4, 4), (4, 4), (5, 4)]):
+        dicom_slice(BAD / "dicom_mixed_sizes" / f"S{k}", uid, study, np.zeros(shape, np.int16),
+                    [0, 0, k], [1, 0, 0, 0, 1, 0], (1, 1), k + 1)
+    uid = pydicom.uid.generate_uid(entropy_srcs=["ffp bad 2"])
+    for k, z in enumerate([0.0, 1.0, 1.0]):
+        dicom_slice(BAD / "dicom_same_position" / f"S{k}", uid, study, np.zeros((4, 4), np.int16),
+                    [0, 0, z], [1, 0, 0, 0, 1, 0], (1, 1), k + 1)
+    (BAD / "dicom_empty" / "notes.txt").write_text("no DICOM here\n")
+
     (BAD / "expected.txt").write_text(
         "# file, then the kind of error ffp-io must give: file | unsupported | limit | io | unknown\n"
         + "".join(f"{k} {v}\n" for k, v in sorted(expect.items())))
@@ -311,10 +414,11 @@ def main():
     nifti_fixtures()
     nrrd_fixtures()
     metaimage_fixtures()
+    dicom_fixtures()
     (OUT / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     bad_fixtures()
     for d in (OUT, BAD):
-        total = sum(p.stat().st_size for p in d.iterdir())
+        total = sum(p.stat().st_size for p in d.rglob("*") if p.is_file())
         print(f"wrote {len(list(d.iterdir()))} files, {total} bytes, to {os.path.relpath(d)}")
 
 

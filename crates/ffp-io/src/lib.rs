@@ -7,6 +7,15 @@
 //! - [`write_volume`]: NIfTI-1 `.nii` / `.nii.gz` (float32, spacing in `pixdim`, qform and sform
 //!   the scaled identity with voxel `floor(n/2)` at 0 mm), or `.npy` of shape `(n3, n2, n1)`.
 //!
+//! Reader: [`read_volume`] opens NIfTI-1/2 (`.nii`, `.nii.gz`, `.hdr` + `.img`), NRRD (`.nrrd`,
+//! `.nhdr`; raw, gzip, text), MetaImage (`.mha`, `.mhd`; raw or zlib), a DICOM series folder
+//! (feature `dicom`, on by default), or raw samples with [`RawOptions`], into a [`LoadedVolume`]:
+//! the `Volume<f32>` with spacing in mm, the stored [`DataType`], the file's orientation as a RAS+
+//! `world_from_voxel` affine, and notes (skipped volumes, assumed units, gaps in a series).
+//! The memory a header asks for is checked before anything is allocated
+//! ([`IoError::TooLarge`] gives the bytes), and every failure is a one-line [`IoError`] naming
+//! the file.
+//!
 //! Pictures (PNG, GIF) map values through a [`Window`] (default: [`Window::auto`], min..max of the
 //! finite values) and a [`Lut`]; NaN pixels become black and are counted in the returned
 //! [`WriteSummary`]. Float files keep NaN as NaN.
@@ -24,10 +33,14 @@
 //! ```
 //!
 //! Hand-written parts, and why: the NPY header (a dozen lines; the NPY crates bring a
-//! Python-literal parser we do not need) and NIfTI (the `nifti` crate reads NIfTI-1 only, without
-//! NIfTI-2, reads all data before any memory check, and its writer needs `ndarray`; the header is a
-//! fixed binary layout).
+//! Python-literal parser we do not need), NIfTI (the `nifti` crate has no NIfTI-2, reads all data
+//! before any memory check, and its writer needs `ndarray`; the header is a fixed binary layout),
+//! NRRD and MetaImage (short text headers; no crate streams large data after a memory check).
+//! DICOM uses dicom-rs (`dicom-object`, `dicom-pixeldata`), PNG/TIFF/GIF the `image`, `tiff` and
+//! `gif` crates, gzip and zlib `flate2`. Fuzzing and fixtures: see the crate's `README.md`.
 
+#[cfg(feature = "dicom")]
+pub mod dicom;
 pub mod error;
 mod file;
 pub mod image;

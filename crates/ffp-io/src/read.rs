@@ -53,7 +53,7 @@ pub struct ReadOptions {
 
 /// Extensions and inputs [`read_volume`] accepts.
 pub const VOLUME_IN_EXTENSIONS: &str =
-    ".nii, .nii.gz, .hdr/.img, .nrrd, .nhdr, .mha, .mhd, .raw (with raw options)";
+    ".nii, .nii.gz, .hdr/.img, .nrrd, .nhdr, .mha, .mhd, .raw (with raw options), a DICOM folder";
 
 /// Reads a volume, choosing the reader by extension, then by the file's first bytes.
 /// `progress` is called with the fraction of the voxel data read so far (0 to 1).
@@ -71,9 +71,12 @@ pub fn read_volume(
         return raw::read_raw(path, raw_opts, progress);
     }
     if path.is_dir() {
+        #[cfg(feature = "dicom")]
+        return crate::dicom::read_dicom_series(path, opts.series.as_deref(), progress);
+        #[cfg(not(feature = "dicom"))]
         return Err(IoError::unsupported(
             path,
-            "DICOM series folders are not read yet; convert the series to NIfTI (e.g. dcm2niix)",
+            "DICOM folders: this build has no `dicom` feature",
         ));
     }
     let name = lower_name(path);

@@ -36,6 +36,9 @@ fn every_bad_file_gives_one_clear_error() {
     {
         let (name, want) = line.split_once(' ').unwrap();
         seen += 1;
+        if name.starts_with("dicom") && !cfg!(feature = "dicom") {
+            continue;
+        }
         let path = bad_dir().join(name);
         match read_volume(&path, &ReadOptions::default(), &|_| {}) {
             Ok(v) => failures.push(format!("{name}: read as a {} volume", v.volume.dims())),

@@ -35,6 +35,9 @@ fn every_fixture_matches_its_writer() {
     );
     let mut failures = Vec::new();
     for (name, want) in entries {
+        if name.starts_with("dicom") && !cfg!(feature = "dicom") {
+            continue;
+        }
         let path = fixtures().join(name);
         let got = match read_volume(&path, &ReadOptions::default(), &|_| {}) {
             Ok(v) => v,

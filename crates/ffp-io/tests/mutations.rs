@@ -60,13 +60,19 @@ fn damaged_fixtures_never_panic() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ffp-io-mutants");
     std::fs::create_dir_all(&dir).unwrap();
     // Detached data files must sit beside their mutated headers.
-    for entry in std::fs::read_dir(fixtures()).unwrap().flatten() {
+    // DICOM folders are left out: dicom-rs parses their files, and the fuzz targets cover ours.
+    let files: Vec<_> = std::fs::read_dir(fixtures())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().is_file())
+        .collect();
+    for entry in &files {
         let name = entry.file_name().to_string_lossy().into_owned();
         std::fs::copy(entry.path(), dir.join(&name)).unwrap();
     }
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let mut outcomes = [0usize; 2];
-    for entry in std::fs::read_dir(fixtures()).unwrap().flatten() {
+    for entry in &files {
         let name = entry.file_name().to_string_lossy().into_owned();
         if name.ends_with(".json") || name.ends_with(".raw") || name.ends_with(".img") {
             continue;
