@@ -44,9 +44,15 @@ fn bench(c: &mut Criterion) {
         let lattice = ImageLattice::covering(&v, &rotation, None).expect("lattice");
         let preview = lattice.scaled(0.5).expect("preview lattice");
         let mut group = c.benchmark_group("ffp");
-        group.sample_size(10).warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(2));
+        group
+            .sample_size(10)
+            .warm_up_time(Duration::from_millis(300))
+            .measurement_time(Duration::from_secs(2));
         for (name, accuracy) in settings() {
-            let options = PrepareOptions { accuracy, ..PrepareOptions::default() };
+            let options = PrepareOptions {
+                accuracy,
+                ..PrepareOptions::default()
+            };
             group.throughput(Throughput::Elements(v.dims().len() as u64));
             group.bench_function(BenchmarkId::new(format!("prepare/{n}"), name), |b| {
                 b.iter(|| Spectrum::prepare(&v, &options, &|_| {}, &cancel).expect("prepare"));

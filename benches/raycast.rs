@@ -8,7 +8,12 @@
 //! PEERS.md's RTK figures use. The phantoms are built here (ffp-phantom was not committed when this
 //! was written): ellipsoids of the 3D Shepp-Logan table, voxelized by centre test, and 40 random
 //! tubes of radius 0.8 to 2.5 voxels on a zero background.
-#![allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::unwrap_used, missing_docs)]
+#![allow(
+    clippy::cast_precision_loss,
+    clippy::cast_possible_truncation,
+    clippy::unwrap_used,
+    missing_docs
+)]
 
 use std::time::Duration;
 
@@ -34,19 +39,23 @@ const SHEPP_LOGAN: [([f64; 3], [f64; 3], f64, f64); 10] = [
 
 fn shepp_logan(n: usize) -> Volume<f32> {
     let half = n as f64 / 2.0;
-    Volume::from_fn(Dims::new([n; 3]).unwrap(), Spacing::isotropic_mm(1.0), |i| {
-        let x = i.map(|k| (k as f64 - half) / half);
-        let mut v = 0.0;
-        for (c, a, phi, rho) in SHEPP_LOGAN {
-            let (s, co) = phi.to_radians().sin_cos();
-            let (dx, dy, dz) = (x[0] - c[0], x[1] - c[1], x[2] - c[2]);
-            let (u, w) = (co * dx + s * dy, -s * dx + co * dy);
-            if (u / a[0]).powi(2) + (w / a[1]).powi(2) + (dz / a[2]).powi(2) <= 1.0 {
-                v += rho;
+    Volume::from_fn(
+        Dims::new([n; 3]).unwrap(),
+        Spacing::isotropic_mm(1.0),
+        |i| {
+            let x = i.map(|k| (k as f64 - half) / half);
+            let mut v = 0.0;
+            for (c, a, phi, rho) in SHEPP_LOGAN {
+                let (s, co) = phi.to_radians().sin_cos();
+                let (dx, dy, dz) = (x[0] - c[0], x[1] - c[1], x[2] - c[2]);
+                let (u, w) = (co * dx + s * dy, -s * dx + co * dy);
+                if (u / a[0]).powi(2) + (w / a[1]).powi(2) + (dz / a[2]).powi(2) <= 1.0 {
+                    v += rho;
+                }
             }
-        }
-        v as f32
-    })
+            v as f32
+        },
+    )
     .unwrap()
 }
 
@@ -76,7 +85,8 @@ fn vessels(n: usize) -> Volume<f32> {
                 for i1 in lo[1]..=hi[1] {
                     for i0 in lo[0]..=hi[0] {
                         let x = [i0 as f64, i1 as f64, i2 as f64];
-                        let t = ((0..3).map(|a| (x[a] - p[a]) * seg[a]).sum::<f64>() / seg2).clamp(0.0, 1.0);
+                        let t = ((0..3).map(|a| (x[a] - p[a]) * seg[a]).sum::<f64>() / seg2)
+                            .clamp(0.0, 1.0);
                         let d2: f64 = (0..3).map(|a| (x[a] - p[a] - t * seg[a]).powi(2)).sum();
                         if d2 <= radius * radius {
                             let k = i0 + n * (i1 + n * i2);
@@ -92,7 +102,11 @@ fn vessels(n: usize) -> Volume<f32> {
 }
 
 fn sizes() -> Vec<usize> {
-    if std::env::var_os("FFP_BENCH_512").is_some() { vec![128, 256, 512] } else { vec![128, 256] }
+    if std::env::var_os("FFP_BENCH_512").is_some() {
+        vec![128, 256, 512]
+    } else {
+        vec![128, 256]
+    }
 }
 
 fn bench_views(c: &mut Criterion) {
@@ -103,7 +117,10 @@ fn bench_views(c: &mut Criterion) {
             let default = ImageLattice::covering(&vol, &rotation, None).unwrap();
             let square = ImageLattice::new([n, n], [1.0, 1.0]).unwrap();
             let mut group = c.benchmark_group(format!("raycast/{name}/{n}"));
-            group.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
+            group
+                .sample_size(10)
+                .warm_up_time(Duration::from_millis(500))
+                .measurement_time(Duration::from_secs(2));
             let cases: [(RayMethod, Skipping, &str, ImageLattice); 9] = [
                 (RayMethod::Sum, Skipping::Bricks, "NxN", square),
                 (RayMethod::Sum, Skipping::Off, "NxN", square),
@@ -116,33 +133,77 @@ fn bench_views(c: &mut Criterion) {
                 (RayMethod::Mean, Skipping::Off, "default", default),
             ];
             for (method, skipping, image, lattice) in cases {
-                let options = RayOptions { method, sampling: SamplingOptions { skipping, ..Default::default() } };
+                let options = RayOptions {
+                    method,
+                    sampling: SamplingOptions {
+                        skipping,
+                        ..Default::default()
+                    },
+                };
                 let mut out = vec![0.0f32; lattice.len()];
-                let stats = caster.render_into(&rotation, &lattice, &options, &mut out).unwrap();
+                let stats = caster
+                    .render_into(&rotation, &lattice, &options, &mut out)
+                    .unwrap();
                 group.throughput(Throughput::Elements(stats.samples_due()));
-                let id = format!("{method}/{}/{image}", if skipping == Skipping::Bricks { "skip" } else { "noskip" });
+                let id = format!(
+                    "{method}/{}/{image}",
+                    if skipping == Skipping::Bricks {
+                        "skip"
+                    } else {
+                        "noskip"
+                    }
+                );
                 eprintln!(
                     "{name}/{n} {id}: {}x{} image, {:.1}% samples skipped, {:.1}% rays missed",
-                    lattice.size()[0], lattice.size()[1],
-                    100.0 * stats.skipped_fraction(), 100.0 * stats.missed_fraction()
+                    lattice.size()[0],
+                    lattice.size()[1],
+                    100.0 * stats.skipped_fraction(),
+                    100.0 * stats.missed_fraction()
                 );
                 group.bench_function(BenchmarkId::from_parameter(id), |b| {
-                    b.iter(|| caster.render_into(&rotation, &lattice, &options, &mut out).unwrap());
+                    b.iter(|| {
+                        caster
+                            .render_into(&rotation, &lattice, &options, &mut out)
+                            .unwrap()
+                    });
                 });
             }
             // Thick-slab MIP of 20 mm through the centre, on a 512^2 image of the volume's spacing
             // (at 512^3 this is the target case; smaller volumes leave part of it empty).
             let slab_lattice = ImageLattice::new([512, 512], [n as f64 / 512.0; 2]).unwrap();
             for skipping in [Skipping::Bricks, Skipping::Off] {
-                let slab = SlabOptions { thickness_mm: 20.0, depth_mm: 0.0, mode: RayMethod::Mip };
-                let sampling = SamplingOptions { skipping, ..Default::default() };
+                let slab = SlabOptions {
+                    thickness_mm: 20.0,
+                    depth_mm: 0.0,
+                    mode: RayMethod::Mip,
+                };
+                let sampling = SamplingOptions {
+                    skipping,
+                    ..Default::default()
+                };
                 let mut out = vec![0.0f32; slab_lattice.len()];
-                let stats = caster.render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out).unwrap();
+                let stats = caster
+                    .render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out)
+                    .unwrap();
                 group.throughput(Throughput::Elements(stats.samples_due()));
-                let id = format!("slab20-mip/{}/512x512", if skipping == Skipping::Bricks { "skip" } else { "noskip" });
-                eprintln!("{name}/{n} {id}: {:.1}% samples skipped", 100.0 * stats.skipped_fraction());
+                let id = format!(
+                    "slab20-mip/{}/512x512",
+                    if skipping == Skipping::Bricks {
+                        "skip"
+                    } else {
+                        "noskip"
+                    }
+                );
+                eprintln!(
+                    "{name}/{n} {id}: {:.1}% samples skipped",
+                    100.0 * stats.skipped_fraction()
+                );
                 group.bench_function(BenchmarkId::from_parameter(id), |b| {
-                    b.iter(|| caster.render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out).unwrap());
+                    b.iter(|| {
+                        caster
+                            .render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out)
+                            .unwrap()
+                    });
                 });
             }
             group.finish();
