@@ -83,7 +83,7 @@ pub(crate) struct Prog {
 impl Prog {
     /// Node `k`'s position: the single definition that samplers and bricks both use, so that a
     /// node's brick is exactly the brick of the cell it is sampled in.
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_precision_loss)]
     pub fn pos(&self, k: i64) -> [f64; 3] {
         let kf = k as f64;
@@ -142,7 +142,7 @@ pub(crate) struct SliceNodes {
 impl NodeSampler for SliceNodes {
     const BRICKS: bool = true;
     const NEEDS_MARGINS: bool = true;
-    #[inline]
+    #[inline(always)]
     #[allow(
         clippy::cast_precision_loss,
         clippy::cast_sign_loss,
@@ -170,7 +170,7 @@ pub(crate) struct StepNodes;
 impl NodeSampler for StepNodes {
     const BRICKS: bool = true;
     const NEEDS_MARGINS: bool = true;
-    #[inline]
+    #[inline(always)]
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
         vol.trilinear(p.pos(k))
     }
@@ -187,7 +187,7 @@ pub(crate) struct CubicNodes {
 impl NodeSampler for CubicNodes {
     const BRICKS: bool = false;
     const NEEDS_MARGINS: bool = false;
-    #[inline]
+    #[inline(always)]
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
         vol.careful(Cubic, p.pos(k), self.rule)
     }
@@ -217,11 +217,11 @@ impl Acc for SumAcc {
     fn new() -> Self {
         Self(0.0)
     }
-    #[inline]
+    #[inline(always)]
     fn add(&mut self, v: f32) {
         self.0 += f64::from(v);
     }
-    #[inline]
+    #[inline(always)]
     fn skip(&self, bricks: &Bricks, b: usize) -> bool {
         bricks.zero[b]
     }
@@ -238,13 +238,13 @@ impl Acc for MaxAcc {
     fn new() -> Self {
         Self(f32::NEG_INFINITY)
     }
-    #[inline]
+    #[inline(always)]
     fn add(&mut self, v: f32) {
         if v > self.0 {
             self.0 = v;
         }
     }
-    #[inline]
+    #[inline(always)]
     fn skip(&self, bricks: &Bricks, b: usize) -> bool {
         bricks.hi[b] <= self.0
     }
@@ -261,13 +261,13 @@ impl Acc for MinAcc {
     fn new() -> Self {
         Self(f32::INFINITY)
     }
-    #[inline]
+    #[inline(always)]
     fn add(&mut self, v: f32) {
         if v < self.0 {
             self.0 = v;
         }
     }
-    #[inline]
+    #[inline(always)]
     fn skip(&self, bricks: &Bricks, b: usize) -> bool {
         bricks.lo[b] >= self.0
     }
@@ -287,14 +287,14 @@ impl Acc for MeanAcc {
     fn new() -> Self {
         Self { sum: 0.0, count: 0 }
     }
-    #[inline]
+    #[inline(always)]
     fn add(&mut self, v: f32) {
         if !v.is_nan() {
             self.sum += f64::from(v);
             self.count += 1;
         }
     }
-    #[inline]
+    #[inline(always)]
     fn skip(&self, _: &Bricks, _: usize) -> bool {
         false
     }
@@ -399,7 +399,7 @@ impl Ctx<'_> {
     }
 
     /// Node `k` by the fast lookup, falling back to the careful one where a tap is NaN.
-    #[inline]
+    #[inline(always)]
     fn eval<S: NodeSampler, A: Acc>(&self, s: &S, p: &Prog, k: i64) -> f32 {
         let v = s.node(&self.vol, p, k);
         if v.is_nan() {

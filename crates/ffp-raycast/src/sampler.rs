@@ -31,7 +31,7 @@ pub(crate) struct VolView<'a> {
 /// `(1 - f) a + f b` with the complement `g = 1 - f` computed once per axis. Exact at both ends
 /// (`f = 0` gives `a`, `f = 1` gives `b`, which the clamped last cell needs), and within the range of
 /// `a` and `b` up to 2 ulps of the larger magnitude.
-#[inline]
+#[inline(always)]
 fn lerp(a: f32, b: f32, f: f32, g: f32) -> f32 {
     a * g + b * f
 }
@@ -54,7 +54,7 @@ impl<'a> VolView<'a> {
     /// in cell 0 too, and the clamp keeps `x = n - 1` in the last cell with fraction 1. The fraction
     /// is clamped to `[0, 1]`, so points a hair outside the box read its face (never extrapolate)
     /// and every lookup stays within its taps' range.
-    #[inline]
+    #[inline(always)]
     #[allow(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
@@ -69,7 +69,7 @@ impl<'a> VolView<'a> {
     /// per axis (outside it the lookup reads the box's nearest face). f32 weights
     /// as `(1 - f) a + f b`, whose result stays within the taps' range up to a few ulps.
     /// A NaN tap, even of weight 0, gives NaN: callers then ask [`VolView::careful`].
-    #[inline]
+    #[inline(always)]
     pub fn trilinear(&self, g: [f64; 3]) -> f32 {
         let (i0, f0) = self.cell(0, g[0]);
         let (i1, f1) = self.cell(1, g[1]);
@@ -88,7 +88,7 @@ impl<'a> VolView<'a> {
     /// Bilinear value on slice `k` of axis `axes[0]` at in-plane coordinates `qb` (axis `axes[1]`)
     /// and `qc` (axis `axes[2]`), which must lie in the centre box up to rounding. On a voxel plane
     /// this is exactly [`VolView::trilinear`]'s interpolant, with 4 taps instead of 8.
-    #[inline]
+    #[inline(always)]
     pub fn bilinear(&self, axes: [usize; 3], k: usize, qb: f64, qc: f64) -> f32 {
         let (ib, fb) = self.cell(axes[1], qb);
         let (ic, fc) = self.cell(axes[2], qc);
