@@ -16,6 +16,7 @@
 use glam::{DMat3, DVec3};
 
 use crate::analytic::{AnalyticProjection, DepthRange, Ray};
+use crate::frame::VoxelRow;
 
 /// One ellipsoid of constant (additive) density.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,10 +113,16 @@ impl Ellipsoid {
     /// The depths `(t_in, t_out)` where `ray` enters and leaves, or `None` if it misses or only touches.
     #[must_use]
     pub fn chord(&self, ray: &Ray) -> Option<(f64, f64)> {
+        self.chord_at_level(ray, 1.0)
+    }
+
+    /// The depths where `ray` crosses the level set `|U (x - c)|^2 = level` (the ellipsoid scaled by
+    /// `sqrt(level)` about its centre).
+    fn chord_at_level(&self, ray: &Ray, level: f64) -> Option<(f64, f64)> {
         let y0 = self.unit_from_world * (ray.origin_mm() - self.centre_mm);
         let e = self.unit_from_world * ray.dir();
         let e2 = e.length_squared();
-        let disc = e2 - e.cross(y0).length_squared();
+        let disc = level * e2 - e.cross(y0).length_squared();
         if disc <= 0.0 {
             return None;
         }
@@ -146,6 +153,31 @@ impl EllipsoidSet {
     #[must_use]
     pub fn ellipsoids(&self) -> &[Ellipsoid] {
         &self.ellipsoids
+    }
+
+    /// Adds the densities of the ellipsoids containing each voxel of `row` to `acc`, in table order,
+    /// with the same point test as [`AnalyticProjection::value_mm`] (so `background + acc[i]` equals
+    /// it bit for bit), testing only the voxels near each ellipsoid's chord of the row.
+    pub(crate) fn add_row(&self, row: &VoxelRow<'_>, acc: &mut [f64]) {
+        let Some(line) = Ray::new(DVec3::new(0.0, row.y, row.z), DVec3::X) else {
+            return;
+        };
+        for e in &self.ellipsoids {
+            // Voxels outside a slightly larger level set are outside, voxels inside a slightly
+            // smaller one are inside: the margin of 1e-9 in the level dwarfs its rounding error
+            // (~1e-15), so only the few voxels between the two need the point test.
+            let Some((t0, t1)) = e.chord_at_level(&line, 1.0 + 1e-9) else {
+                continue;
+            };
+            let inside = e
+                .chord_at_level(&line, 1.0 - 1e-9)
+                .map_or(0..0, |(s0, s1)| row.index_range_within(s0, s1));
+            for i in row.index_range(t0, t1) {
+                if inside.contains(&i) || e.contains(row.at(i)) {
+                    acc[i] += e.density;
+                }
+            }
+        }
     }
 
     /// The chords of `ray` clipped to `[lo, hi]`, as `(t_in, t_out, density)`, only those of positive

@@ -76,6 +76,67 @@ impl Frame {
     }
 }
 
+/// One row of voxels along the first axis, as generation walks them: voxel `i` of the row sits at
+/// `(xs[i], y, z)` mm, computed with the same expressions as [`Frame::voxel_position_mm`] so that row
+/// filling and point evaluation see bit-identical positions.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct VoxelRow<'a> {
+    /// First coordinates of the row's voxels (the same for every row).
+    pub xs: &'a [f64],
+    /// Second coordinate.
+    pub y: f64,
+    /// Third coordinate.
+    pub z: f64,
+    /// Linear index of the row's first voxel.
+    pub first_index: u64,
+}
+
+impl VoxelRow<'_> {
+    /// Position of voxel `i` of the row.
+    #[inline]
+    pub fn at(&self, i: usize) -> DVec3 {
+        DVec3::new(self.xs[i], self.y, self.z)
+    }
+
+    /// The voxels `i` whose first coordinate may lie in `[lo, hi]` mm: a conservative range (one
+    /// voxel of slack on each side), clamped to the row.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
+    pub fn index_range(&self, lo: f64, hi: f64) -> std::ops::Range<usize> {
+        let n = self.xs.len();
+        let (x0, step) = (
+            self.xs[0],
+            if n > 1 { self.xs[1] - self.xs[0] } else { 1.0 },
+        );
+        let a = ((lo - x0) / step).floor() - 1.0;
+        let b = ((hi - x0) / step).ceil() + 2.0;
+        let clamp = |v: f64| v.clamp(0.0, n as f64) as usize;
+        clamp(a)..clamp(b)
+    }
+
+    /// The voxels whose first coordinate surely lies in `[lo, hi]` mm: the range shrunk by one voxel
+    /// of slack on each side (possibly empty), clamped to the row.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
+    pub fn index_range_within(&self, lo: f64, hi: f64) -> std::ops::Range<usize> {
+        let n = self.xs.len();
+        let (x0, step) = (
+            self.xs[0],
+            if n > 1 { self.xs[1] - self.xs[0] } else { 1.0 },
+        );
+        let a = ((lo - x0) / step).ceil() + 1.0;
+        let b = ((hi - x0) / step).floor();
+        let clamp = |v: f64| v.clamp(0.0, n as f64) as usize;
+        clamp(a)..clamp(b).max(clamp(a))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

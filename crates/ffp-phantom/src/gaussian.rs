@@ -21,6 +21,7 @@
 use glam::{DMat3, DVec3};
 
 use crate::analytic::{AnalyticProjection, DepthRange, Ray};
+use crate::frame::VoxelRow;
 
 /// One Gaussian blob.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,6 +187,61 @@ impl BlobSet {
         &self.blobs
     }
 }
+
+impl BlobSet {
+    /// Adds the blobs' values at the voxels of `row` to `acc`. Along a row a blob is a 1D Gaussian
+    /// `P exp(-u^2 / 2)` with `u` in arithmetic progression of step `h`, so neighbours follow
+    /// `f_{i+1} = f_i r_i`, `r_{i+1} = r_i exp(-h^2)` (and the mirror image going left): two
+    /// multiplications per voxel instead of an exponential. Each block of [`BLOCK`] voxels starts
+    /// from an exact value at its voxel nearest the peak and walks outwards, where values only fall,
+    /// so nothing underflows before it should; the relative rounding error stays below about
+    /// `BLOCK^2 eps / 2 ~ 1e-12`, far below float32 resolution.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
+    pub(crate) fn add_row(&self, row: &VoxelRow<'_>, acc: &mut [f64]) {
+        let n = row.xs.len();
+        let step = if n > 1 { row.xs[1] - row.xs[0] } else { 1.0 };
+        let Some(line) = Ray::new(DVec3::new(0.0, row.y, row.z), DVec3::X) else {
+            return;
+        };
+        for blob in &self.blobs {
+            let on = blob.on_ray(&line);
+            let h = on.inv_width_per_mm * step;
+            let decay = (-h * h).exp();
+            let nearest = ((on.t_star_mm - row.xs[0]) / step)
+                .round()
+                .clamp(0.0, (n - 1) as f64) as usize;
+            for b0 in (0..n).step_by(BLOCK) {
+                let b1 = (b0 + BLOCK).min(n);
+                let k = nearest.clamp(b0, b1 - 1);
+                let u = on.inv_width_per_mm * (row.xs[k] - on.t_star_mm);
+                let start = on.peak * (-0.5 * u * u).exp();
+                if start == 0.0 {
+                    // Underflow at the block's largest value: the whole block is below 1e-308.
+                    continue;
+                }
+                let (mut value, mut ratio) = (start, (-u * h - 0.5 * h * h).exp());
+                for a in &mut acc[k..b1] {
+                    *a += value;
+                    value *= ratio;
+                    ratio *= decay;
+                }
+                let (mut value, mut ratio) = (start, (u * h - 0.5 * h * h).exp());
+                for a in acc[b0..k].iter_mut().rev() {
+                    value *= ratio;
+                    ratio *= decay;
+                    *a += value;
+                }
+            }
+        }
+    }
+}
+
+/// Voxels per block of the Gaussian recurrence in [`BlobSet::add_row`].
+const BLOCK: usize = 128;
 
 impl AnalyticProjection for BlobSet {
     fn value_mm(&self, x_mm: DVec3) -> f64 {

@@ -1,13 +1,14 @@
 //! The catalogue of built-in phantoms, and a phantom placed in a volume ([`Scene`]).
 
-use ffp_core::memory::check_memory;
+use ffp_core::memory::{check_memory, try_alloc};
 use ffp_core::{Dims, Spacing, Volume};
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::analytic::AnalyticProjection;
 use crate::ct_head::{self, HU_PADDING};
 use crate::ellipsoid::EllipsoidSet;
-use crate::frame::Frame;
+use crate::frame::{Frame, VoxelRow};
 use crate::gaussian::BlobSet;
 use crate::vessels::VesselTree;
 use crate::{PhantomError, blobs, shepp_logan};
@@ -200,6 +201,17 @@ impl Scene {
         }
     }
 
+    /// The value of voxel `i` computed on its own, by point evaluation: [`Self::value_mm`] at the
+    /// voxel centre, plus for `vessels` the voxel's noise. The slow twin of [`Self::generate`].
+    #[must_use]
+    pub fn voxel_value(&self, i: [usize; 3]) -> f64 {
+        let x = self.frame.voxel_position_mm(i);
+        match &self.content {
+            Content::Vessels(tree) => tree.voxel_value(x, self.frame.dims().index(i) as u64),
+            _ => self.value_mm(x),
+        }
+    }
+
     /// The closed-form projections, for `shepp-logan`, `blobs` and `ct-head`. `None` for `vessels`
     /// (noise has no closed form) and `ct-head-padded` (the padding is not an object; map it to air
     /// and compare against `ct-head`).
@@ -212,8 +224,10 @@ impl Scene {
         }
     }
 
-    /// The volume: the phantom function at every voxel centre (for `vessels` with noise added), in
-    /// parallel; the result does not depend on the number of threads.
+    /// The volume: the phantom function at every voxel centre (for `vessels` with noise added),
+    /// row by row in parallel. Each voxel equals [`Self::value_mm`] at its centre, bit for bit for
+    /// the ellipsoid phantoms and to about 1e-12 relative for `blobs` (computed by a recurrence
+    /// along rows); the result does not depend on the number of threads.
     ///
     /// # Errors
     /// [`PhantomError::Core`] with [`ffp_core::CoreError::TooMuchMemory`] before allocating if the
@@ -221,17 +235,64 @@ impl Scene {
     pub fn generate(&self) -> Result<Volume<f32>, PhantomError> {
         let frame = self.frame;
         let dims = frame.dims();
-        #[allow(clippy::cast_possible_truncation)]
-        let volume = match &self.content {
-            Content::Vessels(tree) => Volume::from_fn(dims, frame.spacing(), |i| {
-                let x = frame.voxel_position_mm(i);
-                tree.voxel_value(x, dims.index(i) as u64) as f32
-            }),
-            _ => Volume::from_fn(dims, frame.spacing(), |i| {
-                self.value_mm(frame.voxel_position_mm(i)) as f32
-            }),
-        }?;
-        Ok(volume)
+        let [n1, n2, _] = dims.get();
+        let xs: Vec<f64> = (0..n1)
+            .map(|i| frame.voxel_position_mm([i, 0, 0]).x)
+            .collect();
+        let mut data = try_alloc("phantom volume", dims.len(), 0.0_f32)?;
+        data.par_chunks_mut(n1)
+            .enumerate()
+            .for_each_init(Vec::new, |scratch, (r, out)| {
+                let p = frame.voxel_position_mm([0, r % n2, r / n2]);
+                let row = VoxelRow {
+                    xs: &xs,
+                    y: p.y,
+                    z: p.z,
+                    first_index: (r * n1) as u64,
+                };
+                self.fill_row(&row, scratch, out);
+            });
+        Ok(Volume::from_vec(dims, frame.spacing(), data)?)
+    }
+
+    /// Writes one row of voxels; `acc` is per-thread scratch.
+    #[allow(clippy::cast_possible_truncation)]
+    fn fill_row(&self, row: &VoxelRow<'_>, acc: &mut Vec<f64>, out: &mut [f32]) {
+        let reset = |acc: &mut Vec<f64>| {
+            acc.clear();
+            acc.resize(out.len(), 0.0);
+        };
+        match &self.content {
+            Content::Ellipsoids(set) => {
+                reset(acc);
+                set.add_row(row, acc);
+                let bg = set.background();
+                for (o, a) in out.iter_mut().zip(acc.iter()) {
+                    *o = (bg + a) as f32;
+                }
+            }
+            Content::Blobs(set) => {
+                reset(acc);
+                set.add_row(row, acc);
+                for (o, a) in out.iter_mut().zip(acc.iter()) {
+                    *o = *a as f32;
+                }
+            }
+            Content::Vessels(tree) => tree.fill_row(row, acc, out),
+            Content::PaddedHead { head, radius_mm } => {
+                reset(acc);
+                head.add_row(row, acc);
+                let bg = head.background();
+                for (i, (o, a)) in out.iter_mut().zip(acc.iter()).enumerate() {
+                    let x = row.at(i);
+                    *o = if x.x * x.x + x.y * x.y > radius_mm * radius_mm {
+                        HU_PADDING as f32
+                    } else {
+                        (bg + a) as f32
+                    };
+                }
+            }
+        }
     }
 }
 

@@ -24,7 +24,7 @@
 
 use glam::DVec3;
 
-use crate::frame::Frame;
+use crate::frame::{Frame, VoxelRow};
 use crate::splitmix::{self, SplitMix64};
 
 const TREE_SEED: u64 = 0x0FF9_7E55_E150_0001;
@@ -74,6 +74,13 @@ impl Tube {
 
     fn max_radius(&self) -> f64 {
         self.r0.max(self.r0 + self.dr)
+    }
+
+    /// Corners of the axis-aligned box outside which the tube is zero.
+    fn bounds(&self) -> (DVec3, DVec3) {
+        let end = self.start + self.axis;
+        let reach = self.max_radius();
+        (self.start.min(end) - reach, self.start.max(end) + reach)
     }
 
     /// Distance from `x` to the segment.
@@ -207,22 +214,71 @@ impl VesselTree {
     #[must_use]
     #[inline]
     pub fn voxel_value(&self, x_mm: DVec3, voxel_index: u64) -> f64 {
-        let s = self.signal_mm(x_mm);
-        let re = s + NOISE_SIGMA * splitmix::normal_from(splitmix::at(NOISE_SEED, 2 * voxel_index));
-        let im = NOISE_SIGMA * splitmix::normal_from(splitmix::at(NOISE_SEED, 2 * voxel_index + 1));
-        re.hypot(im)
+        with_noise(self.signal_mm(x_mm), voxel_index)
+    }
+
+    /// Writes the noisy voxel values of `row` to `out`, equal to [`Self::voxel_value`] at each voxel.
+    /// The row gathers the tubes listed in the grid cells it crosses (every tube that is nonzero
+    /// somewhere on it) and evaluates each only over the voxels inside its bounding box; `vessel` is
+    /// scratch space.
+    pub(crate) fn fill_row(&self, row: &VoxelRow<'_>, vessel: &mut Vec<f64>, out: &mut [f32]) {
+        let n = row.xs.len();
+        vessel.clear();
+        vessel.resize(n, 0.0);
+        let mut candidates: Vec<u32> = Vec::new();
+        if let (Some(j), Some(k)) = (self.cell_index(row.y), self.cell_index(row.z)) {
+            for i in 0..GRID {
+                let cell = i + GRID * (j + GRID * k);
+                let range = self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize;
+                candidates.extend_from_slice(&self.cell_tubes[range]);
+            }
+        }
+        candidates.sort_unstable();
+        candidates.dedup();
+        for &t in &candidates {
+            let tube = &self.tubes[t as usize];
+            let (lo, hi) = tube.bounds();
+            if row.y < lo.y || row.y > hi.y || row.z < lo.z || row.z > hi.z {
+                continue;
+            }
+            for i in row.index_range(lo.x, hi.x) {
+                vessel[i] = vessel[i].max(tube.value(row.at(i)));
+            }
+        }
+        for (i, (out, &v)) in out.iter_mut().zip(vessel.iter()).enumerate() {
+            let b = self.background_mm(row.at(i));
+            #[allow(clippy::cast_possible_truncation)]
+            {
+                *out = with_noise(b + (1.0 - b) * v, row.first_index + i as u64) as f32;
+            }
+        }
+    }
+
+    /// The grid cell index along one axis of coordinate `x_mm`, if inside the grid.
+    #[inline]
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    fn cell_index(&self, x_mm: f64) -> Option<usize> {
+        let rel = (x_mm - self.grid_lo_mm) / self.cell_mm;
+        #[allow(clippy::cast_precision_loss)]
+        (rel >= 0.0 && rel < GRID as f64).then_some(rel as usize)
     }
 
     #[inline]
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     fn cell_of(&self, x_mm: DVec3) -> Option<usize> {
-        let rel = (x_mm - DVec3::splat(self.grid_lo_mm)) / self.cell_mm;
-        if rel.min_element() < 0.0 || rel.max_element() >= GRID as f64 {
-            return None;
-        }
-        let (i, j, k) = (rel.x as usize, rel.y as usize, rel.z as usize);
+        let i = self.cell_index(x_mm.x)?;
+        let j = self.cell_index(x_mm.y)?;
+        let k = self.cell_index(x_mm.z)?;
         Some(i + GRID * (j + GRID * k))
     }
+}
+
+/// The magnitude `|s + sigma (n1 + i n2)|` with the voxel's own two normal numbers.
+#[inline]
+fn with_noise(signal: f64, voxel_index: u64) -> f64 {
+    let re =
+        signal + NOISE_SIGMA * splitmix::normal_from(splitmix::at(NOISE_SEED, 2 * voxel_index));
+    let im = NOISE_SIGMA * splitmix::normal_from(splitmix::at(NOISE_SEED, 2 * voxel_index + 1));
+    (re * re + im * im).sqrt()
 }
 
 /// A branch still to grow (normalized units).
@@ -312,15 +368,16 @@ fn bin(tubes: &[Tube], lo_mm: f64, cell_mm: f64) -> (Vec<u32>, Vec<u32>) {
     let mut pairs: Vec<(u32, u32)> = Vec::new();
     for (k, t) in tubes.iter().enumerate() {
         let reach = t.max_radius();
-        let end = t.start + t.axis;
-        let (lo, hi) = (t.start.min(end) - reach, t.start.max(end) + reach);
+        let (lo, hi) = t.bounds();
         for z in index_range(lo.z, hi.z) {
             for y in index_range(lo.y, hi.y) {
                 for x in index_range(lo.x, hi.x) {
                     let centre = DVec3::new(x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5)
                         * cell_mm
                         + lo_mm;
-                    if t.distance(centre) <= reach + half_diagonal {
+                    // A hair of slack, so that rounding in the cell of a point never drops a
+                    // tube that reaches it.
+                    if t.distance(centre) <= (reach + half_diagonal) * (1.0 + 1e-9) {
                         pairs.push(((x + GRID * (y + GRID * z)) as u32, k as u32));
                     }
                 }

@@ -25,20 +25,54 @@ fn volumes_have_the_asked_layout_and_sample_the_function_at_voxel_centres() {
         let volume = scene.generate().unwrap();
         assert_eq!(volume.dims(), dims);
         assert_eq!(volume.spacing(), spacing);
-        if phantom == Phantom::Vessels {
-            continue; // noise per voxel; checked below
-        }
-        // Positions from the core's own formula, so the frame cannot drift from CONVENTIONS.
         for i in (0..40).step_by(3) {
             for j in (0..36).step_by(5) {
                 for k in 0..28 {
-                    let x = DVec3::from_array(volume.position_mm([i, j, k]));
+                    let got = volume.at([i, j, k]);
+                    // The row-by-row generation against point evaluation at the voxel, which for
+                    // all but vessels is the phantom function at the core's own voxel position.
                     #[allow(clippy::cast_possible_truncation)]
-                    let want = scene.value_mm(x) as f32;
-                    assert_eq!(volume.at([i, j, k]), want, "{phantom} voxel {i},{j},{k}");
+                    let alone = scene.voxel_value([i, j, k]) as f32;
+                    if phantom != Phantom::Vessels {
+                        let x = DVec3::from_array(volume.position_mm([i, j, k]));
+                        assert_eq!(scene.voxel_value([i, j, k]), scene.value_mm(x));
+                    }
+                    if phantom == Phantom::Blobs {
+                        // The row recurrence is exact to ~1e-12 relative: at most one float32
+                        // rounding step apart.
+                        assert!(
+                            (got - alone).abs() <= f32::EPSILON * alone.abs() + 1e-38,
+                            "{phantom} voxel {i},{j},{k}: {got} vs {alone}"
+                        );
+                    } else {
+                        assert_eq!(got, alone, "{phantom} voxel {i},{j},{k}");
+                    }
                 }
             }
         }
+    }
+}
+
+#[test]
+fn ellipsoid_phantoms_equal_point_evaluation_at_every_voxel() {
+    // Row filling skips the point test away from each ellipsoid's surface; every voxel must still
+    // equal point evaluation bit for bit, at odd sizes and anisotropic spacing too.
+    let dims = Dims::new([71, 60, 45]).unwrap();
+    let spacing = Spacing::new([0.9, 1.1, 1.3]).unwrap();
+    for phantom in [Phantom::SheppLogan, Phantom::CtHead, Phantom::CtHeadPadded] {
+        let scene = phantom.scene(dims, spacing);
+        let volume = scene.generate().unwrap();
+        let mut mismatches = 0;
+        for k in 0..45 {
+            for j in 0..60 {
+                for i in 0..71 {
+                    #[allow(clippy::cast_possible_truncation)]
+                    let alone = scene.voxel_value([i, j, k]) as f32;
+                    mismatches += usize::from(volume.at([i, j, k]).to_bits() != alone.to_bits());
+                }
+            }
+        }
+        assert_eq!(mismatches, 0, "{phantom}");
     }
 }
 
@@ -166,6 +200,18 @@ fn vessels_are_bright_on_a_dim_noisy_background() {
     let data = volume.data();
     let stats = volume.stats();
     assert!(stats.min > 0.0 && stats.max > 0.8, "{stats:?}");
+    // Row-by-row generation (tubes gathered per row) against point evaluation (tubes per grid
+    // cell), every voxel, bit for bit.
+    let [n1, n2, n3] = dims.get();
+    for k in 0..n3 {
+        for j in 0..n2 {
+            for i in 0..n1 {
+                #[allow(clippy::cast_possible_truncation)]
+                let alone = scene.voxel_value([i, j, k]) as f32;
+                assert_eq!(volume.at([i, j, k]), alone, "voxel {i},{j},{k}");
+            }
+        }
+    }
     #[allow(clippy::cast_precision_loss)]
     let bright = data.iter().filter(|&&x| x > 0.5).count() as f64 / data.len() as f64;
     // A sparse tree: well under 5% of the voxels, but some.
