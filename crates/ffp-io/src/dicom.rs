@@ -58,22 +58,47 @@ fn int(obj: &DefaultDicomObject, tag: dicom_object::Tag) -> Option<i64> {
     obj.element_opt(tag).ok().flatten()?.to_int::<i64>().ok()
 }
 
-/// Reads the header of one file (up to the pixel data); `None` for files that are not DICOM
-/// images, which a folder may hold beside the slices (DICOMDIR, notes, thumbnails).
-fn slice_info(path: &Path) -> Option<SliceInfo> {
-    let obj = OpenFileOptions::new()
+/// True when the file starts with the DICOM preamble and `DICM` magic.
+fn has_dicm_magic(path: &Path) -> bool {
+    let mut head = [0u8; 132];
+    std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok()
+        && &head[128..] == b"DICM"
+}
+
+/// Reads the header of one file (up to the pixel data). Files without the DICOM magic, and
+/// DICOM files that are not images (DICOMDIR, reports), give `Ok(None)`: folders hold them beside
+/// the slices. A file with the magic that does not parse is an error, so a damaged slice cannot
+/// silently drop out of a series.
+fn slice_info(path: &Path) -> Result<Option<SliceInfo>> {
+    let magic = has_dicm_magic(path);
+    let obj = match OpenFileOptions::new()
         .read_until(tags::PIXEL_DATA)
         .open_file(path)
-        .ok()?;
-    let rows = u32::try_from(int(&obj, tags::ROWS)?).ok()?;
-    let columns = u32::try_from(int(&obj, tags::COLUMNS)?).ok()?;
-    let p = floats(&obj, tags::IMAGE_POSITION_PATIENT).unwrap_or_default();
-    let o = floats(&obj, tags::IMAGE_ORIENTATION_PATIENT).unwrap_or_default();
-    let s = floats(&obj, tags::PIXEL_SPACING).unwrap_or_default();
+    {
+        Ok(obj) => obj,
+        Err(e) if magic => {
+            return Err(IoError::bad_file(
+                path,
+                format!("corrupt DICOM file: {}", one_line(&e)),
+            ));
+        }
+        Err(_) => return Ok(None),
+    };
+    Ok(image_info(path, &obj))
+}
+
+fn image_info(path: &Path, obj: &DefaultDicomObject) -> Option<SliceInfo> {
+    let rows = u32::try_from(int(obj, tags::ROWS)?).ok()?;
+    let columns = u32::try_from(int(obj, tags::COLUMNS)?).ok()?;
+    let p = floats(obj, tags::IMAGE_POSITION_PATIENT).unwrap_or_default();
+    let o = floats(obj, tags::IMAGE_ORIENTATION_PATIENT).unwrap_or_default();
+    let s = floats(obj, tags::PIXEL_SPACING).unwrap_or_default();
     Some(SliceInfo {
         path: path.to_owned(),
-        series: text(&obj, tags::SERIES_INSTANCE_UID).unwrap_or_default(),
-        description: text(&obj, tags::SERIES_DESCRIPTION).unwrap_or_default(),
+        series: text(obj, tags::SERIES_INSTANCE_UID).unwrap_or_default(),
+        description: text(obj, tags::SERIES_DESCRIPTION).unwrap_or_default(),
         rows,
         columns,
         position: if p.len() == 3 {
@@ -83,9 +108,9 @@ fn slice_info(path: &Path) -> Option<SliceInfo> {
         },
         orientation: (o.len() == 6).then(|| [o[0], o[1], o[2], o[3], o[4], o[5]]),
         pixel_spacing: (s.len() == 2).then(|| [s[0], s[1]]),
-        bits: u16::try_from(int(&obj, tags::BITS_ALLOCATED).unwrap_or(16)).unwrap_or(16),
-        signed: int(&obj, tags::PIXEL_REPRESENTATION) == Some(1),
-        frames: u32::try_from(int(&obj, tags::NUMBER_OF_FRAMES).unwrap_or(1)).unwrap_or(1),
+        bits: u16::try_from(int(obj, tags::BITS_ALLOCATED).unwrap_or(16)).unwrap_or(16),
+        signed: int(obj, tags::PIXEL_REPRESENTATION) == Some(1),
+        frames: u32::try_from(int(obj, tags::NUMBER_OF_FRAMES).unwrap_or(1)).unwrap_or(1),
     })
 }
 
@@ -139,7 +164,12 @@ pub fn read_dicom_series(
     progress: &dyn Fn(f32),
 ) -> Result<LoadedVolume> {
     let files = list_files(dir)?;
-    let slices: Vec<SliceInfo> = files.iter().filter_map(|p| slice_info(p)).collect();
+    let mut slices = Vec::new();
+    for p in &files {
+        if let Some(s) = slice_info(p)? {
+            slices.push(s);
+        }
+    }
     let skipped = files.len() - slices.len();
     if slices.is_empty() {
         return Err(IoError::bad_file(
@@ -357,6 +387,25 @@ pub fn read_dicom_series(
         orientation: Some(ras_from_lps(m)),
         notes,
     })
+}
+
+/// Reads the series that the DICOM file `path` belongs to, from the folder that holds it.
+///
+/// # Errors
+/// [`IoError::BadFile`] when `path` is not a readable DICOM image; else as
+/// [`read_dicom_series`].
+pub fn read_dicom_file_series(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
+    let info = slice_info(path)?.ok_or_else(|| IoError::bad_file(path, "not a DICOM image"))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut loaded = read_dicom_series(dir, Some(&info.series), progress)?;
+    loaded.notes.insert(
+        0,
+        format!(
+            "opened the whole series {} from the folder of this file",
+            info.series
+        ),
+    );
+    Ok(loaded)
 }
 
 /// Whether two optional header vectors disagree (beyond the decimal-string rounding of DICOM).

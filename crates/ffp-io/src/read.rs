@@ -90,6 +90,7 @@ pub fn read_volume(
         (".nhdr", Kind::Nrrd),
         (".mha", Kind::Meta),
         (".mhd", Kind::Meta),
+        (".dcm", Kind::DicomFile),
     ];
     let kind = match by_ext.iter().find(|(e, _)| name.ends_with(e)) {
         Some((_, k)) => *k,
@@ -105,11 +106,19 @@ pub fn read_volume(
         Kind::Nifti => nifti::read_nifti(path, progress),
         Kind::Nrrd => nrrd::read_nrrd(path, progress),
         Kind::Meta => metaimage::read_metaimage(path, progress),
+        #[cfg(feature = "dicom")]
+        Kind::DicomFile => crate::dicom::read_dicom_file_series(path, progress),
+        #[cfg(not(feature = "dicom"))]
+        Kind::DicomFile => Err(IoError::unsupported(
+            path,
+            "DICOM files: this build has no `dicom` feature",
+        )),
     }
 }
 
 #[derive(Debug, Clone, Copy)]
 enum Kind {
+    DicomFile,
     Nifti,
     Nrrd,
     Meta,
@@ -135,10 +144,7 @@ fn sniff(path: &Path) -> Result<Kind> {
     } else if head.starts_with(b"ObjectType") || head.starts_with(b"NDims") {
         Ok(Kind::Meta)
     } else if head.get(128..132) == Some(b"DICM") {
-        Err(IoError::unsupported(
-            path,
-            "single DICOM files are not read yet",
-        ))
+        Ok(Kind::DicomFile)
     } else {
         Err(IoError::UnknownFormat {
             path: path.to_owned(),

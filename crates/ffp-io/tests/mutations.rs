@@ -78,8 +78,10 @@ fn damaged_fixtures_never_panic() {
             continue;
         }
         let original = std::fs::read(entry.path()).unwrap();
-        let target = dir.join(format!("mutant_{name}"));
-        for _ in 0..150 {
+        for k in 0..150 {
+            // A fresh name per mutant: rewriting one file in place makes ext4 flush it to disk
+            // each time (auto_da_alloc), which turns a second of work into many.
+            let target = dir.join(format!("mutant{k}_{name}"));
             std::fs::write(&target, mutate(&mut rng, &original)).unwrap();
             match read_volume(&target, &ReadOptions::default(), &|_| {}) {
                 Ok(v) => {
@@ -91,8 +93,45 @@ fn damaged_fixtures_never_panic() {
                     outcomes[1] += 1;
                 }
             }
+            std::fs::remove_file(&target).unwrap();
         }
     }
     // Both outcomes occur, so the mutants are neither all harmless nor all fatal.
     assert!(outcomes[0] > 0 && outcomes[1] > 0, "{outcomes:?}");
+}
+
+/// dicom-rs parses the files; our series logic must stay panic-free whatever it returns.
+#[cfg(feature = "dicom")]
+#[test]
+fn damaged_dicom_slices_never_panic() {
+    let src = fixtures().join("dicom_ct");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ffp-io-dicom-mutants");
+    std::fs::create_dir_all(&dir).unwrap();
+    for entry in std::fs::read_dir(&src).unwrap().flatten() {
+        if entry.file_name() != "IM0001" {
+            std::fs::copy(entry.path(), dir.join(entry.file_name())).unwrap();
+        }
+    }
+    let original = std::fs::read(src.join("IM0001")).unwrap();
+    let mut rng = Rng(0x0DDB_1A5E_5BAD_5EED);
+    for k in 0..100 {
+        // A fresh name per mutant, as above (ext4 flushes files rewritten in place).
+        let target = dir.join(format!("IM0001_{k}"));
+        std::fs::write(&target, mutate(&mut rng, &original)).unwrap();
+        match read_volume(&dir, &ReadOptions::default(), &|_| {}) {
+            // A damaged slice still decodes, or fails, or drops out (its magic or series UID
+            // damaged) with a note saying so; never silently.
+            Ok(v) => assert!(
+                v.volume.dims().get() == [6, 5, 4]
+                    || v.notes
+                        .iter()
+                        .any(|n| n.contains("skipped") || n.contains("3 series")),
+                "{} {:?}",
+                v.volume.dims(),
+                v.notes
+            ),
+            Err(e) => assert!(!e.to_string().contains('\n'), "{e}"),
+        }
+        std::fs::remove_file(&target).unwrap();
+    }
 }

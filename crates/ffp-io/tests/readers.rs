@@ -171,3 +171,32 @@ fn real_scans_if_present() {
         assert!(v.orientation.is_some());
     }
 }
+
+#[cfg(feature = "dicom")]
+#[test]
+fn one_dicom_file_opens_its_series() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/fixtures/dicom_ct");
+    let v = read_volume(&dir.join("OTHER1"), &ReadOptions::default(), &|_| {}).unwrap();
+    // OTHER1 belongs to the 2-slice scout, not to the larger series beside it.
+    assert_eq!(v.volume.dims().get(), [3, 3, 2]);
+    assert!(v.notes[0].contains("whole series"), "{:?}", v.notes);
+    let uid = v.notes[0].split_whitespace().nth(4).unwrap().to_owned();
+    let opts = ReadOptions {
+        series: Some(uid),
+        ..ReadOptions::default()
+    };
+    assert_eq!(
+        read_volume(&dir, &opts, &|_| {})
+            .unwrap()
+            .volume
+            .dims()
+            .get(),
+        [3, 3, 2]
+    );
+    let opts = ReadOptions {
+        series: Some("1.2.3".to_owned()),
+        ..ReadOptions::default()
+    };
+    let err = read_volume(&dir, &opts, &|_| {}).unwrap_err();
+    assert!(err.to_string().contains("no series 1.2.3"), "{err}");
+}
