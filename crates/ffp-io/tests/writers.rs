@@ -329,3 +329,40 @@ fn volume_npy_is_slowest_axis_first() {
     let err = write_volume(&out("vol.png"), &vol).unwrap_err();
     assert!(err.to_string().contains(".nii.gz"), "{err}");
 }
+
+/// NumPy itself reads the `.npy` files, where a Python with NumPy exists (`FFP_PYTHON`, the
+/// project venv, or `python3`); elsewhere the byte-level tests above stand alone.
+#[test]
+fn npy_reads_in_numpy_if_available() {
+    let candidates = [
+        std::env::var("FFP_PYTHON").unwrap_or_default(),
+        "/work/venv/bin/python".to_owned(),
+        "python3".to_owned(),
+    ];
+    let Some(python) = candidates.iter().filter(|p| !p.is_empty()).find(|p| {
+        std::process::Command::new(p)
+            .args(["-c", "import numpy"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    }) else {
+        eprintln!("skipped: no Python with NumPy found");
+        return;
+    };
+    let path = out("numpy.npy");
+    let stack = vec![ramp(), ramp()];
+    write_stack(&path, &stack, &ImageWriteOptions::default()).unwrap();
+    let script = "import sys, numpy as np; a = np.load(sys.argv[1]); \
+                  print(a.shape, a.dtype, a.dtype.byteorder, a[1, 2, 3])";
+    let o = std::process::Command::new(python)
+        .args(["-c", script, path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    // Frame 1, row v = 2, column u = 3 holds 3 + 10 * 2.
+    assert_eq!(
+        text.trim(),
+        "(2, 3, 5) float32 = 23.0",
+        "{text} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
