@@ -60,7 +60,7 @@ pub fn load(args: &InputArgs) -> Result<Input> {
     let bar = progress_bar("reading");
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let loaded = ffp_io::read_volume(path, &opts, &|f| {
-        bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64)
+        bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
     });
     bar.finish_and_clear();
     let loaded = loaded?;

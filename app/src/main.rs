@@ -238,7 +238,7 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         println!("range      {} .. {}", st.min, st.max);
         println!("missing    {} NaN voxels", st.nan_count);
         if let Some(o) = input.orientation {
-            println!("affine     {:?}", o);
+            println!("affine     {o:?}");
         }
         for n in &input.notes {
             println!("note       {n}");

@@ -22,8 +22,8 @@ use crate::parse;
 
 /// The one-time part of a renderer: what every view of the volume shares.
 pub enum Prepared<'v> {
-    /// An MPR slicer.
-    Mpr(Mpr<'v>, MprOptions),
+    /// An MPR slicer (options boxed: a gridding kernel carries its tap polynomials inline).
+    Mpr(Mpr<'v>, Box<MprOptions>),
     /// A Fourier spectrum.
     Ffp(Box<Spectrum>),
     /// A ray caster for whole rays.
@@ -35,9 +35,9 @@ pub enum Prepared<'v> {
 /// A renderer ready for views (borrows its [`Prepared`]).
 pub enum Active<'p, 'v> {
     /// MPR.
-    Mpr(&'p Mpr<'v>, MprOptions),
+    Mpr(&'p Mpr<'v>, &'p MprOptions),
     /// Fourier projection.
-    Ffp(Projector<'p>),
+    Ffp(Box<Projector<'p>>),
     /// Ray casting (whole rays or a slab).
     Ray(&'p Prepared<'v>),
 }
@@ -169,7 +169,7 @@ pub fn prepare<'v>(
             };
             let mpr = Mpr::new(volume);
             Ok((
-                Prepared::Mpr(mpr, opts),
+                Prepared::Mpr(mpr, Box::new(opts)),
                 start.elapsed().as_secs_f64() * 1e3,
                 json!({"interp": opts.kernel.name()}),
             ))
@@ -302,8 +302,8 @@ impl<'v> Prepared<'v> {
     #[must_use]
     pub fn activate(&self) -> Active<'_, 'v> {
         match self {
-            Self::Mpr(m, o) => Active::Mpr(m, *o),
-            Self::Ffp(s) => Active::Ffp(Projector::new(s)),
+            Self::Mpr(m, o) => Active::Mpr(m, o),
+            Self::Ffp(s) => Active::Ffp(Box::new(Projector::new(s))),
             Self::Ray(..) | Self::Slab(..) => Active::Ray(self),
         }
     }
