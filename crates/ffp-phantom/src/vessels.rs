@@ -185,8 +185,8 @@ impl VesselTree {
     }
 
     /// The same without the grid, looking at every tube: the slow twin of [`Self::vessel_mm`].
-    #[must_use]
-    pub fn vessel_mm_brute_force(&self, x_mm: DVec3) -> f64 {
+    #[cfg(test)]
+    fn vessel_mm_brute_force(&self, x_mm: DVec3) -> f64 {
         self.tubes.iter().map(|t| t.value(x_mm)).fold(0.0, f64::max)
     }
 
