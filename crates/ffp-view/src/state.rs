@@ -1,0 +1,681 @@
+//! The workstation state: plain data that the UI reads and [`crate::apply`] changes.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use ffp_core::lattice::covering_size;
+use ffp_core::{Angles, ImageLattice, Rotation, Volume};
+use ffp_fourier::{Accuracy, PrepareOptions, PrepareReport, Preprocess, Spectrum};
+use ffp_raycast::RayMethod;
+
+use crate::arcball::{StandardView, turned_about_vertical};
+use crate::display::{LutKind, WindowSetting, WindowTarget};
+use crate::source::{Loaded, Source};
+
+/// Frame time the adaptive preview aims for while dragging, ms (leaves room in a 60 Hz frame for the
+/// upload and the UI).
+pub const PREVIEW_BUDGET_MS: f64 = 25.0;
+/// The coarsest preview, as a fraction of the full lattice per axis.
+pub const MIN_PREVIEW_SCALE: f64 = 0.125;
+/// The most pixels per axis a zoomed full-quality image gets.
+pub const MAX_IMAGE_SIDE: usize = 1024;
+
+/// What renders the projection pane live.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LiveMethod {
+    /// Fourier projection (transparent), from the prepared spectrum.
+    Ffp,
+    /// Ray casting with this method.
+    Ray(RayMethod),
+}
+
+impl LiveMethod {
+    /// The name on the screen and in `--method`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ffp => "ffp",
+            Self::Ray(m) => m.name(),
+        }
+    }
+
+    /// Which window its images use.
+    #[must_use]
+    pub fn window_target(self) -> WindowTarget {
+        ray_target(match self {
+            Self::Ffp => RayMethod::Sum,
+            Self::Ray(m) => m,
+        })
+    }
+}
+
+/// The window a ray method's images use: sums are projections, the rest are values.
+#[must_use]
+pub fn ray_target(m: RayMethod) -> WindowTarget {
+    match m {
+        RayMethod::Sum => WindowTarget::Projection,
+        _ => WindowTarget::Value,
+    }
+}
+
+/// Which screen the workstation shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// The projection view.
+    Projection,
+    /// Four MPR panes.
+    Mpr,
+}
+
+/// What the projection pane shows once a refinement exists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compare {
+    /// The live (Fourier) image.
+    Live,
+    /// The ray-cast refinement.
+    Refined,
+    /// Both, side by side, each with its time.
+    SideBySide,
+}
+
+impl Compare {
+    /// The next one in the flip cycle.
+    #[must_use]
+    pub fn next(self) -> Self {
+        match self {
+            Self::Live => Self::Refined,
+            Self::Refined => Self::SideBySide,
+            Self::SideBySide => Self::Live,
+        }
+    }
+}
+
+/// The four MPR panes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MprPane {
+    /// Slices across the third array axis.
+    Axial,
+    /// Slices across the second array axis.
+    Coronal,
+    /// Slices across the first array axis.
+    Sagittal,
+    /// Slices across the projection's viewing direction.
+    Oblique,
+}
+
+impl MprPane {
+    /// All panes in screen order (left to right, top to bottom).
+    pub const ALL: [Self; 4] = [Self::Axial, Self::Coronal, Self::Sagittal, Self::Oblique];
+
+    /// The pane's slice orientation; the oblique pane follows the projection view.
+    #[must_use]
+    pub fn rotation(self, view: &Rotation) -> Rotation {
+        match self {
+            Self::Axial => Rotation::from_angles(StandardView::Axial.angles()),
+            Self::Coronal => Rotation::from_angles(StandardView::Coronal.angles()),
+            Self::Sagittal => Rotation::from_angles(StandardView::Sagittal.angles()),
+            Self::Oblique => *view,
+        }
+    }
+
+    /// Its name on the screen.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Axial => "Axial",
+            Self::Coronal => "Coronal",
+            Self::Sagittal => "Sagittal",
+            Self::Oblique => "Oblique",
+        }
+    }
+
+    /// Its index in [`MprPane::ALL`].
+    #[must_use]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// A rendered image with everything needed to show, compare and export it.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Pixels, row-major `M2` rows of `M1`.
+    pub data: Arc<[f32]>,
+    /// The lattice it was rendered on.
+    pub lattice: ImageLattice,
+    /// The rotation it was rendered at.
+    pub rotation: Rotation,
+    /// What made it (`ffp`, `mip`, `mpr`, `slab mip`, ...).
+    pub method: String,
+    /// Which window applies.
+    pub target: WindowTarget,
+    /// Min and max of its finite values.
+    pub range: Option<(f32, f32)>,
+    /// Render time, ms.
+    pub ms: f64,
+    /// Whether it is a preview (coarser lattice while dragging).
+    pub preview: bool,
+    /// What the renderer skipped, for the status line.
+    pub skipped: String,
+}
+
+/// Settings of the Fourier preparation; changing them re-prepares the spectrum in the background.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FfpSettings {
+    /// Relative L2 error allowed against the exact discrete answer.
+    pub tolerance: f64,
+    /// Values below this become 0 before the transform.
+    pub threshold: Option<f32>,
+    /// This level is subtracted (negatives become 0) before the transform.
+    pub background: Option<f32>,
+    /// Map Hounsfield units to attenuation before the transform.
+    pub hounsfield: bool,
+}
+
+impl Default for FfpSettings {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-3,
+            threshold: None,
+            background: None,
+            hounsfield: false,
+        }
+    }
+}
+
+impl FfpSettings {
+    /// The preparation options these settings give.
+    #[must_use]
+    pub fn prepare_options(&self) -> PrepareOptions {
+        PrepareOptions {
+            accuracy: Accuracy::Tolerance(self.tolerance),
+            preprocess: Preprocess {
+                threshold: self.threshold,
+                background: self.background,
+                hounsfield: self.hounsfield,
+            },
+            ..PrepareOptions::default()
+        }
+    }
+}
+
+/// What the spectrum preparation chose and skipped, for the status line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectrumInfo {
+    /// The settings it was prepared with.
+    pub settings: FfpSettings,
+    /// Its report.
+    pub report: PrepareReport,
+    /// The error the calibration predicts, if known.
+    pub predicted_error: Option<f64>,
+}
+
+/// The projection view's geometry and interaction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewState {
+    /// The view angles (the truth; the rotation follows from them, exactly as `--rot` does).
+    pub angles: Angles,
+    /// Display zoom (1: the image fits the pane).
+    pub zoom: f64,
+    /// Display pan, as fractions of the fitted image size.
+    pub pan: [f64; 2],
+    /// Whether the user is dragging (previews) or not (full quality).
+    pub dragging: bool,
+    /// The preview lattice's scale per axis, adapted to keep the frame time.
+    pub preview_scale: f64,
+}
+
+impl Default for ViewState {
+    fn default() -> Self {
+        Self {
+            angles: StandardView::Oblique.angles(),
+            zoom: 1.0,
+            pan: [0.0, 0.0],
+            dragging: false,
+            preview_scale: 0.5,
+        }
+    }
+}
+
+impl ViewState {
+    /// The view rotation.
+    #[must_use]
+    pub fn rotation(&self) -> Rotation {
+        Rotation::from_angles(self.angles)
+    }
+}
+
+/// MPR browsing: the linked crosshair and the thick slab.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MprState {
+    /// The crosshair point in absolute mm (the origin is the centre voxel).
+    pub cursor_mm: [f64; 3],
+    /// Slab thickness in mm (0: a plain slice).
+    pub slab_mm: f64,
+    /// How a thick slab is reduced.
+    pub slab_mode: RayMethod,
+}
+
+impl Default for MprState {
+    fn default() -> Self {
+        Self {
+            cursor_mm: [0.0; 3],
+            slab_mm: 0.0,
+            slab_mode: RayMethod::Mip,
+        }
+    }
+}
+
+/// The stereo pair: two views turned about the screen's vertical axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stereo {
+    /// Whether the pair is shown.
+    pub on: bool,
+    /// Angle between the two eyes, degrees.
+    pub separation_deg: f64,
+}
+
+impl Default for Stereo {
+    fn default() -> Self {
+        Self {
+            on: false,
+            separation_deg: 6.0,
+        }
+    }
+}
+
+/// The cine turntable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cine {
+    /// Whether it is turning.
+    pub playing: bool,
+    /// The angle that turns: 1 (alpha), 2 (beta) or 3 (gamma), as `ffp cine --axis`.
+    pub axis: u8,
+    /// Degrees per frame.
+    pub step_deg: f64,
+    /// Frames per second.
+    pub fps: f64,
+    /// Time not yet turned into frames, seconds.
+    pub pending_s: f64,
+}
+
+impl Default for Cine {
+    fn default() -> Self {
+        Self {
+            playing: false,
+            axis: 2,
+            step_deg: 5.0,
+            fps: 20.0,
+            pending_s: 0.0,
+        }
+    }
+}
+
+/// The kinds of background job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JobKind {
+    /// Reading or generating a volume.
+    Load,
+    /// Preparing the spectrum.
+    Prepare,
+    /// Rendering the live projection (preview or full).
+    Live,
+    /// Ray-cast refinement of the current view.
+    Refine,
+    /// The MPR panes.
+    Mpr,
+    /// Writing a picture or a cine.
+    Export,
+}
+
+impl JobKind {
+    /// Every kind.
+    pub const ALL: [Self; 6] = [
+        Self::Load,
+        Self::Prepare,
+        Self::Live,
+        Self::Refine,
+        Self::Mpr,
+        Self::Export,
+    ];
+
+    /// Its name on the screen.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Load => "loading",
+            Self::Prepare => "preparing spectrum",
+            Self::Live => "projection",
+            Self::Refine => "ray casting",
+            Self::Mpr => "MPR",
+            Self::Export => "export",
+        }
+    }
+}
+
+/// The bookkeeping of one kind of job.
+///
+/// Generations only grow. A job's result is kept only if it is not stale: for exact kinds (load,
+/// prepare, refine, export) its generation must be the latest asked for; for progressive kinds
+/// (live, MPR), where a newer request supersedes an older one while dragging, it must be newer than
+/// what is shown and not older than `floor` (raised when the inputs change, e.g. a new volume).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JobStatus {
+    /// The latest generation asked for (0: never).
+    pub generation: u64,
+    /// Progressive kinds: results older than this are stale.
+    pub floor: u64,
+    /// Progressive kinds: the generation on the screen.
+    pub shown: u64,
+    /// Whether the latest request is still running.
+    pub running: bool,
+    /// Progress of the running job in `[0, 1]`, when the job reports it.
+    pub progress: Option<f32>,
+    /// Time of the last result, ms.
+    pub last_ms: Option<f64>,
+    /// Results dropped as stale.
+    pub dropped: u64,
+}
+
+/// All job bookkeeping, and the one generation counter that numbers every request.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Jobs {
+    /// The last generation handed out.
+    pub counter: u64,
+    /// Per kind, in [`JobKind::ALL`] order.
+    pub status: [JobStatus; 6],
+}
+
+impl Jobs {
+    /// The status of `kind`.
+    #[must_use]
+    pub fn get(&self, kind: JobKind) -> &JobStatus {
+        &self.status[kind as usize]
+    }
+
+    /// The status of `kind`, mutable.
+    pub fn get_mut(&mut self, kind: JobKind) -> &mut JobStatus {
+        &mut self.status[kind as usize]
+    }
+
+    /// Starts a request of `kind`: a fresh generation, running.
+    pub fn start(&mut self, kind: JobKind) -> u64 {
+        self.counter += 1;
+        let g = self.counter;
+        let s = self.get_mut(kind);
+        s.generation = g;
+        s.running = true;
+        s.progress = None;
+        g
+    }
+
+    /// Makes every result of `kind` asked for so far stale; returns the generation that was running,
+    /// if one was.
+    pub fn invalidate(&mut self, kind: JobKind) -> Option<u64> {
+        self.counter += 1;
+        let g = self.counter;
+        let s = self.get_mut(kind);
+        let was = s.running.then_some(s.generation);
+        s.generation = g;
+        s.floor = g;
+        s.running = false;
+        s.progress = None;
+        was
+    }
+
+    /// Whether any job is running.
+    #[must_use]
+    pub fn busy(&self) -> bool {
+        self.status.iter().any(|s| s.running)
+    }
+}
+
+/// How serious a message is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// A fact (export written, job cancelled).
+    Info,
+    /// Something failed; the window stays usable.
+    Error,
+}
+
+/// A message shown in the window.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Message {
+    /// How serious.
+    pub level: Level,
+    /// One line.
+    pub text: String,
+}
+
+/// The images on the screen.
+#[derive(Debug, Clone, Default)]
+pub struct Images {
+    /// The live projection: one frame, or the left and right eye of a stereo pair.
+    pub live: Vec<Frame>,
+    /// The ray-cast refinement of the current view (same rotation(s) and lattice as `live`).
+    pub refined: Vec<Frame>,
+    /// The MPR panes in [`MprPane::ALL`] order (empty until rendered).
+    pub mpr: Vec<Frame>,
+}
+
+/// The whole workstation state.
+#[derive(Debug, Clone)]
+pub struct State {
+    /// The volume on the screen.
+    pub loaded: Option<Loaded>,
+    /// The volume being loaded, if any.
+    pub loading: Option<Source>,
+    /// The prepared spectrum of the loaded volume, if ready.
+    pub spectrum: Option<Arc<Spectrum>>,
+    /// What the spectrum preparation did.
+    pub spectrum_info: Option<SpectrumInfo>,
+    /// The Fourier settings asked for (the spectrum may still be of older ones while re-preparing).
+    pub ffp: FfpSettings,
+    /// Projection geometry and interaction.
+    pub view: ViewState,
+    /// Which screen.
+    pub mode: Mode,
+    /// The live renderer of the projection pane.
+    pub method: LiveMethod,
+    /// The ray-cast method of refinement (MIP by default).
+    pub refine_method: RayMethod,
+    /// Live, refined, or both side by side.
+    pub compare: Compare,
+    /// The window of transparent projections.
+    pub projection_window: WindowSetting,
+    /// The window of values (MIP, MinIP, mean, MPR).
+    pub value_window: WindowSetting,
+    /// The look-up table.
+    pub lut: LutKind,
+    /// MPR browsing.
+    pub mpr: MprState,
+    /// The stereo pair.
+    pub stereo: Stereo,
+    /// The cine turntable.
+    pub cine: Cine,
+    /// Job bookkeeping.
+    pub jobs: Jobs,
+    /// The images on the screen.
+    pub images: Images,
+    /// Messages for the user, oldest first (at most [`State::MAX_MESSAGES`]).
+    pub messages: Vec<Message>,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        Self {
+            loaded: None,
+            loading: None,
+            spectrum: None,
+            spectrum_info: None,
+            ffp: FfpSettings::default(),
+            view: ViewState::default(),
+            mode: Mode::Projection,
+            method: LiveMethod::Ffp,
+            refine_method: RayMethod::Mip,
+            compare: Compare::Live,
+            projection_window: WindowSetting::Auto,
+            value_window: WindowSetting::Auto,
+            lut: LutKind::Gray,
+            mpr: MprState::default(),
+            stereo: Stereo::default(),
+            cine: Cine::default(),
+            jobs: Jobs::default(),
+            images: Images::default(),
+            messages: Vec::new(),
+        }
+    }
+}
+
+impl State {
+    /// Messages kept.
+    pub const MAX_MESSAGES: usize = 8;
+
+    /// The volume, if loaded.
+    #[must_use]
+    pub fn volume(&self) -> Option<&Arc<Volume<f32>>> {
+        self.loaded.as_ref().map(|l| &l.volume)
+    }
+
+    /// The window setting of `target`.
+    #[must_use]
+    pub fn window(&self, target: WindowTarget) -> &WindowSetting {
+        match target {
+            WindowTarget::Projection => &self.projection_window,
+            WindowTarget::Value => &self.value_window,
+        }
+    }
+
+    /// The window setting of `target`, mutable.
+    pub fn window_mut(&mut self, target: WindowTarget) -> &mut WindowSetting {
+        match target {
+            WindowTarget::Projection => &mut self.projection_window,
+            WindowTarget::Value => &mut self.value_window,
+        }
+    }
+
+    /// The rotations of the live view: one, or the two eyes of the stereo pair.
+    #[must_use]
+    pub fn view_rotations(&self) -> Vec<Rotation> {
+        let r = self.view.rotation();
+        if self.stereo.on {
+            let h = 0.5 * self.stereo.separation_deg;
+            vec![turned_about_vertical(&r, -h), turned_about_vertical(&r, h)]
+        } else {
+            vec![r]
+        }
+    }
+
+    /// The lattice at zoom 1, the same at every angle: square, of the smallest voxel spacing, just
+    /// covering the sphere around the volume box, so images keep their size while turning.
+    #[must_use]
+    pub fn base_lattice(&self) -> Option<ImageLattice> {
+        self.volume().and_then(|v| base_lattice(v))
+    }
+
+    /// The full-quality lattice of the projection: the base lattice, finer when zoomed in (up to
+    /// [`MAX_IMAGE_SIDE`] pixels a side), so that zooming shows detail, not blown-up pixels.
+    #[must_use]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn full_lattice(&self) -> Option<ImageLattice> {
+        let base = self.base_lattice()?;
+        let side = base.size()[0].max(base.size()[1]) as f64;
+        let factor = self.view.zoom.min(MAX_IMAGE_SIDE as f64 / side).max(1.0);
+        if factor > 1.0 + 1e-9 {
+            base.scaled(factor).ok()
+        } else {
+            Some(base)
+        }
+    }
+
+    /// The preview lattice while dragging.
+    #[must_use]
+    pub fn preview_lattice(&self) -> Option<ImageLattice> {
+        let full = self.full_lattice()?;
+        if self.view.preview_scale >= 1.0 - 1e-9 {
+            Some(full)
+        } else {
+            full.scaled(self.view.preview_scale).ok()
+        }
+    }
+
+    /// One step of slice scrolling along `dir` (unit vector): the distance between the voxel planes
+    /// it crosses, `1 / |(dir_a / d_a)|` (the spacing itself along an array axis).
+    #[must_use]
+    pub fn slice_step_mm(&self, dir: DVec3) -> f64 {
+        self.volume().map_or(1.0, |v| {
+            let d = v.spacing().mm();
+            let k = DVec3::new(dir.x / d[0], dir.y / d[1], dir.z / d[2]).length();
+            if k > 0.0 { 1.0 / k } else { d[0] }
+        })
+    }
+
+    /// The crosshair point clamped to the box of voxel centres.
+    #[must_use]
+    pub fn clamp_to_volume(&self, p: [f64; 3]) -> [f64; 3] {
+        match self.volume() {
+            None => p,
+            Some(v) => {
+                let (lo, hi) = v.centre_box_mm();
+                [0, 1, 2].map(|a| p[a].clamp(lo[a], hi[a]))
+            }
+        }
+    }
+
+    /// Whether the spectrum on hand was prepared with the settings asked for.
+    #[must_use]
+    pub fn spectrum_current(&self) -> bool {
+        self.spectrum.is_some()
+            && self
+                .spectrum_info
+                .as_ref()
+                .is_some_and(|i| i.settings == self.ffp)
+    }
+
+    /// Adds a message, dropping the oldest beyond [`State::MAX_MESSAGES`].
+    pub fn say(&mut self, level: Level, text: impl Into<String>) {
+        self.messages.push(Message {
+            level,
+            text: text.into(),
+        });
+        let n = self.messages.len();
+        if n > Self::MAX_MESSAGES {
+            self.messages.drain(..n - Self::MAX_MESSAGES);
+        }
+    }
+}
+
+/// See [`State::base_lattice`].
+#[must_use]
+pub fn base_lattice(volume: &Volume<f32>) -> Option<ImageLattice> {
+    let (lo, hi) = volume.centre_box_mm();
+    let d = volume.spacing().mm();
+    // The farthest corner of the trilinear support (centres widened by a voxel) from the origin.
+    let r = (0..3)
+        .map(|a| {
+            let e = (lo[a] - d[a]).abs().max((hi[a] + d[a]).abs());
+            e * e
+        })
+        .sum::<f64>()
+        .sqrt();
+    let p = volume.spacing().min_mm();
+    let m = covering_size(-r, r, p);
+    ImageLattice::new([m, m], [p, p]).ok()
+}
+
+/// The next preview scale after a preview took `ms`: coarser when over the budget, finer when well
+/// under it, within `[MIN_PREVIEW_SCALE, 1]`.
+#[must_use]
+pub fn adapt_preview_scale(scale: f64, ms: f64, budget_ms: f64) -> f64 {
+    let next = if ms > budget_ms {
+        // Cost goes with the pixel count, the square of the scale.
+        scale * (budget_ms / ms).sqrt().max(0.5)
+    } else if ms < 0.4 * budget_ms {
+        scale * 1.25
+    } else {
+        scale
+    };
+    next.clamp(MIN_PREVIEW_SCALE, 1.0)
+}
