@@ -25,6 +25,8 @@ pub enum Command {
     Info(InfoArgs),
     /// Write a built-in phantom to a volume file.
     Phantom(PhantomArgs),
+    /// Regenerate docs/REPORT.md: error against time, scaling, stability, speed, peers (minutes).
+    Report(ReportArgs),
 }
 
 /// How a view is rendered.
@@ -303,4 +305,40 @@ pub struct PhantomArgs {
     /// Output volume: .nii, .nii.gz or .npy.
     #[arg(short, long, value_name = "OUT")]
     pub output: PathBuf,
+}
+
+/// `ffp report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The markdown file; plots and data go to `report/` beside it.
+    #[arg(long, value_name = "FILE", default_value = "docs/REPORT.md")]
+    pub out: PathBuf,
+    /// Small sizes only: a smoke test in seconds.
+    #[arg(long)]
+    pub quick: bool,
+    /// Largest N of an N^3 volume (512 needs about 6 GiB).
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    pub max_size: usize,
+    /// Include the peers' results written by scripts/peers/run_peers.py.
+    #[arg(long, value_name = "FILE.json")]
+    pub peers: Option<PathBuf>,
+    /// Folder of the real MRI volumes (skipped with a note when absent).
+    #[arg(long, value_name = "DIR", default_value = "../shared/data")]
+    pub data: PathBuf,
+}
+
+impl ReportArgs {
+    /// The report's options, with this command line for its header.
+    #[must_use]
+    pub fn options(&self) -> ffp_report::ReportOptions {
+        let args: Vec<String> = std::env::args().skip(1).collect();
+        ffp_report::ReportOptions {
+            out: self.out.clone(),
+            quick: self.quick,
+            max_size: self.max_size,
+            peers: self.peers.clone(),
+            data_dir: Some(self.data.clone()),
+            command: format!("ffp {}", args.join(" ")),
+        }
+    }
 }

@@ -55,6 +55,9 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Cine(a)) => cine_cmd(&a),
         Some(Command::Info(a)) => info_cmd(&a),
         Some(Command::Phantom(a)) => phantom_cmd(&a),
+        Some(Command::Report(a)) => ffp_report::run(&a.options(), &|m| eprintln!("{m}"))
+            .map(|s| s.headlines.iter().for_each(|h| println!("{h}")))
+            .context("ffp report"),
         None => bail!(
             "the workstation window is not part of this build yet; render a view instead, e.g. \
              ffp render phantom:shepp-logan:128 --method mpr --rot 30,20,10 -o slice.png"
