@@ -96,8 +96,13 @@ impl Bricks {
     /// The brick of interpolation cell `cell`.
     #[inline]
     pub fn index(&self, cell: [usize; 3]) -> usize {
-        (cell[0] >> BRICK_SHIFT)
-            + self.nb[0] * ((cell[1] >> BRICK_SHIFT) + self.nb[1] * (cell[2] >> BRICK_SHIFT))
+        self.index_of(cell.map(|c| c >> BRICK_SHIFT))
+    }
+
+    /// The linear index of the brick with brick coordinates `b`.
+    #[inline]
+    pub fn index_of(&self, b: [usize; 3]) -> usize {
+        b[0] + self.nb[0] * (b[1] + self.nb[1] * b[2])
     }
 }
 

@@ -15,7 +15,7 @@
 
 use ffp_core::kernel::{Cubic, Linear};
 
-use crate::bricks::{BRICK_SHIFT, Bricks};
+use crate::bricks::{BRICK, BRICK_SHIFT, Bricks};
 use crate::clip::clip;
 use crate::sampler::{TapRule, VolView};
 use crate::{RayMethod, RayStats};
@@ -132,11 +132,94 @@ pub(crate) trait NodeSampler: Sync {
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32;
     /// Any point (chord ends, margins, NaN fallback) by the careful rules.
     fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32;
+
+    /// Nodes `k0..=k1` of `p`, all in the centre box, into `acc` in increasing `k`, without
+    /// skipping: the innermost loop of every method.
+    #[inline]
+    fn sweep<A: Acc>(&self, vol: &VolView<'_>, p: &Prog, k0: i64, k1: i64, acc: &mut A) {
+        for k in k0..=k1 {
+            let v = self.node(vol, p, k);
+            acc.add(if v.is_nan() {
+                self.careful(vol, p.pos(k), A::RULE)
+            } else {
+                v
+            });
+        }
+    }
+
+    /// Node `k` of a `sum` beyond the centre box (zero-padded taps, NaN read as 0).
+    #[inline]
+    fn margin(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
+        self.careful(vol, p.pos(k), TapRule::ZeroPadded)
+    }
+
+    /// The axis whose voxel planes carry the nodes, if they lie on planes: node `k` is then on
+    /// plane `k`, and bricks can be taken a slab of [`crate::bricks::BRICK`] planes at a time.
+    fn slice_axis(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// Bilinear lookups on the slices of `axes[0]`.
 pub(crate) struct SliceNodes {
     pub axes: [usize; 3],
+}
+
+impl SliceNodes {
+    /// Nodes `k0..=k1` into `acc` until one has a NaN tap, whose index is returned (unevaluated).
+    /// The slow fallback stays outside this loop, so that no call inside it forces the per-ray
+    /// values out of registers.
+    #[inline]
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_truncation
+    )]
+    fn sweep_fast<A: Acc>(
+        &self,
+        vol: &VolView<'_>,
+        p: &Prog,
+        k0: i64,
+        k1: i64,
+        acc: &mut A,
+    ) -> Option<i64> {
+        let [ax, b, c] = self.axes;
+        let (ab, cb, ac, cc) = (p.a[b], p.c[b], p.a[c], p.c[c]);
+        let (sb, sc) = (vol.index_stride[b], vol.index_stride[c]);
+        let (tb, tc) = (vol.tap_stride[b], vol.tap_stride[c]);
+        let (t01, t11) = (tc, tc + tb);
+        let (lb, lc) = (vol.last_cell[b], vol.last_cell[c]);
+        let sa = vol.index_stride[ax];
+        let d = vol.data;
+        let mut value = *acc;
+        let mut kf = k0 as f64;
+        let mut slice = k0 as usize * sa;
+        let mut nan = None;
+        for k in k0..=k1 {
+            let (qb, qc) = (ab + kf * cb, ac + kf * cc);
+            // `VolView::cell`, written out; the bricks use `VolView::cell` itself, and the two
+            // must agree bit for bit.
+            let ib = (qb as i64).max(0).min(lb);
+            let ic = (qc as i64).max(0).min(lc);
+            let fb = ((qb - ib as f64) as f32).clamp(0.0, 1.0);
+            let fc = ((qc - ic as f64) as f32).clamp(0.0, 1.0);
+            let base = slice + ib as usize * sb + ic as usize * sc;
+            let v = bilerp(
+                [d[base], d[base + tb], d[base + t01], d[base + t11]],
+                fb,
+                fc,
+            );
+            if v.is_nan() {
+                nan = Some(k);
+                break;
+            }
+            value.add(v);
+            kf += 1.0;
+            slice += sa;
+        }
+        *acc = value;
+        nan
+    }
 }
 
 impl NodeSampler for SliceNodes {
@@ -162,6 +245,83 @@ impl NodeSampler for SliceNodes {
     fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32 {
         vol.careful(Linear, g, rule)
     }
+
+    /// Joseph's loop: per node two multiply-adds for the in-plane coordinates (the same
+    /// expressions as [`Prog::pos`], with `k` counted in f64 so that `kf` is `k as f64` exactly),
+    /// the slice's base index advanced by one stride, and 4 taps. Per-ray constants are hoisted
+    /// here, out of the loop, which the generic [`NodeSampler::node`] cannot do.
+    #[inline]
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_truncation
+    )]
+    fn sweep<A: Acc>(&self, vol: &VolView<'_>, p: &Prog, k0: i64, k1: i64, acc: &mut A) {
+        let mut k = k0;
+        while k <= k1 {
+            match self.sweep_fast(vol, p, k, k1, acc) {
+                None => return,
+                Some(nan) => {
+                    acc.add(vol.careful(Linear, p.pos(nan), A::RULE));
+                    k = nan + 1;
+                }
+            }
+        }
+    }
+
+    /// The zero-padded bilinear lookup on slice `k` (taps beyond the array read 0), which is what
+    /// the careful lookup computes there, in f32 like the fast lookups; NaN taps go to it.
+    #[inline]
+    #[allow(
+        clippy::cast_precision_loss,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_truncation,
+        clippy::cast_possible_wrap
+    )]
+    fn margin(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
+        let [ax, b, c] = self.axes;
+        let kf = k as f64;
+        let (qb, qc) = (p.a[b] + kf * p.c[b], p.a[c] + kf * p.c[c]);
+        let (ib, ic) = (floor_i64(qb), floor_i64(qc));
+        let (fb, fc) = ((qb - ib as f64) as f32, (qc - ic as f64) as f32);
+        let (nb, nc) = (vol.n[b] as i64, vol.n[c] as i64);
+        let slice = k as usize * vol.index_stride[ax];
+        let tap = |jb: i64, jc: i64| {
+            if (0..nb).contains(&jb) && (0..nc).contains(&jc) {
+                vol.data
+                    [slice + jb as usize * vol.index_stride[b] + jc as usize * vol.index_stride[c]]
+            } else {
+                0.0
+            }
+        };
+        let v = bilerp(
+            [
+                tap(ib, ic),
+                tap(ib + 1, ic),
+                tap(ib, ic + 1),
+                tap(ib + 1, ic + 1),
+            ],
+            fb,
+            fc,
+        );
+        if v.is_nan() {
+            vol.careful(Linear, p.pos(k), TapRule::ZeroPadded)
+        } else {
+            v
+        }
+    }
+
+    fn slice_axis(&self) -> Option<usize> {
+        Some(self.axes[0])
+    }
+}
+
+/// The bilinear interpolant of taps `[v00, v10, v01, v11]` at fractions `fb` (first index) and
+/// `fc`, as `(1 - f) a + f b` per axis like [`VolView::bilinear`] (exact at both ends).
+#[inline(always)]
+fn bilerp(t: [f32; 4], fb: f32, fc: f32) -> f32 {
+    let (gb, gc) = (1.0 - fb, 1.0 - fc);
+    (t[0] * gb + t[1] * fb) * gc + (t[2] * gb + t[3] * fb) * fc
 }
 
 /// Trilinear lookups anywhere along the ray.
@@ -205,6 +365,15 @@ pub(crate) trait Acc: Copy {
     fn add(&mut self, v: f32);
     /// Whether no sample in brick `b` can change this value.
     fn skip(&self, bricks: &Bricks, b: usize) -> bool;
+    /// Whether no sample in any brick of the box `lo..=hi` (brick coordinates) can change it.
+    #[inline]
+    fn skip_box(&self, bricks: &Bricks, lo: [usize; 3], hi: [usize; 3]) -> bool {
+        (lo[2]..=hi[2]).all(|b2| {
+            (lo[1]..=hi[1]).all(|b1| {
+                (lo[0]..=hi[0]).all(|b0| self.skip(bricks, bricks.index_of([b0, b1, b2])))
+            })
+        })
+    }
     /// `(sum or extremum, count of samples)`.
     fn parts(&self) -> (f64, f64);
 }
@@ -296,6 +465,10 @@ impl Acc for MeanAcc {
     }
     #[inline(always)]
     fn skip(&self, _: &Bricks, _: usize) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn skip_box(&self, _: &Bricks, _: [usize; 3], _: [usize; 3]) -> bool {
         false
     }
     #[allow(clippy::cast_precision_loss)]
@@ -425,6 +598,9 @@ impl Ctx<'_> {
             return;
         }
         match self.bricks {
+            Some(bricks) if S::BRICKS && s.slice_axis().is_some() => {
+                self.run_slabs(s, p, bricks, k0, k1, acc, st);
+            }
             Some(bricks) if S::BRICKS => {
                 let mut k = k0;
                 while k <= k1 {
@@ -441,10 +617,50 @@ impl Ctx<'_> {
                 }
             }
             _ => {
-                for k in k0..=k1 {
-                    acc.add(self.eval::<S, A>(s, p, k));
-                }
+                s.sweep(&self.vol, p, k0, k1, acc);
                 st.samples += (k1 - k0 + 1) as u64;
+            }
+        }
+    }
+
+    /// Nodes `k0..=k1` on slices, [`BRICK`] slices at a time: node `k`'s brick along the slice axis
+    /// is `k / BRICK` (or the last brick's for the last slice), and positions are monotone in `k`,
+    /// so the bricks of a group of nodes are the box spanned by the bricks of its first and last
+    /// node. A group is skipped when no brick of that box can change `acc`: one test per group
+    /// instead of a face-crossing computation per brick.
+    #[inline]
+    #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
+    fn run_slabs<S: NodeSampler, A: Acc>(
+        &self,
+        s: &S,
+        p: &Prog,
+        bricks: &Bricks,
+        k0: i64,
+        k1: i64,
+        acc: &mut A,
+        st: &mut RayStats,
+    ) {
+        const GROUP: i64 = BRICK as i64;
+        // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
+        let groups = || {
+            std::iter::successors(Some(k0), move |&k| Some((k | (GROUP - 1)) + 1))
+                .take_while(move |&k| k <= k1)
+                .map(move |k| {
+                    let end = (k | (GROUP - 1)).min(k1);
+                    let first = self.cells(p.pos(k));
+                    let last = self.cells(p.pos(end));
+                    let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
+                    let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
+                    (k, end, lo, hi)
+                })
+        };
+        for (k, end, lo, hi) in groups() {
+            let count = (end - k + 1) as u64;
+            if acc.skip_box(bricks, lo, hi) {
+                st.samples_skipped += count;
+            } else {
+                s.sweep(&self.vol, p, k, end, acc);
+                st.samples += count;
             }
         }
     }
@@ -477,7 +693,7 @@ impl Ctx<'_> {
         };
         let careful = |from: i64, to: i64, acc: &mut SumAcc, st: &mut RayStats| {
             for k in from..=to {
-                acc.add(s.careful(&self.vol, p.pos(k), TapRule::ZeroPadded));
+                acc.add(s.margin(&self.vol, p, k));
             }
             st.samples += (to - from + 1).max(0) as u64;
         };
