@@ -61,7 +61,7 @@ pub struct Scaling {
 pub fn run(ctx: &Context, sizes: &[usize]) -> Result<Scaling> {
     let rotation = Rotation::from_angles(Angles::new(VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2])?);
     let repeats = Repeats {
-        fast: if ctx.quick { 2 } else { 5 },
+        fast: if ctx.quick { 2 } else { 9 },
         slow: 3,
     };
     let mut out = Scaling::default();

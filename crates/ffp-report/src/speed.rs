@@ -93,7 +93,7 @@ pub fn run(
 ) -> Result<Speed> {
     let rotation = Rotation::from_angles(Angles::new(VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2])?);
     let repeats = Repeats {
-        fast: if ctx.quick { 2 } else { 7 },
+        fast: if ctx.quick { 2 } else { 9 },
         slow: 3,
     };
     let mut out = Speed::default();

@@ -34,6 +34,8 @@ struct Case {
     angles: [f64; 3],
     preprocess: Preprocess,
     reference: Reference,
+    /// An image size other than the default covering one, with pixels of the smallest spacing.
+    image: Option<[usize; 2]>,
     /// What the case is for and what to expect.
     note: String,
 }
@@ -130,6 +132,7 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
         angles,
         preprocess: Preprocess::default(),
         reference: Reference::Direct,
+        image: None,
         note: note.to_owned(),
     };
     let mut v = Vec::new();
@@ -170,6 +173,7 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
             ..Preprocess::default()
         },
         reference: Reference::Direct,
+        image: None,
         note: "max(HU + 1000, 0) / 1000 before the transform; the reference is the direct DFT of the mapped volume".to_owned(),
     });
     let (an, az) = if quick { (24, 4) } else { (48, 8) };
@@ -186,6 +190,7 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
         angles: [0.0, 0.0, 0.0],
         preprocess: Preprocess::default(),
         reference: Reference::AxisSum,
+        image: None,
         note: "a thin wide volume; the f64 reference is the plain sum along axis 3".to_owned(),
     });
     v.push(case(
@@ -236,6 +241,16 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
     ] {
         v.push(case(label, base.clone(), angles, note));
     }
+    // The reproducer of a defect found by this report: a 16^3 object seen axially on a 20 x 20 image
+    // of 1 mm pixels puts the plane column a = -10 exactly on the Nyquist box boundary k1 = -1/(2 d1).
+    let mut nyq = case(
+        "plane on the Nyquist boundary (16^3, 20x20 image, angle 0)",
+        textured([16; 3], [1.0; 3], 1.0)?,
+        [0.0, 0.0, 0.0],
+        "an even image whose unpaired column a = -M1/2 has k1 = -1/(2 d1) exactly, the box's edge",
+    );
+    nyq.image = Some([20, 20]);
+    v.push(nyq);
     v.push(case(
         "large values 1e30",
         textured([n; 3], [1.0; 3], 1e30)?,
@@ -371,7 +386,10 @@ pub fn run(ctx: &Context) -> Result<Vec<StabilityRow>> {
         ctx.say(&format!("stability: {}", case.name));
         let rotation =
             Rotation::from_angles(Angles::new(case.angles[0], case.angles[1], case.angles[2])?);
-        let lattice = ImageLattice::covering(&case.volume, &rotation, None)?;
+        let lattice = match case.image {
+            Some(size) => ImageLattice::new(size, [case.volume.spacing().min_mm(); 2])?,
+            None => ImageLattice::covering(&case.volume, &rotation, None)?,
+        };
         let refvol = reference_volume(&case)?;
         let reference = match case.reference {
             Reference::Direct => exact_projection(&refvol, &rotation, &lattice),

@@ -23,9 +23,10 @@ pub const TOLERANCES: [f64; 6] = [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6];
 /// too slow: the float32 floor.
 pub const REFERENCE_TOL: f64 = ffp_fourier::accuracy::FLOAT32_FLOOR;
 
-/// The direct DFT is used when (nonzero voxels) x (pixels) is at most this: about 25 s on 2 cores
-/// at the ~40 ns per complex exponential and accumulate measured here.
-pub const DIRECT_DFT_MAX_TERMS: f64 = 1.2e9;
+/// The direct DFT is used when (nonzero voxels) x (pixels) is at most this: about a minute on 2
+/// cores at the ~30 ns per complex exponential and accumulate measured here (so both 64^3 phantoms,
+/// and no 128^3 one).
+pub const DIRECT_DFT_MAX_TERMS: f64 = 3e9;
 
 /// One method at one size on one phantom.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -109,7 +110,7 @@ pub fn run(ctx: &Context, sizes: &[usize]) -> Result<Tradeoff> {
     let rotation = Rotation::from_angles(Angles::new(VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2])?);
     let mut out = Tradeoff::default();
     let repeats = Repeats {
-        fast: if ctx.quick { 2 } else { 5 },
+        fast: if ctx.quick { 2 } else { 7 },
         slow: 2,
     };
     for &n in sizes {
