@@ -17,6 +17,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Open the workstation window (the default when no subcommand is given).
+    View(OpenArgs),
     /// Render one view to a file.
     Render(RenderArgs),
     /// Render a turntable of views to a stack (.npy) or an animation (.gif).
@@ -279,6 +281,13 @@ pub struct CineArgs {
     /// Print one JSON object describing the render on standard output.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `ffp view`.
+#[derive(Debug, Args)]
+pub struct OpenArgs {
+    /// A volume file, a DICOM folder or a built-in phantom (default: phantom:shepp-logan:128).
+    pub input: Option<String>,
 }
 
 /// `ffp info`.

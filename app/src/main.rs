@@ -1,7 +1,8 @@
-//! The `ffp` binary: command line and (soon) workstation window. Glue only: the renderers, file
+//! The `ffp` binary: command line and workstation window. Glue only: the renderers, file
 //! formats and phantoms live in the library crates.
 
 mod cli;
+mod gui;
 mod input;
 mod output;
 mod parse;
@@ -58,10 +59,8 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Report(a)) => ffp_report::run(&a.options(), &|m| eprintln!("{m}"))
             .map(|s| s.headlines.iter().for_each(|h| println!("{h}")))
             .context("ffp report"),
-        None => bail!(
-            "the workstation window is not part of this build yet; render a view instead, e.g. \
-             ffp render phantom:shepp-logan:128 --method mpr --rot 30,20,10 -o slice.png"
-        ),
+        Some(Command::View(a)) => gui::run(a.input.as_deref().unwrap_or(ffp_view::Source::DEFAULT)),
+        None => gui::run(ffp_view::Source::DEFAULT),
     }
 }
 
