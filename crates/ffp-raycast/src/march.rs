@@ -158,6 +158,14 @@ pub(crate) trait NodeSampler: Sync {
     fn slice_axis(&self) -> Option<usize> {
         None
     }
+
+    /// The interpolation cells node `k` reads, by the very arithmetic of the lookup, so that a
+    /// node's brick is exactly the brick of its taps.
+    #[inline]
+    fn node_cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
+        let g = p.pos(k);
+        [0, 1, 2].map(|a| vol.cell(a, g[a]).0)
+    }
 }
 
 /// Bilinear lookups on the slices of `axes[0]`.
@@ -184,7 +192,8 @@ impl SliceNodes {
         acc: &mut A,
     ) -> Option<i64> {
         let [ax, b, c] = self.axes;
-        let (ab, cb, ac, cc) = (p.a[b], p.c[b], p.a[c], p.c[c]);
+        let (qb0, dqb) = (fixed(p.a[b]), fixed(p.c[b]));
+        let (qc0, dqc) = (fixed(p.a[c]), fixed(p.c[c]));
         let (sb, sc) = (vol.index_stride[b], vol.index_stride[c]);
         let (tb, tc) = (vol.tap_stride[b], vol.tap_stride[c]);
         let (t01, t11) = (tc, tc + tb);
@@ -192,34 +201,73 @@ impl SliceNodes {
         let sa = vol.index_stride[ax];
         let d = vol.data;
         let mut value = *acc;
-        let mut kf = k0 as f64;
+        // Exact integers, so stepping by `dq` gives every node the value `q0 + k dq` that
+        // `SliceNodes::cells` computes directly for the bricks.
+        let (mut qb, mut qc) = (qb0 + k0 * dqb, qc0 + k0 * dqc);
         let mut slice = k0 as usize * sa;
+        // The slice index is the loop counter: one register fewer than a separate `k`.
+        let end = k1 as usize * sa;
         let mut nan = None;
-        for k in k0..=k1 {
-            let (qb, qc) = (ab + kf * cb, ac + kf * cc);
-            // `VolView::cell`, written out; the bricks use `VolView::cell` itself, and the two
-            // must agree bit for bit.
-            let ib = (qb as i64).max(0).min(lb);
-            let ic = (qc as i64).max(0).min(lc);
-            let fb = ((qb - ib as f64) as f32).clamp(0.0, 1.0);
-            let fc = ((qc - ic as f64) as f32).clamp(0.0, 1.0);
-            let base = slice + ib as usize * sb + ic as usize * sc;
+        while slice <= end {
+            let (ib, fb) = fixed_cell(qb, lb);
+            let (ic, fc) = fixed_cell(qc, lc);
+            let base = slice + ib * sb + ic * sc;
             let v = bilerp(
                 [d[base], d[base + tb], d[base + t01], d[base + t11]],
                 fb,
                 fc,
             );
             if v.is_nan() {
-                nan = Some(k);
+                nan = Some((slice / sa.max(1)) as i64);
                 break;
             }
             value.add(v);
-            kf += 1.0;
+            qb += dqb;
+            qc += dqc;
             slice += sa;
         }
         *acc = value;
         nan
     }
+
+    /// The cells node `k`'s lookup reads: the same fixed-point coordinates as the sweep.
+    #[inline]
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
+    fn cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
+        let mut cell = [0; 3];
+        let [ax, b, c] = self.axes;
+        cell[ax] = k.clamp(0, vol.last_cell[ax]) as usize;
+        cell[b] = fixed_cell(fixed(p.a[b]) + k * fixed(p.c[b]), vol.last_cell[b]).0;
+        cell[c] = fixed_cell(fixed(p.a[c]) + k * fixed(p.c[c]), vol.last_cell[c]).0;
+        cell
+    }
+}
+
+/// Fraction bits of the sweep's fixed-point in-plane coordinates: 2^-32 voxel, so a ray of
+/// 10^5 nodes drifts from its f64 line by at most about 2^-32 10^5 = 2e-5 voxel (the step is
+/// rounded once), far below any interpolation error, while integer steps cost one add and make the
+/// cell and fraction one shift and one conversion instead of a saturating float-to-int cast.
+const FIXED_BITS: u32 = 32;
+
+/// `x` in fixed point (truncated; only consistency matters, and every user goes through here).
+#[inline]
+#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+fn fixed(x: f64) -> i64 {
+    (x * (1u64 << FIXED_BITS) as f64) as i64
+}
+
+/// `VolView::cell` in fixed point: the cell `floor(q)` clamped to `[0, last]`, and the fraction
+/// within it clamped to `[0, 1]` (a node a rounding error outside the centre box reads its face).
+#[inline(always)]
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_truncation
+)]
+fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
+    let i = (q >> FIXED_BITS).max(0).min(last);
+    let f = (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32);
+    (i as usize, f.clamp(0.0, 1.0))
 }
 
 impl NodeSampler for SliceNodes {
@@ -313,6 +361,11 @@ impl NodeSampler for SliceNodes {
 
     fn slice_axis(&self) -> Option<usize> {
         Some(self.axes[0])
+    }
+
+    #[inline]
+    fn node_cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
+        self.cells(vol, p, k)
     }
 }
 
@@ -647,8 +700,8 @@ impl Ctx<'_> {
                 .take_while(move |&k| k <= k1)
                 .map(move |k| {
                     let end = (k | (GROUP - 1)).min(k1);
-                    let first = self.cells(p.pos(k));
-                    let last = self.cells(p.pos(end));
+                    let first = s.node_cells(&self.vol, p, k);
+                    let last = s.node_cells(&self.vol, p, end);
                     let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
                     let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
                     (k, end, lo, hi)
