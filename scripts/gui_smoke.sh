@@ -59,6 +59,8 @@ for _ in $(seq 100); do
 done
 [[ -n "$WIN" ]] || { echo "gui_smoke: FAIL: no window"; cat "$OUT/app.log"; exit 1; }
 xdotool windowmove "$WIN" 0 0 windowsize "$WIN" 1280 800 2>/dev/null || true
+# Without a window manager nothing gives the window keyboard focus: do it, or keys go nowhere.
+xdotool windowfocus --sync "$WIN" 2>/dev/null || true
 sleep 3
 alive "after start"
 import -window root "$OUT/projection.png"
