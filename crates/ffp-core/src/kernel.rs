@@ -360,17 +360,30 @@ impl TapPolynomials {
         let half_w = 0.5 * w as f64;
         let start = (x - half_w).ceil();
         let s = 2.0 * (x - start - (half_w - 1.0)) - 1.0;
-        let mut acc = [0.0f64; MAX_WIDTH];
-        for row in &self.coef[..=self.degree] {
-            for (a, c) in acc.iter_mut().zip(row).take(w) {
-                // Not `mul_add`: without a target FMA unit it is a slow libm call.
-                *a = *a * s + *c;
-            }
-        }
-        for (o, a) in out.iter_mut().zip(&acc).take(w) {
-            *o = *a as f32;
+        // Horner over a fixed number of lanes (8, or 16 for wide kernels) so the loop vectorizes; the
+        // lanes past `w` hold zero coefficients and cost nothing but their slot.
+        if w <= 8 {
+            self.horner::<8>(s, out);
+        } else {
+            self.horner::<MAX_WIDTH>(s, out);
         }
         start as i64
+    }
+
+    #[inline]
+    #[allow(clippy::cast_possible_truncation)]
+    fn horner<const L: usize>(&self, s: f64, out: &mut [f32; MAX_WIDTH]) {
+        let mut acc = [0.0f64; L];
+        for row in &self.coef[..=self.degree] {
+            let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
+            for j in 0..L {
+                // Not `mul_add`: without a target FMA unit it is a slow libm call.
+                acc[j] = acc[j] * s + c[j];
+            }
+        }
+        for j in 0..L {
+            out[j] = acc[j] as f32;
+        }
     }
 }
 

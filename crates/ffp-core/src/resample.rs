@@ -159,6 +159,35 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
     if m1 == 0 {
         return;
     }
+    // One compiled loop per kernel width, so that the tap loops have constant trip counts.
+    match kernel.width() {
+        1 => fill::<T, K, 1>(grid, &kernel, plane, out),
+        2 => fill::<T, K, 2>(grid, &kernel, plane, out),
+        3 => fill::<T, K, 3>(grid, &kernel, plane, out),
+        4 => fill::<T, K, 4>(grid, &kernel, plane, out),
+        5 => fill::<T, K, 5>(grid, &kernel, plane, out),
+        6 => fill::<T, K, 6>(grid, &kernel, plane, out),
+        7 => fill::<T, K, 7>(grid, &kernel, plane, out),
+        8 => fill::<T, K, 8>(grid, &kernel, plane, out),
+        9 => fill::<T, K, 9>(grid, &kernel, plane, out),
+        10 => fill::<T, K, 10>(grid, &kernel, plane, out),
+        11 => fill::<T, K, 11>(grid, &kernel, plane, out),
+        12 => fill::<T, K, 12>(grid, &kernel, plane, out),
+        13 => fill::<T, K, 13>(grid, &kernel, plane, out),
+        14 => fill::<T, K, 14>(grid, &kernel, plane, out),
+        15 => fill::<T, K, 15>(grid, &kernel, plane, out),
+        _ => fill::<T, K, MAX_WIDTH>(grid, &kernel, plane, out),
+    }
+}
+
+/// The parallel loop of [`resample_plane_with`] for kernels of width `W`.
+fn fill<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    plane: &PlaneSampling<T>,
+    out: &mut [T],
+) {
+    let m1 = plane.size[0];
     // Bands of rows in parallel, each walked in tiles of columns: neighbouring lattice points read
     // overlapping kernel stencils, and a tile keeps the grid lines they share in cache (and their
     // pages in the TLB) where whole rows of a large lattice would evict them.
@@ -172,7 +201,7 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
                 for r in 0..nrows {
                     let row = &mut rows[r * m1..(r + 1) * m1];
                     for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
-                        *px = sample_at(grid, &kernel, plane, plane.point(a, b0 + r));
+                        *px = sample_at_w::<T, K, W>(grid, kernel, plane, plane.point(a, b0 + r));
                     }
                 }
             }
@@ -186,9 +215,24 @@ const TILE_COLUMNS: usize = 32;
 
 /// One lattice point: symmetry, domain, then interpolation. Shared by the parallel loop and by callers
 /// that need a single point (ray casters), so the rules live in one place.
+///
+/// # Panics
+/// If the kernel is wider than [`MAX_WIDTH`].
 #[inline]
 #[must_use]
 pub fn sample_at<T: Sample, K: Kernel>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    plane: &PlaneSampling<T>,
+    g: [f64; 3],
+) -> T {
+    assert!(kernel.width() <= MAX_WIDTH, "kernel wider than MAX_WIDTH");
+    sample_at_w::<T, K, MAX_WIDTH>(grid, kernel, plane, g)
+}
+
+/// [`sample_at`] for a kernel of at most `W` taps (exactly `W` on the fast paths).
+#[inline]
+fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
@@ -207,16 +251,18 @@ pub fn sample_at<T: Sample, K: Kernel>(
             return plane.fill;
         }
     }
-    let v = interpolate(grid, kernel, plane.edges, g);
+    let v = interpolate::<T, K, W>(grid, kernel, plane.edges, g);
     if conjugate { v.conj() } else { v }
 }
 
 /// Taps of one axis after the edge rule: indices with nonzero weight, in increasing tap order.
-struct AxisTaps {
-    idx: [usize; MAX_WIDTH],
-    w: [f32; MAX_WIDTH],
+/// `full` means all `W` taps, contiguous from `idx[0]`: the constant-trip-count fast path.
+struct AxisTaps<const W: usize> {
+    idx: [usize; W],
+    w: [f32; W],
     len: usize,
     contiguous: bool,
+    full: bool,
 }
 
 #[inline]
@@ -225,17 +271,38 @@ struct AxisTaps {
     clippy::cast_possible_truncation,
     clippy::cast_sign_loss
 )]
-fn axis_taps<K: Kernel>(kernel: &K, x: f64, n: usize, edge: Edge) -> AxisTaps {
+fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge) -> AxisTaps<W> {
     let mut raw = [0.0f32; MAX_WIDTH];
     let start = kernel.weights(x, &mut raw);
     let mut t = AxisTaps {
-        idx: [0; MAX_WIDTH],
-        w: [0.0; MAX_WIDTH],
+        idx: [0; W],
+        w: [0.0; W],
         len: 0,
         contiguous: true,
+        full: false,
     };
     let n_i = n as i64;
-    for (j, &wj) in raw.iter().enumerate().take(kernel.width()) {
+    let w = kernel.width().min(W);
+    if start >= 0 && start + w as i64 <= n_i {
+        // Interior: no edge rule applies. The kernels' zero weights can only be leading or trailing
+        // taps (exact grid hits of the interpolating kernels), so trimming the ends drops them all.
+        let (mut lo, mut hi) = (0, w);
+        while lo < hi && raw[lo] == 0.0 {
+            lo += 1;
+        }
+        while hi > lo && raw[hi - 1] == 0.0 {
+            hi -= 1;
+        }
+        let first = start as usize + lo;
+        t.len = hi - lo;
+        t.full = t.len == W;
+        for j in 0..t.len {
+            t.idx[j] = first + j;
+            t.w[j] = raw[lo + j];
+        }
+        return t;
+    }
+    for (j, &wj) in raw.iter().enumerate().take(w) {
         // Zero weights are dropped so that a tap of weight 0 cannot turn a NaN voxel into a NaN pixel,
         // and so that exact grid hits cost one tap.
         if wj == 0.0 {
@@ -269,35 +336,46 @@ fn axis_taps<K: Kernel>(kernel: &K, x: f64, n: usize, edge: Edge) -> AxisTaps {
 
 /// Separable interpolation of the grid at continuous index `g`.
 #[inline]
-fn interpolate<T: Sample, K: Kernel>(
+fn interpolate<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     edges: [Edge; 3],
     g: [f64; 3],
 ) -> T {
     let [n0, n1, n2] = grid.dims;
-    let t0 = axis_taps(kernel, g[0], n0, edges[0]);
-    let t1 = axis_taps(kernel, g[1], n1, edges[1]);
-    let t2 = axis_taps(kernel, g[2], n2, edges[2]);
+    let t0 = axis_taps::<K, W>(kernel, g[0], n0, edges[0]);
+    let t1 = axis_taps::<K, W>(kernel, g[1], n1, edges[1]);
+    let t2 = axis_taps::<K, W>(kernel, g[2], n2, edges[2]);
     let data = grid.data;
-    let w0 = &t0.w[..t0.len];
+    // The innermost axis is contiguous in memory: one bounds check per line of taps, and with all W
+    // taps a loop of constant length that the compiler unrolls.
+    let line = |base: usize| -> T {
+        let mut acc0 = T::default();
+        if t0.full {
+            let first = base + t0.idx[0];
+            let taps: &[T; W] = data[first..first + W]
+                .try_into()
+                .unwrap_or_else(|_| unreachable!());
+            for (&v, &w) in taps.iter().zip(&t0.w) {
+                acc0 += v * w;
+            }
+        } else if t0.contiguous && t0.len > 0 {
+            let first = base + t0.idx[0];
+            for (&v, &w) in data[first..first + t0.len].iter().zip(&t0.w[..t0.len]) {
+                acc0 += v * w;
+            }
+        } else {
+            for (&i0, &w) in t0.idx[..t0.len].iter().zip(&t0.w[..t0.len]) {
+                acc0 += data[base + i0] * w;
+            }
+        }
+        acc0
+    };
     let mut acc = T::default();
     for (&i2, &w2) in t2.idx[..t2.len].iter().zip(&t2.w[..t2.len]) {
         let mut acc1 = T::default();
         for (&i1, &w1) in t1.idx[..t1.len].iter().zip(&t1.w[..t1.len]) {
-            let base = n0 * (i1 + n1 * i2);
-            let mut acc0 = T::default();
-            if t0.contiguous && t0.len > 0 {
-                let first = base + t0.idx[0];
-                for (&v, &w) in data[first..first + t0.len].iter().zip(w0) {
-                    acc0 += v * w;
-                }
-            } else {
-                for (&i0, &w) in t0.idx[..t0.len].iter().zip(w0) {
-                    acc0 += data[base + i0] * w;
-                }
-            }
-            acc1 += acc0 * w1;
+            acc1 += line(n0 * (i1 + n1 * i2)) * w1;
         }
         acc += acc1 * w2;
     }

@@ -22,7 +22,13 @@ fn main() {
     )
     .unwrap();
     let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
-    let lattice = ImageLattice::covering(&v, &r, None).unwrap();
+    let lattice = match std::env::args()
+        .nth(2)
+        .and_then(|s| s.parse::<usize>().ok())
+    {
+        Some(m) => ImageLattice::new([m, m], [1.0, 1.0]).unwrap(),
+        None => ImageLattice::covering(&v, &r, None).unwrap(),
+    };
     for (name, acc) in [
         ("paper", Accuracy::Paper),
         (
@@ -30,6 +36,43 @@ fn main() {
             Accuracy::Manual {
                 family: KernelFamily::Linear,
                 width: None,
+                sigma: 2.0,
+                deapodize: true,
+            },
+        ),
+        ("tol 1e-2", Accuracy::Tolerance(1e-2)),
+        (
+            "es3",
+            Accuracy::Manual {
+                family: KernelFamily::ExpSemicircle,
+                width: Some(3),
+                sigma: 2.0,
+                deapodize: true,
+            },
+        ),
+        (
+            "es4",
+            Accuracy::Manual {
+                family: KernelFamily::ExpSemicircle,
+                width: Some(4),
+                sigma: 2.0,
+                deapodize: true,
+            },
+        ),
+        (
+            "es5",
+            Accuracy::Manual {
+                family: KernelFamily::ExpSemicircle,
+                width: Some(5),
+                sigma: 2.0,
+                deapodize: true,
+            },
+        ),
+        (
+            "es6",
+            Accuracy::Manual {
+                family: KernelFamily::ExpSemicircle,
+                width: Some(6),
                 sigma: 2.0,
                 deapodize: true,
             },
