@@ -42,6 +42,19 @@
 //! bricks of zeros. The image is bit-for-bit the image without skipping: bounds are padded beyond
 //! the lookups' rounding, and sums skip only exact zeros. [`RayStats`] reports what was skipped.
 //!
+//! # Speed (measured, 2-core shared machine)
+//!
+//! The Joseph loop steps fixed-point in-plane coordinates (one integer add a node and axis, no
+//! float-to-int casts) and keeps the NaN fallback outside the loop; bricks are tested once per
+//! group of 8 slices. Instructions of one 30,20,10 view at 128^3 (`valgrind --tool=callgrind`,
+//! `RAYON_NUM_THREADS=1`, `examples/raycast_timing.rs`, render minus setup), before -> after:
+//! shepp-logan `sum` 128^2 no skipping 180M -> 153M, with skipping 202M -> 150M; vessels `mip` at
+//! the default image with skipping 320M -> 247M (without: 223M -> 186M); shepp-logan `mip` with
+//! skipping 185M -> 143M; the 20 mm slab MIP on a 512^2 image 1201M -> 1016M. Wall clock, best of
+//! criterion's interval (`cargo bench --bench raycast -- /256/`, load average 6 to 7 on 2 cores,
+//! so these are upper bounds): 256^3 shepp-logan `sum` on 256^2 106 ms with skipping, 130 ms
+//! without (RTK's Joseph: 70 ms); `mip` at the default image 105 ms with skipping.
+//!
 //! ```
 //! use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 //! use ffp_raycast::{RayCaster, RayMethod, RayOptions};
