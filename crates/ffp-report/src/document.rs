@@ -315,7 +315,24 @@ pub fn markdown(
         }
     ));
     if let Some(p) = &r.peers {
-        for row in p.peers.iter().filter(|x| x.peer.starts_with("RTK Joseph")) {
+        if let Some((row, q)) = p
+            .peers
+            .iter()
+            .rfind(|x| x.peer.starts_with("FINUFFT"))
+            .and_then(|row| row.ratio.map(|q| (row, q)))
+        {
+            headlines.push(format!(
+                "FINUFFT type 2 (eps 1e-3, one view per call), {}^3: {} s per view, {} the time of `ffp --tol 1e-3` in the same run.",
+                row.size,
+                row.s_per_view.map_or("-".into(), ms),
+                ratio(q)
+            ));
+        }
+        for row in p
+            .peers
+            .iter()
+            .filter(|x| x.peer.starts_with("RTK Joseph") && x.size >= 256)
+        {
             if let Some(q) = row.ratio {
                 headlines.push(format!(
                     "RTK's Joseph forward projector, {}^3: {} s per view, {} the time of `ffp --tol 1e-3` in the same run (images agree with our Joseph sum to {}).",
@@ -605,11 +622,13 @@ pub fn markdown(
             let _ = writeln!(
                 md,
                 "From `{}` (run by `scripts/peers/run_peers.py` on {}, {}; phantom {}, view {:?}). Each peer is lined up with \
-                 CONVENTIONS.md as `../shared/PEERS.md` explains and checked against `ffp render` images of the same volume \
-                 and view (relative L2 against our image of the same kind: `sum` against our Joseph sum, `mip` against our MIP, \
-                 FINUFFT against `ffp`). \"ffp s per view (same run)\" is `ffp --tol 1e-3` timed by `ffp cine --json` in the same \
-                 script run; the next column divides by this report's own `ffp` time for the same image (measured minutes or \
-                 days apart, so noisier).\n",
+                 CONVENTIONS.md as `../shared/PEERS.md` explains, on the volume written by `ffp phantom`, and checked against \
+                 `ffp render` images of the same file and view: \"rel. L2 vs ours\" compares with our image of the same kind \
+                 (RTK Joseph with our Joseph `sum`, VTK and scipy with our `sum --step 1` (the same 1 mm nodes), RTK MIP with our \
+                 `mip`, FINUFFT with `ffp --tol 1e-3` on the same plane size), so small values mean the geometry lines up pixel for \
+                 pixel; \"rel. L2 vs exact\" compares with `ffp --tol 5e-7`. \"ffp s per view (same run)\" is `ffp --tol 1e-3` \
+                 timed by `ffp cine --json` in the same script run (median of 8 turntable views after the first); the next column \
+                 divides by this report's own `ffp` time for the same image (a different run, so noisier).\n",
                 opts.peers
                     .as_ref()
                     .map(|x| x.display().to_string())
