@@ -4,6 +4,7 @@ use ffp_core::{ImageLattice, Rotation, Volume, memory::try_alloc};
 use rayon::prelude::*;
 
 use crate::bricks::Bricks;
+use crate::control::{RenderControl, RowCounter};
 use crate::march::{
     Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SliceNodes,
     StepNodes, SumAcc, snap,
@@ -97,6 +98,24 @@ impl<'v> RayCaster<'v> {
         options: &RayOptions,
         out: &mut [f32],
     ) -> Result<RayStats> {
+        self.render_into_with(rotation, lattice, options, out, &RenderControl::none())
+    }
+
+    /// [`RayCaster::render_into`] with progress and cancel: `control.cancel` is read before each row
+    /// and `control.progress` told the fraction of rows done after each. The image is the image of
+    /// [`RayCaster::render_into`] bit for bit (the hooks touch no pixel).
+    ///
+    /// # Errors
+    /// As [`RayCaster::render_into`], and [`RaycastError::Cancelled`] if the flag was set before the
+    /// last row was done (`out` is then partly written).
+    pub fn render_into_with(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        options: &RayOptions,
+        out: &mut [f32],
+        control: &RenderControl<'_>,
+    ) -> Result<RayStats> {
         self.render_impl(
             rotation,
             lattice,
@@ -104,6 +123,7 @@ impl<'v> RayCaster<'v> {
             Extent::Full,
             &options.sampling,
             out,
+            control,
         )
     }
 
@@ -139,6 +159,29 @@ impl<'v> RayCaster<'v> {
         sampling: &SamplingOptions,
         out: &mut [f32],
     ) -> Result<RayStats> {
+        self.render_slab_into_with(
+            rotation,
+            lattice,
+            slab,
+            sampling,
+            out,
+            &RenderControl::none(),
+        )
+    }
+
+    /// [`RayCaster::render_slab_into`] with progress and cancel, as [`RayCaster::render_into_with`].
+    ///
+    /// # Errors
+    /// As [`RayCaster::render_slab_into`], and [`RaycastError::Cancelled`].
+    pub fn render_slab_into_with(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        slab: &SlabOptions,
+        sampling: &SamplingOptions,
+        out: &mut [f32],
+        control: &RenderControl<'_>,
+    ) -> Result<RayStats> {
         let (thickness_mm, depth_mm) = (slab.thickness_mm, slab.depth_mm);
         if !(thickness_mm.is_finite() && thickness_mm >= 0.0 && depth_mm.is_finite()) {
             return Err(RaycastError::BadSlab {
@@ -150,10 +193,10 @@ impl<'v> RayCaster<'v> {
             lo: depth_mm - 0.5 * thickness_mm,
             hi: depth_mm + 0.5 * thickness_mm,
         };
-        self.render_impl(rotation, lattice, slab.mode, extent, sampling, out)
+        self.render_impl(rotation, lattice, slab.mode, extent, sampling, out, control)
     }
 
-    #[allow(clippy::cast_precision_loss)]
+    #[allow(clippy::cast_precision_loss, clippy::too_many_arguments)]
     fn render_impl(
         &self,
         rotation: &Rotation,
@@ -162,6 +205,7 @@ impl<'v> RayCaster<'v> {
         extent: Extent,
         sampling: &SamplingOptions,
         out: &mut [f32],
+        control: &RenderControl<'_>,
     ) -> Result<RayStats> {
         if out.len() != lattice.len() {
             return Err(RaycastError::OutputLength {
@@ -229,13 +273,23 @@ impl<'v> RayCaster<'v> {
         } else {
             TapRule::ClampedMissing
         };
+        if control.cancelled() {
+            return Err(RaycastError::Cancelled);
+        }
         let stats = match (cubic, node_lattice) {
-            (true, _) => dispatch(&ctx, &geometry, &CubicNodes { rule }, method, out),
+            (true, _) => dispatch(&ctx, &geometry, &CubicNodes { rule }, method, out, control),
             (false, NodeLattice::Slices { axes }) => {
-                dispatch(&ctx, &geometry, &SliceNodes { axes }, method, out)
+                dispatch(&ctx, &geometry, &SliceNodes { axes }, method, out, control)
             }
-            (false, NodeLattice::Step { .. }) => dispatch(&ctx, &geometry, &StepNodes, method, out),
+            (false, NodeLattice::Step { .. }) => {
+                dispatch(&ctx, &geometry, &StepNodes, method, out, control)
+            }
         };
+        // A row skipped for the flag leaves the image incomplete; a flag set after the last row
+        // also counts, so the caller never has to guess which rows are stale.
+        if control.cancelled() {
+            return Err(RaycastError::Cancelled);
+        }
         Ok(stats)
     }
 }
@@ -264,31 +318,39 @@ fn dispatch<S: NodeSampler>(
     s: &S,
     method: RayMethod,
     out: &mut [f32],
+    control: &RenderControl<'_>,
 ) -> RayStats {
     match method {
-        RayMethod::Sum => rows::<S, SumAcc>(ctx, geometry, s, out),
-        RayMethod::Mip => rows::<S, MaxAcc>(ctx, geometry, s, out),
-        RayMethod::Minip => rows::<S, MinAcc>(ctx, geometry, s, out),
-        RayMethod::Mean => rows::<S, MeanAcc>(ctx, geometry, s, out),
+        RayMethod::Sum => rows::<S, SumAcc>(ctx, geometry, s, out, control),
+        RayMethod::Mip => rows::<S, MaxAcc>(ctx, geometry, s, out, control),
+        RayMethod::Minip => rows::<S, MinAcc>(ctx, geometry, s, out, control),
+        RayMethod::Mean => rows::<S, MeanAcc>(ctx, geometry, s, out, control),
     }
 }
 
 /// Rows in parallel (rayon); each row's rays in order, so that neighbouring rays reuse the cache
-/// lines their predecessor loaded.
+/// lines their predecessor loaded. Each row first reads the cancel flag (one relaxed load per row
+/// is nothing beside a row of rays) and reports itself done.
 fn rows<S: NodeSampler, A: Acc>(
     ctx: &Ctx<'_>,
     geometry: &RayGeometry,
     s: &S,
     out: &mut [f32],
+    control: &RenderControl<'_>,
 ) -> RayStats {
-    let m1 = geometry.lattice.size()[0];
+    let [m1, m2] = geometry.lattice.size();
+    let counter = RowCounter::new(control, m2);
     out.par_chunks_mut(m1)
         .enumerate()
         .map(|(v, row)| {
             let mut st = RayStats::default();
+            if control.cancelled() {
+                return st;
+            }
             for (u, px) in row.iter_mut().enumerate() {
                 *px = ctx.cast::<S, A>(s, geometry.ray(u, v), &mut st);
             }
+            counter.row_done();
             st
         })
         .reduce(RayStats::default, RayStats::merged)

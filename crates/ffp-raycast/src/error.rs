@@ -42,6 +42,10 @@ pub enum RaycastError {
         /// Length of the buffer given.
         got: usize,
     },
+    /// The caller's request: the render was cancelled through its
+    /// [`RenderControl`](crate::RenderControl) before it finished.
+    #[error("render cancelled")]
+    Cancelled,
     /// A resource limit or bad core value, from `ffp-core` (for example the memory for the image).
     #[error(transparent)]
     Core(#[from] CoreError),

@@ -78,6 +78,7 @@
 mod bricks;
 mod caster;
 mod clip;
+pub mod control;
 pub mod error;
 mod march;
 pub mod options;
@@ -85,6 +86,7 @@ mod sampler;
 pub mod stats;
 
 pub use caster::{MAX_SAMPLES_PER_RAY, RayCaster};
+pub use control::RenderControl;
 pub use error::{RaycastError, Result};
 pub use options::{
     Interpolation, RayMethod, RayOptions, Sampling, SamplingOptions, Skipping, SlabOptions,
