@@ -9,7 +9,8 @@
 //!
 //! Every job carries its generation; the state decides what is stale (see [`crate::JobStatus`]).
 //! Cancel sets the job's flag: preparation and cine export stop at their next check, a
-//! ray-cast view stops before its next eye; whatever still finishes is dropped by generation.
+//! refinement stops at its next row of rays (and reports real progress by rows); whatever still
+//! finishes is dropped by generation.
 //! Each event wakes the UI through the `wake` callback (egui's `request_repaint`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -17,11 +18,15 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
+use ffp_core::memory::try_alloc;
 use ffp_core::mpr::{Mpr, MprOptions};
 use ffp_core::{ImageLattice, KernelSpec, Rotation, Volume};
 use ffp_fourier::{Projector, Spectrum, ViewReport};
 use ffp_io::{ImageF32, WindowChoice};
-use ffp_raycast::{RayCaster, RayMethod, RayOptions, RayStats, SamplingOptions, SlabOptions};
+use ffp_raycast::{
+    RayCaster, RayMethod, RayOptions, RayStats, RaycastError, RenderControl, SamplingOptions,
+    SlabOptions,
+};
 
 use crate::ViewError;
 use crate::apply::{Effect, JobEvent, PaneRequest, Renderer};
@@ -436,18 +441,31 @@ fn ray_frame(
     lattice: &ImageLattice,
     method: RayMethod,
     preview: bool,
+    control: &RenderControl<'_>,
 ) -> Result<Frame, ViewError> {
     let t = Instant::now();
-    let img = caster.render(rotation, lattice, &RayOptions::new(method))?;
+    let mut data = try_alloc("ray-cast image", lattice.len(), 0.0f32)?;
+    let stats = caster
+        .render_into_with(
+            rotation,
+            lattice,
+            &RayOptions::new(method),
+            &mut data,
+            control,
+        )
+        .map_err(|e| match e {
+            RaycastError::Cancelled => ViewError::Cancelled,
+            e => ViewError::from(e),
+        })?;
     Ok(frame(
-        img.data,
+        data,
         *lattice,
         *rotation,
         method.name().to_owned(),
         ray_target(method),
         ms_since(t),
         preview,
-        ray_skipped(&img.stats),
+        ray_skipped(&stats),
     ))
 }
 
@@ -521,7 +539,16 @@ fn live_worker(mb: &Mailbox<LiveJob>, out: &Outbox) {
                         let result = job
                             .views
                             .iter()
-                            .map(|r| ray_frame(c, r, &job.lattice, *method, job.preview))
+                            .map(|r| {
+                                ray_frame(
+                                    c,
+                                    r,
+                                    &job.lattice,
+                                    *method,
+                                    job.preview,
+                                    &RenderControl::none(),
+                                )
+                            })
                             .collect::<Result<Vec<_>, _>>()
                             .map_err(Arc::new);
                         out.send(JobEvent::Projected {
@@ -548,13 +575,20 @@ fn refine_worker(mb: &Mailbox<RefineJob>, out: &Outbox) {
         loop {
             let mut frames = Vec::with_capacity(job.views.len());
             let mut result = Ok(());
-            for r in &job.views {
+            let report = out.progress(JobKind::Refine, job.generation);
+            #[allow(clippy::cast_precision_loss)]
+            let eyes = job.views.len().max(1) as f32;
+            for (k, r) in job.views.iter().enumerate() {
                 if job.cancel.load(Ordering::Relaxed) {
                     result = Err(Arc::new(ViewError::Cancelled));
                     break;
                 }
+                // Each eye is an equal share of the whole refinement (stereo has two).
+                #[allow(clippy::cast_precision_loss)]
+                let progress = |f: f32| report((k as f32 + f) / eyes);
+                let control = RenderControl::new(&job.cancel, &progress);
                 match &caster {
-                    Ok(c) => match ray_frame(c, r, &job.lattice, job.method, false) {
+                    Ok(c) => match ray_frame(c, r, &job.lattice, job.method, false, &control) {
                         Ok(f) => frames.push(f),
                         Err(e) => {
                             result = Err(Arc::new(e));
@@ -723,6 +757,81 @@ mod tests {
         assert_eq!(mb.take(), Some(3));
         mb.close();
         assert_eq!(mb.take(), None);
+    }
+
+    /// Runs one refinement of a small blob through `refine_worker`; `wake` sees every event sent.
+    fn refine_once(
+        cancel: &Arc<AtomicBool>,
+        wake: Waker,
+    ) -> (Vec<f32>, Result<Vec<Frame>, Arc<ViewError>>) {
+        use ffp_core::{Angles, Dims, Spacing};
+        let dims = Dims::new([24, 20, 16]).unwrap();
+        let volume = Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
+            let r2: f64 = i.iter().map(|&x| (x as f64 - 10.0).powi(2)).sum();
+            (-r2 / 20.0).exp() as f32
+        })
+        .unwrap();
+        let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+        let lattice = ImageLattice::covering(&volume, &rotation, None).unwrap();
+        let (tx, rx) = channel();
+        let out = Outbox { tx, wake };
+        let mb = Arc::new(Mailbox::new());
+        mb.put(RefineJob {
+            generation: 3,
+            volume: Arc::new(volume),
+            views: vec![rotation, rotation],
+            lattice,
+            method: RayMethod::Sum,
+            cancel: Arc::clone(cancel),
+        });
+        let worker = std::thread::spawn({
+            let mb = Arc::clone(&mb);
+            move || refine_worker(&mb, &out)
+        });
+        let mut progress = Vec::new();
+        loop {
+            match rx.recv().unwrap() {
+                JobEvent::Progress {
+                    kind: JobKind::Refine,
+                    generation: 3,
+                    fraction,
+                } => progress.push(fraction),
+                JobEvent::Refined {
+                    generation: 3,
+                    result,
+                } => {
+                    mb.close();
+                    worker.join().unwrap();
+                    return (progress, result);
+                }
+                other => panic!("unexpected {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn refine_reports_progress_by_rows_over_both_eyes() {
+        let (progress, result) = refine_once(&Arc::new(AtomicBool::new(false)), Arc::new(|| {}));
+        assert_eq!(result.unwrap().len(), 2);
+        // Percent steps from rows: the first eye ends at one half, the second at one.
+        assert!(progress.len() > 10, "{progress:?}");
+        assert!(progress.windows(2).all(|w| w[0] < w[1]), "{progress:?}");
+        assert!(progress.iter().any(|&f| (f - 0.5).abs() < 1e-6));
+        assert_eq!(progress.last().copied(), Some(1.0));
+    }
+
+    #[test]
+    fn refine_stops_inside_a_running_render() {
+        let cancel = Arc::new(AtomicBool::new(false));
+        // The first event (the first row's progress) raises the flag, as Esc mid-render would; the
+        // render must stop at its next row, long before the first eye is done.
+        let wake: Waker = Arc::new({
+            let cancel = Arc::clone(&cancel);
+            move || cancel.store(true, Ordering::Relaxed)
+        });
+        let (progress, result) = refine_once(&cancel, wake);
+        assert!(result.unwrap_err().is_cancel());
+        assert!(progress.iter().all(|&f| f < 0.5), "{progress:?}");
     }
 
     #[test]

@@ -35,7 +35,9 @@ impl ViewError {
     pub fn is_cancel(&self) -> bool {
         matches!(
             self,
-            Self::Cancelled | Self::Fourier(ffp_fourier::FourierError::Cancelled)
+            Self::Cancelled
+                | Self::Fourier(ffp_fourier::FourierError::Cancelled)
+                | Self::Raycast(ffp_raycast::RaycastError::Cancelled)
         )
     }
 }
