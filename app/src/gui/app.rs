@@ -9,7 +9,8 @@ use egui::{Color32, ColorImage, Key, RichText, TextureHandle, TextureOptions};
 use ffp_io::Window;
 use ffp_view::display::colorize;
 use ffp_view::{
-    Command, Frame, JobKind, Level, LutKind, Mode, Source, StandardView, Workstation, frame_window,
+    Command, Frame, JobKind, Level, LutKind, Mode, MprPane, PaneId, Source, StandardView,
+    Workstation, frame_window,
 };
 
 use super::{panes, side, theme};
@@ -93,6 +94,10 @@ pub struct WorkstationApp {
     pub open_text: String,
     /// Where exports go.
     pub export_dir: String,
+    /// The MPR pane "Export pane PNG" takes when the mouse is over no pane.
+    pub export_mpr: MprPane,
+    /// The MPR pane under the mouse in the last frame (the E key exports it).
+    pub hovered_mpr: Option<MprPane>,
     /// Drag bookkeeping.
     pub drag: DragTrack,
     /// Our own work in the last frame, ms (the 50 ms budget is checked against this).
@@ -117,11 +122,22 @@ impl WorkstationApp {
             textures: Textures::default(),
             open_text,
             export_dir: std::env::temp_dir().display().to_string(),
+            export_mpr: MprPane::Oblique,
+            hovered_mpr: None,
             drag: DragTrack::default(),
             ui_ms: 0.0,
             worst_ui_ms: 0.0,
             last_tick: None,
         }
+    }
+
+    /// Exports the pane [`PaneId::for_export`] picks (the hovered MPR pane, else the chosen one)
+    /// into the export folder.
+    pub fn export_pane(&mut self, hovered: Option<MprPane>) {
+        let s = &self.ws.state;
+        let pane = PaneId::for_export(s, hovered, self.export_mpr);
+        let path = std::path::PathBuf::from(&self.export_dir).join(pane.export_file_name(s));
+        self.send(Command::ExportPane { pane, path });
     }
 
     /// Dispatches a command to the model.
@@ -201,6 +217,10 @@ impl WorkstationApp {
         }
         if pressed(Key::Escape) {
             self.send(Command::CancelAll);
+        }
+        if pressed(Key::E) {
+            let hovered = self.hovered_mpr;
+            self.export_pane(hovered);
         }
         if pressed(Key::Num0) {
             self.send(Command::ResetZoom);

@@ -284,6 +284,7 @@ pub fn projection(app: &mut WorkstationApp, ui: &mut egui::Ui) {
 pub fn mpr(app: &mut WorkstationApp, ui: &mut egui::Ui) {
     let area = ui.available_rect_before_wrap();
     let half = area.size() * 0.5;
+    app.hovered_mpr = None;
     for pane in MprPane::ALL {
         let i = pane.index();
         #[allow(clippy::cast_precision_loss)]
@@ -297,6 +298,9 @@ pub fn mpr(app: &mut WorkstationApp, ui: &mut egui::Ui) {
             ui.scope_id().with(("mpr", i)),
             Sense::click_and_drag(),
         );
+        if resp.hovered() {
+            app.hovered_mpr = Some(pane);
+        }
         let Some(f) = app.ws.state.images.mpr.get(i).cloned() else {
             centred_note(ui, rect, pane.name());
             continue;

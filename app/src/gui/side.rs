@@ -360,24 +360,26 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
         ui.add(egui::TextEdit::singleline(&mut app.export_dir).desired_width(180.0))
             .labelled_by(l.id);
     });
+    if app.ws.state.mode == Mode::Mpr {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Pane");
+            for pane in ffp_view::MprPane::ALL {
+                ui.selectable_value(&mut app.export_mpr, pane, pane.name().to_lowercase());
+            }
+        });
+        ui.label(
+            RichText::new("E over a pane exports that pane")
+                .small()
+                .color(theme::DIM),
+        );
+    }
     let s = &app.ws.state;
     let dir = PathBuf::from(&app.export_dir);
+    let mut export_pane = false;
     ui.horizontal_wrapped(|ui| {
         if ui.button("Export pane PNG").clicked() {
-            let pane = match (s.mode, s.compare, s.images.refined.is_empty()) {
-                (Mode::Mpr, ..) => PaneId::Mpr(ffp_view::MprPane::Oblique),
-                (_, Compare::Refined, false) => PaneId::Refined,
-                _ => PaneId::Live,
-            };
-            let name = match pane {
-                PaneId::Live => format!("ffp-{}.png", s.method.name()),
-                PaneId::Refined => format!("ffp-refined-{}.png", s.refine_method.name()),
-                PaneId::Mpr(_) => "ffp-mpr-oblique.png".to_owned(),
-            };
-            cmds.push(Command::ExportPane {
-                pane,
-                path: dir.join(name),
-            });
+            // The mouse is on this button, so no pane is hovered: the chosen MPR pane.
+            export_pane = true;
         }
         if ui.button("Export refined PNG").clicked() && !s.images.refined.is_empty() {
             cmds.push(Command::ExportPane {
@@ -397,5 +399,8 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
 
     for c in cmds {
         app.send(c);
+    }
+    if export_pane {
+        app.export_pane(None);
     }
 }

@@ -242,3 +242,30 @@ fn a_running_preparation_can_be_cancelled() {
     );
     assert!(s.messages.iter().any(|m| m.text.contains("cancelled")));
 }
+
+#[test]
+fn mpr_export_takes_the_chosen_pane_or_the_one_under_the_mouse() {
+    let dir = std::env::temp_dir().join(format!("ffp-gui-mpr-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut h = harness("phantom:shepp-logan:32");
+    h.state_mut().export_dir = dir.display().to_string();
+    h.get_by_label("MPR").click();
+    h.step();
+    settle(&mut h);
+    h.get_by_label("sagittal").click();
+    h.step();
+    h.get_by_label("Export pane PNG").click();
+    h.step();
+    settle(&mut h);
+    assert!(dir.join("ffp-mpr-sagittal.png").is_file());
+    assert!(!dir.join("ffp-mpr-oblique.png").exists());
+    // E with the mouse over the axial pane (top left) exports that one.
+    h.event(Event::PointerMoved(pos2(250.0, 250.0)));
+    h.step();
+    assert_eq!(h.state().hovered_mpr, Some(ffp_view::MprPane::Axial));
+    h.key_press(egui::Key::E);
+    h.step();
+    settle(&mut h);
+    assert!(dir.join("ffp-mpr-axial.png").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}

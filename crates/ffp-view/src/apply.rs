@@ -34,6 +34,30 @@ pub enum PaneId {
     Mpr(MprPane),
 }
 
+impl PaneId {
+    /// The pane an "export pane" request takes. In MPR mode: the pane under the mouse if there is
+    /// one (a key pressed over a pane), else the `chosen` one. In projection mode: the refinement
+    /// when it is shown beside the live view and exists, else the live view.
+    #[must_use]
+    pub fn for_export(state: &State, hovered: Option<MprPane>, chosen: MprPane) -> Self {
+        match (state.mode, state.compare, state.images.refined.is_empty()) {
+            (Mode::Mpr, ..) => Self::Mpr(hovered.unwrap_or(chosen)),
+            (_, Compare::Refined, false) => Self::Refined,
+            _ => Self::Live,
+        }
+    }
+
+    /// The file name an export of this pane gets (`ffp-mip.png`, `ffp-mpr-axial.png`, ...).
+    #[must_use]
+    pub fn export_file_name(self, state: &State) -> String {
+        match self {
+            Self::Live => format!("ffp-{}.png", state.method.name()),
+            Self::Refined => format!("ffp-refined-{}.png", state.refine_method.name()),
+            Self::Mpr(p) => format!("ffp-mpr-{}.png", p.name().to_lowercase()),
+        }
+    }
+}
+
 /// What the user (or a finished job) asks for.
 #[derive(Debug, Clone)]
 pub enum Command {

@@ -469,3 +469,30 @@ fn export_without_an_image_says_so() {
     assert!(fx.is_empty());
     assert_eq!(s.messages.len(), 1);
 }
+
+#[test]
+fn export_takes_the_hovered_or_chosen_mpr_pane() {
+    use crate::PaneId;
+    let mut s = State {
+        mode: Mode::Mpr,
+        ..State::default()
+    };
+    for chosen in MprPane::ALL {
+        assert_eq!(PaneId::for_export(&s, None, chosen), PaneId::Mpr(chosen));
+        // The pane under the mouse wins over the chosen one.
+        assert_eq!(
+            PaneId::for_export(&s, Some(MprPane::Coronal), chosen),
+            PaneId::Mpr(MprPane::Coronal)
+        );
+    }
+    assert_eq!(
+        PaneId::Mpr(MprPane::Sagittal).export_file_name(&s),
+        "ffp-mpr-sagittal.png"
+    );
+    s.mode = Mode::Projection;
+    assert_eq!(
+        PaneId::for_export(&s, Some(MprPane::Axial), MprPane::Axial),
+        PaneId::Live,
+        "no MPR pane outside MPR mode"
+    );
+}
