@@ -9,11 +9,11 @@ use egui::{Color32, ColorImage, Key, RichText, TextureHandle, TextureOptions};
 use ffp_io::Window;
 use ffp_view::display::colorize;
 use ffp_view::{
-    Command, Frame, JobKind, Level, LutKind, Mode, MprPane, PaneId, Source, StandardView,
-    Workstation, frame_window,
+    Command, FileBrowser, Frame, JobKind, Level, LutKind, Mode, MprPane, PaneId, Source,
+    StandardView, Workstation, frame_window,
 };
 
-use super::{panes, side, theme};
+use super::{browser, panes, side, theme};
 
 /// How long the pointer must rest during a drag before the full-quality image is rendered.
 pub const STILL_AFTER: Duration = Duration::from_millis(150);
@@ -98,6 +98,8 @@ pub struct WorkstationApp {
     pub export_mpr: MprPane,
     /// The MPR pane under the mouse in the last frame (the E key exports it).
     pub hovered_mpr: Option<MprPane>,
+    /// The "Open…" file browser, while its window is open.
+    pub browser: Option<FileBrowser>,
     /// Drag bookkeeping.
     pub drag: DragTrack,
     /// Our own work in the last frame, ms (the 50 ms budget is checked against this).
@@ -124,6 +126,7 @@ impl WorkstationApp {
             export_dir: std::env::temp_dir().display().to_string(),
             export_mpr: MprPane::Oblique,
             hovered_mpr: None,
+            browser: None,
             drag: DragTrack::default(),
             ui_ms: 0.0,
             worst_ui_ms: 0.0,
@@ -173,6 +176,7 @@ impl WorkstationApp {
                 Mode::Projection => panes::projection(self, ui),
                 Mode::Mpr => panes::mpr(self, ui),
             });
+        browser::window(self, &ctx);
 
         if self.ws.state.jobs.busy() {
             // Progress bars move between job events too.
@@ -182,11 +186,27 @@ impl WorkstationApp {
         self.worst_ui_ms = self.worst_ui_ms.max(self.ui_ms);
     }
 
+    /// Opens the "Open…" browser at the folder of the current input.
+    pub fn open_browser(&mut self) {
+        self.browser = Some(FileBrowser::new(&browser::start_dir(&self.open_text)));
+    }
+
     fn keys(&mut self, ctx: &egui::Context) {
+        // Ctrl+O before the single keys, and consumed, so that it is not also O (oblique view).
+        if ctx.input_mut(|i| i.consume_key(egui::Modifiers::COMMAND, Key::O)) {
+            self.open_browser();
+        }
         if ctx.egui_wants_keyboard_input() {
             return;
         }
         let pressed = |k: Key| ctx.input(|i| i.key_pressed(k));
+        if self.browser.is_some() {
+            // The browser is modal enough: Esc closes it, and keys do not change the view behind.
+            if pressed(Key::Escape) {
+                self.browser = None;
+            }
+            return;
+        }
         let views = [
             (Key::A, StandardView::Axial),
             (Key::C, StandardView::Coronal),
@@ -274,6 +294,13 @@ impl WorkstationApp {
             if ui.button("Open").clicked() || enter {
                 let s = Source::parse(&self.open_text);
                 self.send(Command::Open(s));
+            }
+            if ui
+                .button("Open…")
+                .on_hover_text("Browse for a volume file or DICOM folder (Ctrl+O)")
+                .clicked()
+            {
+                self.open_browser();
             }
             ui.separator();
             let mode = self.ws.state.mode;

@@ -2,11 +2,13 @@
 //! live in the UI-free `ffp-view` crate; this module draws the state and turns input into commands.
 //!
 //! - [`app`]: the [`WorkstationApp`] and its frame: panels, keys, dropped files, the cine clock.
+//! - [`browser`]: the "Open…" file browser window.
 //! - [`panes`]: the image panes (projection, comparison, stereo, MPR) and their mouse handling.
 //! - [`side`]: the side panel's controls.
 //! - [`theme`]: the calm dark look.
 
 mod app;
+mod browser;
 mod panes;
 mod side;
 #[cfg(test)]

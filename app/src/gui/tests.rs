@@ -269,3 +269,58 @@ fn mpr_export_takes_the_chosen_pane_or_the_one_under_the_mouse() {
     assert!(dir.join("ffp-mpr-axial.png").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_open_dialog_browses_to_a_volume_file_and_loads_it() {
+    use ffp_core::{Dims, Spacing, Volume};
+    let dir = std::env::temp_dir().join(format!("ffp-gui-browse-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    std::fs::write(dir.join("notes.txt"), b"not a volume").unwrap();
+    let volume = Volume::from_fn(
+        Dims::new([20, 18, 16]).unwrap(),
+        Spacing::isotropic_mm(1.0),
+        |i| {
+            #[allow(clippy::cast_precision_loss)]
+            let r2: f64 = i.iter().map(|&x| (x as f64 - 9.0).powi(2)).sum();
+            #[allow(clippy::cast_possible_truncation)]
+            let v = (-r2 / 20.0).exp() as f32;
+            v
+        },
+    )
+    .unwrap();
+    let file = dir.join("ball.nii.gz");
+    ffp_io::write_volume(&file, &volume).unwrap();
+
+    let mut h = harness("phantom:blobs:24");
+    h.state_mut().open_text = dir.display().to_string();
+    h.get_by_label("Open…").click();
+    h.step();
+    h.step();
+    assert!(h.state().browser.is_some());
+    let _ = h.get_by_label("sub/");
+    assert!(
+        h.query_by_label("notes.txt").is_none(),
+        "only volumes are listed"
+    );
+    h.get_by_label("ball.nii.gz").click();
+    h.step();
+    h.get_by_label("Open selected").click();
+    h.step();
+    settle(&mut h);
+    assert!(h.state().browser.is_none(), "opening closes the dialog");
+    let s = &h.state().ws.state;
+    let l = s.loaded.as_ref().expect("loaded");
+    assert_eq!(l.source, ffp_view::Source::File(file));
+    assert_eq!(l.volume.dims().get(), [20, 18, 16]);
+    // Ctrl+O opens it too (and is not also O, the oblique view); Esc closes it.
+    let angles = s.view.angles;
+    h.key_combination_modifiers(Modifiers::COMMAND, &[egui::Key::O]);
+    h.step();
+    assert!(h.state().browser.is_some());
+    assert_eq!(h.state().ws.state.view.angles, angles);
+    h.key_press(egui::Key::Escape);
+    h.step();
+    assert!(h.state().browser.is_none());
+    let _ = std::fs::remove_dir_all(&dir);
+}

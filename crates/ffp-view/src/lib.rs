@@ -36,6 +36,7 @@
 
 pub mod apply;
 pub mod arcball;
+pub mod browse;
 pub mod display;
 pub mod engine;
 pub mod error;
@@ -47,6 +48,7 @@ pub use apply::{
     Command, Effect, JobEvent, PaneId, PaneRequest, Renderer, apply, frame_window, shown_window,
 };
 pub use arcball::StandardView;
+pub use browse::FileBrowser;
 pub use display::{LutKind, Preset, WindowSetting, WindowTarget};
 pub use engine::{Engine, Waker};
 pub use error::ViewError;
