@@ -540,7 +540,9 @@ pub fn markdown(
             format!("{},{},{}", x.angles[0], x.angles[1], x.angles[2]),
             format!("{}x{}", x.image[0], x.image[1]),
             x.reference.clone(),
-            if x.ffp_finite {
+            if x.ffp_refused {
+                "refused with an error".to_owned()
+            } else if x.ffp_finite {
                 sci(x.ffp_error)
             } else {
                 format!("{} (non-finite pixels)", sci(x.ffp_error))

@@ -43,7 +43,19 @@ impl Machine {
             .output()
             .ok()
             .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned());
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+            .map(|c| {
+                // The work tree is shared: the binary may include edits not yet committed.
+                let dirty = std::process::Command::new("git")
+                    .args(["status", "--porcelain", "--untracked-files=no"])
+                    .output()
+                    .is_ok_and(|o| !o.stdout.is_empty());
+                if dirty {
+                    format!("{c} + uncommitted changes in the shared work tree")
+                } else {
+                    c
+                }
+            });
         Self {
             threads: std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
             cpu,

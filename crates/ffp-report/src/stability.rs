@@ -36,6 +36,9 @@ struct Case {
     reference: Reference,
     /// An image size other than the default covering one, with pixels of the smallest spacing.
     image: Option<[usize; 2]>,
+    /// Whether refusing the case with an error is the right answer (no float32 image can hold it:
+    /// detected and reported counts as a pass, a silent inf/NaN image as a failure).
+    refusal_ok: bool,
     /// What the case is for and what to expect.
     note: String,
 }
@@ -61,6 +64,8 @@ pub struct StabilityRow {
     pub ffp_mass_error: f64,
     /// Whether every `ffp` pixel is finite.
     pub ffp_finite: bool,
+    /// Whether `ffp` refused the case with an error (the error is in `note`).
+    pub ffp_refused: bool,
     /// Joseph ray-cast sum: relative mass error.
     pub sum_mass_error: f64,
     /// Whether every ray-cast pixel is finite.
@@ -133,6 +138,7 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
         preprocess: Preprocess::default(),
         reference: Reference::Direct,
         image: None,
+        refusal_ok: false,
         note: note.to_owned(),
     };
     let mut v = Vec::new();
@@ -174,6 +180,7 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
         },
         reference: Reference::Direct,
         image: None,
+        refusal_ok: false,
         note: "max(HU + 1000, 0) / 1000 before the transform; the reference is the direct DFT of the mapped volume".to_owned(),
     });
     let (an, az) = if quick { (24, 4) } else { (48, 8) };
@@ -191,6 +198,7 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
         preprocess: Preprocess::default(),
         reference: Reference::AxisSum,
         image: None,
+        refusal_ok: false,
         note: "a thin wide volume; the f64 reference is the plain sum along axis 3".to_owned(),
     });
     v.push(case(
@@ -257,12 +265,14 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
         oblique,
         "the textured object scaled by 1e30: voxel sums stay below float32's 3.4e38",
     ));
-    v.push(case(
+    let mut limit = case(
         "near the float32 limit 1e37",
         textured([n; 3], [1.0; 3], 1e37)?,
         oblique,
-        "",
-    ));
+        "the voxel sum exceeds f32::MAX: the projector must refuse with an error or scale, never return inf/NaN silently",
+    );
+    limit.refusal_ok = true;
+    v.push(limit);
     v.push(case(
         "tiny values 1e-38",
         textured([n; 3], [1.0; 3], 1e-38)?,
@@ -424,7 +434,9 @@ pub fn run(ctx: &Context) -> Result<Vec<StabilityRow>> {
             ),
             Err(_) => (f64::NAN, false),
         };
-        let pass = ffp_finite && ffp_error <= CASE_TOL && ffp_mass_error <= MASS_BOUND;
+        let refused = ffp_image.is_none();
+        let pass = (ffp_finite && ffp_error <= CASE_TOL && ffp_mass_error <= MASS_BOUND)
+            || (refused && case.refusal_ok);
         let nyquist_share = match (&ffp_image, pass) {
             (Some(img), false) if ffp_finite => nyquist_share(img, &reference, lattice.size()),
             _ => 0.0,
@@ -446,6 +458,7 @@ pub fn run(ctx: &Context) -> Result<Vec<StabilityRow>> {
             ffp_error,
             ffp_mass_error,
             ffp_finite,
+            ffp_refused: refused,
             sum_mass_error,
             sum_finite,
             voxel_sum: refvol.stats().sum,
