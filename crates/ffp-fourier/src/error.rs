@@ -15,6 +15,16 @@ pub enum FourierError {
     /// The caller's argument: an oversampling factor outside [1, 4].
     #[error("oversampling {0} must be between 1 and 4")]
     BadOversampling(f64),
+    /// The input data: values so large that projections would exceed float32's range.
+    #[error(
+        "voxel values up to {max_abs:e} give projections up to {bound:e} (value x mm), beyond float32's 3.4e38; rescale the volume"
+    )]
+    Overflow {
+        /// Largest magnitude after preprocessing.
+        max_abs: f64,
+        /// Its product with the longest line through the volume, mm.
+        bound: f64,
+    },
     /// The caller cancelled preparation.
     #[error("spectrum preparation was cancelled")]
     Cancelled,

@@ -15,6 +15,9 @@ use ffp_core::{ImageLattice, Rotation};
 use crate::fft3::C32;
 use crate::spectrum::Spectrum;
 
+/// Relative slack of the Nyquist-box test (see `render_full`).
+const NYQUIST_SLACK: f64 = 1e-12;
+
 /// What one view did and skipped.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ViewReport {
@@ -217,10 +220,22 @@ fn render_full(
         step_v: dv,
         size: [m1, m2h],
         edges: [Edge::Clamp, Edge::Wrap, Edge::Wrap],
+        // The Nyquist box, inclusive, widened by 1e-12 relative (as the direct-DFT reference is) so
+        // that plane points exactly on its faces are not dropped for the last bit of their
+        // coordinate (-10 * 24/20 is -12.000000000000002).
         domain: [
-            [h, h + l[0] as f64 / 2.0],
-            [-(l[1] as f64) / 2.0, l[1] as f64 / 2.0],
-            [-(l[2] as f64) / 2.0, l[2] as f64 / 2.0],
+            [
+                h - NYQUIST_SLACK * l[0] as f64,
+                h + l[0] as f64 / 2.0 * (1.0 + NYQUIST_SLACK),
+            ],
+            [
+                -(l[1] as f64) / 2.0 * (1.0 + NYQUIST_SLACK),
+                l[1] as f64 / 2.0 * (1.0 + NYQUIST_SLACK),
+            ],
+            [
+                -(l[2] as f64) / 2.0 * (1.0 + NYQUIST_SLACK),
+                l[2] as f64 / 2.0 * (1.0 + NYQUIST_SLACK),
+            ],
         ],
         fill: C32::default(),
         hermitian_centre: Some([h, 0.0, 0.0]),
@@ -329,14 +344,16 @@ fn render_full(
 
     // Reorder to the conventions' pixel order: pixel (u, v) is FFT index (u - f1, v - f2).
     let (real, nyquist) = (&ws.real, &ws.nyquist_real);
+    #[allow(clippy::cast_possible_truncation)]
+    let unscale = (1.0 / s.prescale) as f32;
     out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
         let vb = (v + m2 - f2) % m2;
         for (u, x) in row.iter_mut().enumerate() {
-            *x = real[((u + m1 - f1) % m1) * m2 + vb];
+            *x = real[((u + m1 - f1) % m1) * m2 + vb] * unscale;
         }
         if even_m1 {
             // exp(2 pi i (-M1/2) (u - f1) / M1) = (-1)^(u - f1), and f1 = M1/2.
-            let y = nyquist[v];
+            let y = nyquist[v] * unscale;
             for (u, x) in row.iter_mut().enumerate() {
                 *x += if (u + f1) % 2 == 0 { y } else { -y };
             }

@@ -13,7 +13,7 @@ use crate::fft3::{Fft3Input, FftCounts, HalfSpectrum, half_spectrum, stored_byte
 use crate::preprocess::{CropBox, Preprocess, support};
 use rayon::prelude::*;
 
-use crate::Result;
+use crate::{FourierError, Result};
 
 /// The spectrum's memory budget when none is given (and the machine has at least this much free):
 /// 3 GiB keeps a 512^3 volume at `--tol 1e-3` (sigma 1.5, 1.85 GB) within a 4 GiB process.
@@ -85,8 +85,10 @@ pub struct Spectrum {
     pub(crate) crop: CropBox,
     /// Absolute position (mm) of the transformed box's centre voxel `lo + floor(m/2)`.
     pub(crate) centre_mm: [f64; 3],
-    /// The spectrum's exact zero-frequency sample: the sum of the transformed values.
+    /// The spectrum's exact zero-frequency sample: the sum of the transformed values (prescaled).
     pub(crate) dc: f32,
+    /// The power of two the volume was multiplied by before the transform; views divide by it.
+    pub(crate) prescale: f64,
     pub(crate) report: PrepareReport,
 }
 
@@ -177,10 +179,57 @@ impl Spectrum {
                 .collect()
         });
         let data = volume.data();
+        let spacing = volume.spacing();
+        let d = spacing.mm();
+        // One pass over the box in f64: the exact zero frequency, and the magnitudes that decide
+        // whether float32 can hold the spectrum and the projections.
+        let (sum, abs_sum, max_abs) = (0..m[1] * m[2])
+            .into_par_iter()
+            .map(|r| {
+                let base =
+                    crop.lo[0] + n[0] * (crop.lo[1] + r % m[1] + n[1] * (crop.lo[2] + r / m[1]));
+                data[base..base + m[0]]
+                    .iter()
+                    .fold((0.0, 0.0, 0.0f64), |(s, a, mx), &v| {
+                        let x = f64::from(pre.apply(v));
+                        (s + x, a + x.abs(), mx.max(x.abs()))
+                    })
+            })
+            .reduce(
+                || (0.0, 0.0, 0.0),
+                |a, b| (a.0 + b.0, a.1 + b.1, a.2.max(b.2)),
+            );
+        // No line through the box is longer than its diagonal, so no projection value exceeds
+        // max|A| times it; past float32's range the image cannot be represented: refuse.
+        let diagonal_mm = (0..3)
+            .map(|a| (m[a] as f64 * d[a]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if max_abs * diagonal_mm >= f64::from(f32::MAX) {
+            return Err(FourierError::Overflow {
+                max_abs,
+                bound: max_abs * diagonal_mm,
+            });
+        }
+        // The spectrum's samples are bounded by sum|A| times the deapodization gain. Scale the
+        // volume by a power of two (exact in binary floating point) that puts that bound near 2^60,
+        // far from float32's overflow at 2^128 and its subnormals below 2^-126; views undo it.
+        let gain: f64 = deapod
+            .iter()
+            .map(|f| f.iter().fold(0.0f64, |g, &x| g.max(f64::from(x))))
+            .product();
+        let exponent = if abs_sum * gain > 0.0 {
+            (60.0 - (abs_sum * gain).log2().ceil()).clamp(-120.0, 120.0) as i32
+        } else {
+            0
+        };
+        let prescale = 2f64.powi(exponent);
+        #[allow(clippy::cast_possible_truncation)]
+        let prescale_f32 = prescale as f32;
         let row = |j1: usize, j2: usize, out: &mut [f32]| {
             let (i1, i2) = (crop.lo[1] + j1, crop.lo[2] + j2);
             let base = crop.lo[0] + n[0] * (i1 + n[1] * i2);
-            let f12 = deapod[1][j1] * deapod[2][j2];
+            let f12 = deapod[1][j1] * deapod[2][j2] * prescale_f32;
             for ((o, &v), &f0) in out.iter_mut().zip(&data[base..base + m[0]]).zip(&deapod[0]) {
                 *o = pre.apply(v) * f0 * f12;
             }
@@ -195,20 +244,8 @@ impl Spectrum {
         };
         let (half, ffts) = half_spectrum(&input)?;
         #[allow(clippy::cast_possible_truncation)]
-        let dc = (0..m[1] * m[2])
-            .into_par_iter()
-            .map(|r| {
-                let base =
-                    crop.lo[0] + n[0] * (crop.lo[1] + r % m[1] + n[1] * (crop.lo[2] + r / m[1]));
-                data[base..base + m[0]]
-                    .iter()
-                    .map(|&v| f64::from(pre.apply(v)))
-                    .sum::<f64>()
-            })
-            .sum::<f64>() as f32;
+        let dc = (sum * prescale) as f32;
 
-        let spacing = volume.spacing();
-        let d = spacing.mm();
         let c = dims.centre();
         #[allow(clippy::cast_precision_loss)]
         let centre_mm =
@@ -241,6 +278,7 @@ impl Spectrum {
             crop,
             centre_mm,
             dc,
+            prescale,
             report,
         })
     }

@@ -244,3 +244,74 @@ fn zoomed_view_does_not_wrap() {
     let (err, _) = rel_l2(&img, &want);
     assert!(err < 1e-3, "{err:.3e}");
 }
+
+#[test]
+fn plane_points_on_the_nyquist_box_boundary_are_kept() {
+    // An axial view of 1 mm voxels on a 20 x 20 image of 1 mm: the unpaired column a = -10 has
+    // k1 = -1/(2 d1) exactly, on the Nyquist box's face, where rounding of the plane coordinate must
+    // not decide whether the column is kept (the report's stability case found 2.7e-2 error here).
+    let v = object([16, 16, 16], [1.0; 3]);
+    let r = Rotation::identity();
+    // At --tol 1e-4 the grid is padded to 24 (sigma 1.5), and the column sits at -10 * 24/20, which
+    // is -12.000000000000002 in floating point.
+    let lattice = ImageLattice::new([20, 20], [1.0, 1.0]).unwrap();
+    let opts = PrepareOptions {
+        accuracy: Accuracy::Tolerance(1e-4),
+        ..PrepareOptions::default()
+    };
+    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    assert_eq!(s.report().padded[0], 24);
+    let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+    let (err, _) = rel_l2(&img, &exact_projection(&v, &r, &lattice));
+    assert!(err <= 1e-4, "{err:.3e}");
+}
+
+#[test]
+fn huge_and_tiny_values_are_scaled_not_overflowed() {
+    let v = object([16, 16, 16], [1.0; 3]);
+    let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    let lattice = ImageLattice::covering(&v, &r, None).unwrap();
+    let exact = exact_projection(&v, &r, &lattice);
+    // 1e35: the voxel sum (about 1e38 x the deapodization gain) would overflow float32 inside an
+    // unscaled FFT; line integrals (at most 3 x 28 mm x 1e35) still fit.
+    for scale in [1e35f32, 1e-35f32] {
+        let scaled = Volume::from_vec(
+            v.dims(),
+            v.spacing(),
+            v.data().iter().map(|x| x * scale).collect(),
+        )
+        .unwrap();
+        let opts = PrepareOptions {
+            accuracy: Accuracy::Tolerance(1e-3),
+            ..PrepareOptions::default()
+        };
+        let s = Spectrum::prepare(&scaled, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+        let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+        assert!(
+            img.iter().all(|x| x.is_finite()),
+            "scale {scale:e}: non-finite pixels"
+        );
+        let want: Vec<f64> = exact.iter().map(|x| x * f64::from(scale)).collect();
+        let (err, _) = rel_l2(&img, &want);
+        assert!(err <= 1e-3, "scale {scale:e}: {err:.3e}");
+    }
+    // 1e37: projections would exceed float32: a clear error, not an image of inf and NaN.
+    let huge = Volume::from_vec(
+        v.dims(),
+        v.spacing(),
+        v.data().iter().map(|x| x * 1e37).collect(),
+    )
+    .unwrap();
+    let err = Spectrum::prepare(
+        &huge,
+        &PrepareOptions::default(),
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, ffp_fourier::FourierError::Overflow { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("float32"), "{err}");
+}
