@@ -197,7 +197,7 @@ pub struct MethodArgs {
     pub slab_mode: SlabMode,
     /// sum, mip, minip, mean: sample every MM along the ray (default: once per crossed voxel slice, Joseph's scheme).
     #[arg(long, value_name = "MM")]
-    pub step: Option<f64>,
+    pub ray_step: Option<f64>,
     /// sum, mip, minip, mean: do not skip bricks that cannot change the result (same image, slower).
     #[arg(long)]
     pub no_skip: bool,

@@ -126,14 +126,14 @@ pub fn prepare<'v>(
             "--tol, --kernel, --oversample, --threshold, --background, --hu and --no-crop apply to --method ffp only"
         );
     }
-    let ray_only = args.step.is_some() || args.no_skip;
+    let ray_only = args.ray_step.is_some() || args.no_skip;
     let ray_method = matches!(
         args.method,
         Method::Sum | Method::Mip | Method::Minip | Method::Mean
     );
     if ray_only && !ray_method && args.slab.is_none() {
         bail!(
-            "--step and --no-skip apply to the ray caster (--method sum, mip, minip, mean, or mpr with --slab)"
+            "--ray-step and --no-skip apply to the ray caster (--method sum, mip, minip, mean, or mpr with --slab)"
         );
     }
     if args.slab.is_some() && args.method != Method::Mpr {
@@ -269,10 +269,10 @@ fn sampling_options(args: &MethodArgs) -> Result<SamplingOptions> {
             bail!("the ray caster interpolates linearly or cubically, not by nearest neighbour")
         }
     };
-    let sampling = match args.step {
+    let sampling = match args.ray_step {
         None => Sampling::Slices,
         Some(h) if h.is_finite() && h > 0.0 => Sampling::StepMm(h),
-        Some(h) => bail!("--step {h} must be a positive number of mm"),
+        Some(h) => bail!("--ray-step {h} must be a positive number of mm"),
     };
     let skipping = if args.no_skip {
         Skipping::Off

@@ -93,7 +93,7 @@ class Ffp:
     def cine_seconds(self, vol, method, n, frames):
         """Median per-view seconds of a turntable of `frames` views from VIEW (turning beta by
         360/frames degrees), after the first view (the warm-up). `--step 0` would give identical
-        views, but `ffp cine` currently reads `--step` as the ray caster's step in mm."""
+        views; the ray caster's step is `--ray-step` (mm), apart from the cine's `--step` (degrees)."""
         out = os.path.join(self.work, f"c-{method}-{n}.npy")
         rot = ",".join(str(x) for x in VIEW)
         js = json.loads(self.run("cine", vol, "--method", method, "--rot", rot, "--size",
@@ -264,7 +264,7 @@ def main():
         vol = np.asarray(nibabel.load(path).dataobj, dtype=np.float32)  # [i1, i2, i3]
         ours, facts = {}, {}
         for key, method, extra in [("ffp", "ffp", ()), ("exact", "ffp", ("--tol", "5e-7")),
-                                   ("sum", "sum", ()), ("sum_step1", "sum", ("--step", "1")),
+                                   ("sum", "sum", ()), ("sum_step1", "sum", ("--ray-step", "1")),
                                    ("mip", "mip", ())]:
             ours[key], facts[key] = ffp.render(path, method, n, *extra)
         computed = facts["ffp"].get("view", {}).get("computed_size", [n, n])
@@ -306,11 +306,11 @@ def main():
         if have["vtk"]:
             add("VTK vtkImageReslice slab sum", "sum", args.threads,
                 vtk_slab_sum(vol, R, n, n, args.threads), "sum_step1",
-                "1 mm slab steps, linear; compared with our sum at --step 1")
+                "1 mm slab steps, linear; compared with our sum at --ray-step 1")
         if n <= args.slow_max:
             add("scipy affine_transform order 1 + sum", "sum", 1,
                 lambda: scipy_sum(vol, R, n, n), "sum_step1",
-                "1 mm steps; compared with our sum at --step 1")
+                "1 mm steps; compared with our sum at --ray-step 1")
             if have["finufft"]:
                 add("FINUFFT type 2 on the plane + 2D inverse FFT", "sum", 1,
                     finufft_view(vol, R, n, n, 1e-3, computed), "ffp",

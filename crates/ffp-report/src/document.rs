@@ -626,7 +626,7 @@ pub fn markdown(
                 "From `{}` (run by `scripts/peers/run_peers.py` on {}, {}; phantom {}, view {:?}). Each peer is lined up with \
                  CONVENTIONS.md as `../shared/PEERS.md` explains, on the volume written by `ffp phantom`, and checked against \
                  `ffp render` images of the same file and view: \"rel. L2 vs ours\" compares with our image of the same kind \
-                 (RTK Joseph with our Joseph `sum`, VTK and scipy with our `sum --step 1` (the same 1 mm nodes), RTK MIP with our \
+                 (RTK Joseph with our Joseph `sum`, VTK and scipy with our `sum --ray-step 1` (the same 1 mm nodes), RTK MIP with our \
                  `mip`, FINUFFT with `ffp --tol 1e-3` on the same plane size), so small values mean the geometry lines up pixel for \
                  pixel; \"rel. L2 vs exact\" compares with `ffp --tol 5e-7`. \"ffp s per view (same run)\" is `ffp --tol 1e-3` \
                  timed by `ffp cine --json` in the same script run (median of 8 turntable views after the first); the next column \
