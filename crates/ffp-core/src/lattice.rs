@@ -44,23 +44,9 @@ impl ImageLattice {
         }
         let (lo, hi) = volume.centre_box_mm();
         let d = volume.spacing().mm();
-        let mut range = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
-        for corner in 0..8 {
-            let x = glam::DVec3::from_array([0, 1, 2].map(|a| {
-                if corner >> a & 1 == 0 {
-                    lo[a] - d[a]
-                } else {
-                    hi[a] + d[a]
-                }
-            }));
-            let s = rotation.view_from_world(x);
-            for (axis, r) in range.iter_mut().enumerate() {
-                r[0] = r[0].min(s[axis]);
-                r[1] = r[1].max(s[axis]);
-            }
-        }
-        let size = [0, 1].map(|a| covering_size(range[a][0], range[a][1], p[a]));
-        Self::new(size, p)
+        let lo = [0, 1, 2].map(|a| lo[a] - d[a]);
+        let hi = [0, 1, 2].map(|a| hi[a] + d[a]);
+        Self::new(covering_box_size(lo, hi, rotation, p), p)
     }
 
     /// `[M1, M2]`.
@@ -124,6 +110,33 @@ impl ImageLattice {
         let pixel_mm = [0, 1].map(|a| self.pixel_mm[a] * self.size[a] as f64 / size[a] as f64);
         Self::new(size, pixel_mm)
     }
+}
+
+/// `[M1, M2]` of the smallest FFT-friendly centred lattice of spacing `pixel_mm` that covers the
+/// projection of the axis-aligned box `[lo_mm, hi_mm]` (absolute mm) seen with `rotation`.
+#[must_use]
+pub fn covering_box_size(
+    lo_mm: [f64; 3],
+    hi_mm: [f64; 3],
+    rotation: &Rotation,
+    pixel_mm: [f64; 2],
+) -> [usize; 2] {
+    let mut range = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+    for corner in 0..8 {
+        let x = glam::DVec3::from_array([0, 1, 2].map(|a| {
+            if corner >> a & 1 == 0 {
+                lo_mm[a]
+            } else {
+                hi_mm[a]
+            }
+        }));
+        let s = rotation.view_from_world(x);
+        for (axis, r) in range.iter_mut().enumerate() {
+            r[0] = r[0].min(s[axis]);
+            r[1] = r[1].max(s[axis]);
+        }
+    }
+    [0, 1].map(|a| covering_size(range[a][0], range[a][1], pixel_mm[a]))
 }
 
 /// The smallest FFT-friendly `M` (see [`next_fft_size`]) whose centred lattice of spacing `p` covers

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::{Fft, FftPlanner};
 
-use ffp_core::lattice::covering_size;
+use ffp_core::lattice::covering_box_size;
 use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
 use ffp_core::{ImageLattice, Rotation};
 
@@ -109,28 +109,15 @@ impl<'s> Projector<'s> {
         let s = self.spectrum;
         let d = s.spacing.mm();
         let c = s.dims.centre();
-        let mut range = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
-        // Corners of the transformed box widened by one voxel (the trilinear support, as the default
-        // lattice of ffp-core uses), in absolute mm.
-        for corner in 0..8 {
-            #[allow(clippy::cast_precision_loss)]
-            let x = glam::DVec3::from_array([0, 1, 2].map(|a| {
-                let i = if corner >> a & 1 == 0 {
-                    s.crop.lo[a] as f64 - 1.0
-                } else {
-                    (s.crop.lo[a] + s.crop.size[a]) as f64
-                };
-                (i - c[a] as f64) * d[a]
-            }));
-            let view = rotation.view_from_world(x);
-            for (r, val) in range.iter_mut().zip([view.x, view.y]) {
-                r[0] = r[0].min(val);
-                r[1] = r[1].max(val);
-            }
-        }
-        let p = lattice.pixel_mm();
+        // The transformed box widened by one voxel (the trilinear support, as the default lattice of
+        // ffp-core uses), in absolute mm.
+        #[allow(clippy::cast_precision_loss)]
+        let lo = [0, 1, 2].map(|a| (s.crop.lo[a] as f64 - 1.0 - c[a] as f64) * d[a]);
+        #[allow(clippy::cast_precision_loss)]
+        let hi = [0, 1, 2].map(|a| ((s.crop.lo[a] + s.crop.size[a]) as f64 - c[a] as f64) * d[a]);
+        let cover = covering_box_size(lo, hi, rotation, lattice.pixel_mm());
         let req = lattice.size();
-        [0, 1].map(|a| req[a].max(covering_size(range[a][0], range[a][1], p[a])))
+        [0, 1].map(|a| req[a].max(cover[a]))
     }
 
     /// Renders the transparent projection of `rotation` on `lattice` into `out` (row-major, `M2`
