@@ -30,7 +30,7 @@ pub trait Kernel: Copy + Send + Sync {
 
     /// Writes the `width()` tap weights for continuous coordinate `x` into `out` and returns the
     /// index of the first tap, `ceil(x - width / 2)`.
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         let w = self.width();
@@ -71,13 +71,13 @@ impl Kernel for Nearest {
     fn width(&self) -> usize {
         1
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, z: f64) -> f64 {
         // Half-open box (-1/2, 1/2]: a point exactly between two samples takes the lower one, never
         // both, matching the tap `ceil(x - 1/2)` of `weights`.
         if z > -0.5 && z <= 0.5 { 1.0 } else { 0.0 }
     }
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         out[0] = 1.0;
@@ -96,11 +96,11 @@ impl Kernel for Linear {
     fn width(&self) -> usize {
         2
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, z: f64) -> f64 {
         (1.0 - z.abs()).max(0.0)
     }
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         let start = (x - 1.0).ceil();
@@ -123,7 +123,7 @@ impl Kernel for Cubic {
     fn width(&self) -> usize {
         4
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, z: f64) -> f64 {
         let z = z.abs();
         if z < 1.0 {
@@ -194,7 +194,7 @@ impl Kernel for ExpSemicircle {
     fn width(&self) -> usize {
         self.width
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, z: f64) -> f64 {
         // Support (-w/2, w/2], half-open like the taps `ceil(x - w/2) ..` of `weights`: the kernel
         // steps from exp(-beta) to 0 at its edge, and each point must see that step on one side only.
@@ -205,7 +205,7 @@ impl Kernel for ExpSemicircle {
             0.0
         }
     }
-    #[inline]
+    #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         self.taps.weights(self.width, x, out)
     }
@@ -260,7 +260,7 @@ impl Kernel for KaiserBessel {
     fn width(&self) -> usize {
         self.width
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, z: f64) -> f64 {
         // Half-open support (-w/2, w/2], as for the exponential of semicircle.
         let t = z * self.inv_half;
@@ -270,7 +270,7 @@ impl Kernel for KaiserBessel {
             0.0
         }
     }
-    #[inline]
+    #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         self.taps.weights(self.width, x, out)
     }
@@ -354,7 +354,7 @@ impl TapPolynomials {
         poly
     }
 
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
     fn weights(&self, w: usize, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         let half_w = 0.5 * w as f64;
@@ -370,7 +370,7 @@ impl TapPolynomials {
         start as i64
     }
 
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
     fn horner<const L: usize>(&self, s: f64, out: &mut [f32; MAX_WIDTH]) {
         let mut acc = [0.0f64; L];

@@ -112,7 +112,7 @@ pub struct PlaneSampling<T> {
 impl<T: Sample> PlaneSampling<T> {
     /// Grid coordinates of lattice point `(a, b)`.
     #[must_use]
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::cast_precision_loss)]
     pub fn point(&self, a: usize, b: usize) -> [f64; 3] {
         let (a, b) = (a as f64, b as f64);
@@ -188,24 +188,95 @@ fn fill<T: Sample, K: Kernel, const W: usize>(
     out: &mut [T],
 ) {
     let m1 = plane.size[0];
+    let wide = simd::wide_vectors();
     // Bands of rows in parallel, each walked in tiles of columns: neighbouring lattice points read
     // overlapping kernel stencils, and a tile keeps the grid lines they share in cache (and their
     // pages in the TLB) where whole rows of a large lattice would evict them.
     out.par_chunks_mut(m1 * BAND_ROWS)
         .enumerate()
         .for_each(|(band, rows)| {
-            let b0 = band * BAND_ROWS;
-            let nrows = rows.len() / m1;
-            for a0 in (0..m1).step_by(TILE_COLUMNS) {
-                let a1 = (a0 + TILE_COLUMNS).min(m1);
-                for r in 0..nrows {
-                    let row = &mut rows[r * m1..(r + 1) * m1];
-                    for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
-                        *px = sample_at_w::<T, K, W>(grid, kernel, plane, plane.point(a, b0 + r));
-                    }
-                }
+            if wide {
+                simd::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
+            } else {
+                fill_band::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
             }
         });
+}
+
+/// Rows `b0..` of the lattice into `rows` (whole rows of `size[0]` points), in cache tiles.
+#[inline(always)]
+fn fill_band<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    plane: &PlaneSampling<T>,
+    b0: usize,
+    rows: &mut [T],
+) {
+    let m1 = plane.size[0];
+    let nrows = rows.len() / m1;
+    for a0 in (0..m1).step_by(TILE_COLUMNS) {
+        let a1 = (a0 + TILE_COLUMNS).min(m1);
+        for r in 0..nrows {
+            let row = &mut rows[r * m1..(r + 1) * m1];
+            for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
+                *px = sample_at_w::<T, K, W>(grid, kernel, plane, plane.point(a, b0 + r));
+            }
+        }
+    }
+}
+
+/// The same loop compiled a second time for the wider vector units most x86-64 CPUs have (AVX2),
+/// chosen at run time. Only the instruction set differs: no fused multiply-add, no reassociation,
+/// so both compilations produce bit-identical samples (tested).
+mod simd {
+    use super::{Grid3, Kernel, PlaneSampling, Sample, fill_band};
+
+    /// Whether [`band_wide`] may use AVX2 on this CPU (`FFP_NO_AVX2` set turns it off, for
+    /// comparisons).
+    pub(super) fn wide_vectors() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+            *WIDE.get_or_init(|| {
+                std::env::var_os("FFP_NO_AVX2").is_none()
+                    && std::arch::is_x86_feature_detected!("avx2")
+            })
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    /// [`fill_band`] with AVX2 enabled; callers check [`wide_vectors`] first.
+    #[inline]
+    #[allow(unsafe_code)]
+    pub(super) fn band_wide<T: Sample, K: Kernel, const W: usize>(
+        grid: &Grid3<'_, T>,
+        kernel: &K,
+        plane: &PlaneSampling<T>,
+        b0: usize,
+        rows: &mut [T],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn band_avx2<T: Sample, K: Kernel, const W: usize>(
+                grid: &Grid3<'_, T>,
+                kernel: &K,
+                plane: &PlaneSampling<T>,
+                b0: usize,
+                rows: &mut [T],
+            ) {
+                fill_band::<T, K, W>(grid, kernel, plane, b0, rows);
+            }
+            assert!(wide_vectors(), "band_wide called without AVX2");
+            // SAFETY: the CPU supports AVX2: `wide_vectors` detected it at run time (asserted).
+            unsafe { band_avx2::<T, K, W>(grid, kernel, plane, b0, rows) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        fill_band::<T, K, W>(grid, kernel, plane, b0, rows);
+    }
 }
 
 /// Rows per parallel task of [`resample_plane_with`].
@@ -231,7 +302,7 @@ pub fn sample_at<T: Sample, K: Kernel>(
 }
 
 /// [`sample_at`] for a kernel of at most `W` taps (exactly `W` on the fast paths).
-#[inline]
+#[inline(always)]
 fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
@@ -265,7 +336,7 @@ struct AxisTaps<const W: usize> {
     full: bool,
 }
 
-#[inline]
+#[inline(always)]
 #[allow(
     clippy::cast_possible_wrap,
     clippy::cast_possible_truncation,
@@ -335,7 +406,7 @@ fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge
 }
 
 /// Separable interpolation of the grid at continuous index `g`.
-#[inline]
+#[inline(always)]
 fn interpolate<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
@@ -557,6 +628,73 @@ mod tests {
                 reflected > 10,
                 "the test plane must exercise the reflected half"
             );
+        }
+    }
+
+    #[test]
+    fn wide_vector_compilation_is_bit_identical() {
+        // The AVX2 compilation of the loop must not change a single bit (no FMA, no reassociation).
+        if !simd::wide_vectors() {
+            eprintln!("no AVX2 on this CPU: only the portable loop exists here");
+            return;
+        }
+        let dims = [11, 9, 10];
+        let mut rng = StdRng::seed_from_u64(3);
+        let data: Vec<Complex<f32>> = (0..dims.iter().product())
+            .map(|_| Complex::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
+            .collect();
+        let real: Vec<f32> = data.iter().map(|c| c.re).collect();
+        for k in kernels() {
+            let plane = oblique_plane(
+                dims,
+                [Edge::Clamp, Edge::Wrap, Edge::Zero],
+                Complex::new(0.0, 0.0),
+                Some([3.0, 0.0, 0.0]),
+            );
+            struct Both<'a, T: Sample>(&'a Grid3<'a, T>, &'a PlaneSampling<T>);
+            impl<T: Sample + PartialEq + std::fmt::Debug> WithKernel for Both<'_, T> {
+                type Output = ();
+                fn run<K: Kernel>(self, kernel: K) {
+                    let n = self.1.size[0] * self.1.size[1];
+                    let (mut narrow, mut wide) = (vec![T::default(); n], vec![T::default(); n]);
+                    fill_band::<T, K, MAX_WIDTH>(self.0, &kernel, self.1, 0, &mut narrow);
+                    simd::band_wide::<T, K, MAX_WIDTH>(self.0, &kernel, self.1, 0, &mut wide);
+                    assert_eq!(narrow, wide);
+                    // And the constant-width fast path of the kernels' own widths.
+                    fn exact<T: Sample, K: Kernel, const W: usize>(
+                        g: &Grid3<'_, T>,
+                        k: &K,
+                        p: &PlaneSampling<T>,
+                        out: [&mut [T]; 2],
+                    ) {
+                        let [narrow, wide] = out;
+                        fill_band::<T, K, W>(g, k, p, 0, narrow);
+                        simd::band_wide::<T, K, W>(g, k, p, 0, wide);
+                    }
+                    let out = [&mut narrow[..], &mut wide[..]];
+                    match kernel.width() {
+                        1 => exact::<T, K, 1>(self.0, &kernel, self.1, out),
+                        2 => exact::<T, K, 2>(self.0, &kernel, self.1, out),
+                        4 => exact::<T, K, 4>(self.0, &kernel, self.1, out),
+                        7 => exact::<T, K, 7>(self.0, &kernel, self.1, out),
+                        8 => exact::<T, K, 8>(self.0, &kernel, self.1, out),
+                        w => panic!("add width {w} to this test"),
+                    }
+                    assert_eq!(narrow, wide);
+                }
+            }
+            k.with(Both(&Grid3::new(&data, dims), &plane));
+            let real_plane = PlaneSampling {
+                fill: 0.0f32,
+                hermitian_centre: None,
+                origin: plane.origin,
+                step_u: plane.step_u,
+                step_v: plane.step_v,
+                size: plane.size,
+                edges: plane.edges,
+                domain: plane.domain,
+            };
+            k.with(Both(&Grid3::new(&real, dims), &real_plane));
         }
     }
 

@@ -80,6 +80,12 @@ fn main() {
         ("tol 1e-3", Accuracy::Tolerance(1e-3)),
         ("tol 1e-6", Accuracy::Tolerance(1e-6)),
     ] {
+        // Optional third argument: only the settings whose name contains it; fourth: views timed.
+        if let Some(only) = std::env::args().nth(3)
+            && !name.contains(only.as_str())
+        {
+            continue;
+        }
         let t = Instant::now();
         let s = Spectrum::prepare(
             &v,
@@ -96,7 +102,11 @@ fn main() {
         let _ = p.render_image(&r, &lattice);
         let mut best = f64::INFINITY;
         let mut ex = 0.0;
-        for _ in 0..5 {
+        let reps: usize = std::env::args()
+            .nth(4)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(5);
+        for _ in 0..reps {
             let (_, rep) = p.render_image(&r, &lattice);
             if rep.view_ms < best {
                 best = rep.view_ms;
