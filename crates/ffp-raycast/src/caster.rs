@@ -6,8 +6,8 @@ use rayon::prelude::*;
 use crate::bricks::Bricks;
 use crate::control::{RenderControl, RowCounter};
 use crate::march::{
-    Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SliceNodes,
-    StepNodes, SumAcc, snap,
+    Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SkipHint,
+    SliceNodes, StepNodes, SumAcc, snap,
 };
 use crate::sampler::{TapRule, VolView};
 use crate::{
@@ -347,8 +347,9 @@ fn rows<S: NodeSampler, A: Acc>(
             if control.cancelled() {
                 return st;
             }
+            let mut hint = SkipHint::default();
             for (u, px) in row.iter_mut().enumerate() {
-                *px = ctx.cast::<S, A>(s, geometry.ray(u, v), &mut st);
+                *px = ctx.cast::<S, A>(s, geometry.ray(u, v), &mut st, &mut hint);
             }
             counter.row_done();
             st

@@ -173,50 +173,100 @@ pub(crate) struct SliceNodes {
     pub axes: [usize; 3],
 }
 
-impl SliceNodes {
-    /// Nodes `k0..=k1` into `acc` until one has a NaN tap, whose index is returned (unevaluated).
-    /// The slow fallback stays outside this loop, so that no call inside it forces the per-ray
-    /// values out of registers.
-    #[inline]
+/// One ray's constants for the Joseph loop, hoisted out of it.
+struct SweepRay {
+    qb0: i64,
+    dqb: i64,
+    qc0: i64,
+    dqc: i64,
+    /// Index strides of the in-plane axes and of the slice axis.
+    sb: usize,
+    sc: usize,
+    sa: usize,
+    /// Tap strides (0 on an axis of one voxel).
+    tb: usize,
+    tc: usize,
+    lb: i64,
+    lc: i64,
+}
+
+impl SweepRay {
+    #[inline(always)]
+    fn new([ax, b, c]: [usize; 3], vol: &VolView<'_>, p: &Prog) -> Self {
+        Self {
+            qb0: fixed(p.a[b]),
+            dqb: fixed(p.c[b]),
+            qc0: fixed(p.a[c]),
+            dqc: fixed(p.c[c]),
+            sb: vol.index_stride[b],
+            sc: vol.index_stride[c],
+            sa: vol.index_stride[ax],
+            tb: vol.tap_stride[b],
+            tc: vol.tap_stride[c],
+            lb: vol.last_cell[b],
+            lc: vol.last_cell[c],
+        }
+    }
+
+    /// Nodes `k0..=k1` (none if `k1 < k0`) until a NaN, as [`SliceNodes::sweep_fast`]. `CLAMP`:
+    /// the cells may leave the array (else the caller checked they do not); `PAIR`: the first
+    /// in-plane axis has tap stride 1, so a row's two taps are adjacent.
+    #[inline(always)]
     #[allow(
         clippy::cast_precision_loss,
         clippy::cast_sign_loss,
         clippy::cast_possible_truncation
     )]
-    fn sweep_fast<A: Acc>(
+    fn sweep<A: Acc, const CLAMP: bool, const PAIR: bool>(
         &self,
-        vol: &VolView<'_>,
-        p: &Prog,
+        d: &[f32],
         k0: i64,
         k1: i64,
         acc: &mut A,
     ) -> Option<i64> {
-        let [ax, b, c] = self.axes;
-        let (qb0, dqb) = (fixed(p.a[b]), fixed(p.c[b]));
-        let (qc0, dqc) = (fixed(p.a[c]), fixed(p.c[c]));
-        let (sb, sc) = (vol.index_stride[b], vol.index_stride[c]);
-        let (tb, tc) = (vol.tap_stride[b], vol.tap_stride[c]);
-        let (t01, t11) = (tc, tc + tb);
-        let (lb, lc) = (vol.last_cell[b], vol.last_cell[c]);
-        let sa = vol.index_stride[ax];
-        let d = vol.data;
+        if k1 < k0 {
+            return None;
+        }
+        let Self {
+            dqb,
+            dqc,
+            sb,
+            sc,
+            sa,
+            tb,
+            tc,
+            lb,
+            lc,
+            ..
+        } = *self;
+        let t11 = tc + tb;
         let mut value = *acc;
         // Exact integers, so stepping by `dq` gives every node the value `q0 + k dq` that
         // `SliceNodes::cells` computes directly for the bricks.
-        let (mut qb, mut qc) = (qb0 + k0 * dqb, qc0 + k0 * dqc);
+        let (mut qb, mut qc) = (self.qb0 + k0 * dqb, self.qc0 + k0 * dqc);
         let mut slice = k0 as usize * sa;
         // The slice index is the loop counter: one register fewer than a separate `k`.
         let end = k1 as usize * sa;
         let mut nan = None;
         while slice <= end {
-            let (ib, fb) = fixed_cell(qb, lb);
-            let (ic, fc) = fixed_cell(qc, lc);
+            let ((ib, fb), (ic, fc)) = if CLAMP {
+                (fixed_cell(qb, lb), fixed_cell(qc, lc))
+            } else {
+                (fixed_cell_inside(qb), fixed_cell_inside(qc))
+            };
             let base = slice + ib * sb + ic * sc;
-            let v = bilerp(
-                [d[base], d[base + tb], d[base + t01], d[base + t11]],
-                fb,
-                fc,
-            );
+            let taps = if PAIR {
+                let r0: [f32; 2] = d[base..base + 2]
+                    .try_into()
+                    .unwrap_or_else(|_| unreachable!());
+                let r1: [f32; 2] = d[base + tc..base + tc + 2]
+                    .try_into()
+                    .unwrap_or_else(|_| unreachable!());
+                [r0[0], r0[1], r1[0], r1[1]]
+            } else {
+                [d[base], d[base + tb], d[base + tc], d[base + t11]]
+            };
+            let v = bilerp(taps, fb, fc);
             if v.is_nan() {
                 nan = Some((slice / sa.max(1)) as i64);
                 break;
@@ -228,6 +278,53 @@ impl SliceNodes {
         }
         *acc = value;
         nan
+    }
+}
+
+impl SliceNodes {
+    /// Nodes `k0..=k1` into `acc` until one has a NaN tap, whose index is returned (unevaluated).
+    /// The slow fallback stays outside this loop, so that no call inside it forces the per-ray
+    /// values out of registers.
+    ///
+    /// Nodes whose fixed-point cell lies inside the array on both in-plane axes (all but a few at
+    /// the ends of a ray, found by [`shrink`] since the cells are monotone in `k`) take a loop
+    /// without the clamps of [`fixed_cell`], which are the identity there, and with the two taps
+    /// of a row read as one pair when the first in-plane axis is the array's contiguous one: the
+    /// same arithmetic on the same values, so the same bits.
+    #[inline]
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
+    fn sweep_fast<A: Acc>(
+        &self,
+        vol: &VolView<'_>,
+        p: &Prog,
+        k0: i64,
+        k1: i64,
+        acc: &mut A,
+    ) -> Option<i64> {
+        let r = SweepRay::new(self.axes, vol, p);
+        let inside = |k: i64| {
+            let (ib, ic) = (
+                (r.qb0 + k * r.dqb) >> FIXED_BITS,
+                (r.qc0 + k * r.dqc) >> FIXED_BITS,
+            );
+            (0..=r.lb).contains(&ib) && (0..=r.lc).contains(&ic)
+        };
+        let (i0, i1) = shrink(k0, k1, inside);
+        if i0 > i1 {
+            return r.sweep::<A, true, false>(vol.data, k0, k1, acc);
+        }
+        if let Some(nan) = r.sweep::<A, true, false>(vol.data, k0, i0 - 1, acc) {
+            return Some(nan);
+        }
+        let middle = if r.tb == 1 {
+            r.sweep::<A, false, true>(vol.data, i0, i1, acc)
+        } else {
+            r.sweep::<A, false, false>(vol.data, i0, i1, acc)
+        };
+        if middle.is_some() {
+            return middle;
+        }
+        r.sweep::<A, true, false>(vol.data, i1 + 1, k1, acc)
     }
 
     /// The cells node `k`'s lookup reads: the same fixed-point coordinates as the sweep.
@@ -242,6 +339,17 @@ impl SliceNodes {
         cell
     }
 }
+
+/// What one ray's brick tests leave for the next ray of its row, which crosses nearly the same
+/// bricks: the wait after a failed test, so that a row through a noisy background stops testing
+/// early in every ray instead of relearning it ray by ray.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct SkipHint {
+    backoff: u32,
+}
+
+/// The most groups of [`BRICK`] slices swept untested after a failed brick test.
+const MAX_BACKOFF: u32 = 16;
 
 /// Fraction bits of the sweep's fixed-point in-plane coordinates: 2^-32 voxel, so a ray of
 /// 10^5 nodes drifts from its f64 line by at most about 2^-32 10^5 = 2e-5 voxel (the step is
@@ -268,6 +376,20 @@ fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
     let i = (q >> FIXED_BITS).max(0).min(last);
     let f = (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32);
     (i as usize, f.clamp(0.0, 1.0))
+}
+
+/// [`fixed_cell`] for a `q` whose cell is known to lie in `[0, last]`: the clamps are the
+/// identity there, so this is the same value without them.
+#[inline(always)]
+#[allow(
+    clippy::cast_precision_loss,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_truncation
+)]
+fn fixed_cell_inside(q: i64) -> (usize, f32) {
+    let i = q >> FIXED_BITS;
+    let f = (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32);
+    (i as usize, f)
 }
 
 impl NodeSampler for SliceNodes {
@@ -637,7 +759,7 @@ impl Ctx<'_> {
 
     /// Nodes `k0..=k1` (all in the centre box) into `acc`, skipping bricks where allowed.
     #[inline]
-    #[allow(clippy::cast_sign_loss)]
+    #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
     fn run<S: NodeSampler, A: Acc>(
         &self,
         s: &S,
@@ -646,13 +768,14 @@ impl Ctx<'_> {
         k1: i64,
         acc: &mut A,
         st: &mut RayStats,
+        hint: &mut SkipHint,
     ) {
         if k0 > k1 {
             return;
         }
         match self.bricks {
             Some(bricks) if S::BRICKS && s.slice_axis().is_some() => {
-                self.run_slabs(s, p, bricks, k0, k1, acc, st);
+                self.run_slabs(s, p, bricks, k0, k1, acc, st, hint);
             }
             Some(bricks) if S::BRICKS => {
                 let mut k = k0;
@@ -692,35 +815,56 @@ impl Ctx<'_> {
         k1: i64,
         acc: &mut A,
         st: &mut RayStats,
+        hint: &mut SkipHint,
     ) {
         const GROUP: i64 = BRICK as i64;
         // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
         let groups = || {
             std::iter::successors(Some(k0), move |&k| Some((k | (GROUP - 1)) + 1))
                 .take_while(move |&k| k <= k1)
-                .map(move |k| {
-                    let end = (k | (GROUP - 1)).min(k1);
-                    let first = s.node_cells(&self.vol, p, k);
-                    let last = s.node_cells(&self.vol, p, end);
-                    let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
-                    let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
-                    (k, end, lo, hi)
-                })
         };
-        for (k, end, lo, hi) in groups() {
-            let count = (end - k + 1) as u64;
+        // Tests back off where they keep failing (a noisy background, where every brick holds a
+        // value above the ray's running maximum): after the second failed test in a row the next
+        // 1, then 2, 4, up to [`MAX_BACKOFF`] groups are swept untested, together with it in one
+        // sweep; a success resets the wait, and the next ray of the row starts where this one
+        // ended ([`SkipHint`]). Which groups are tested changes only the work, never the image:
+        // a skipped group is one no sample of which could change `acc`.
+        let (mut wait, mut backoff) = (0u32, hint.backoff);
+        let mut pending: Option<i64> = None;
+        let flush = |from: &mut Option<i64>, to: i64, acc: &mut A, st: &mut RayStats| {
+            if let Some(start) = from.take() {
+                s.sweep(&self.vol, p, start, to, acc);
+                st.samples += (to - start + 1) as u64;
+            }
+        };
+        for k in groups() {
+            let end = (k | (GROUP - 1)).min(k1);
+            if wait > 0 {
+                wait -= 1;
+                pending.get_or_insert(k);
+                continue;
+            }
+            flush(&mut pending, k - 1, acc, st);
+            let first = s.node_cells(&self.vol, p, k);
+            let last = s.node_cells(&self.vol, p, end);
+            let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
+            let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
             if acc.skip_box(bricks, lo, hi) {
-                st.samples_skipped += count;
+                st.samples_skipped += (end - k + 1) as u64;
+                backoff = 0;
             } else {
-                s.sweep(&self.vol, p, k, end, acc);
-                st.samples += count;
+                pending = Some(k);
+                wait = backoff;
+                backoff = (backoff * 2).clamp(1, MAX_BACKOFF);
             }
         }
+        flush(&mut pending, k1, acc, st);
+        hint.backoff = backoff;
     }
 
     /// Nodes `k0..=k1` of a `sum`: the careful lookup beyond the centre box, the fast one (with
     /// skipping) inside it, in increasing `k` either way.
-    #[allow(clippy::cast_sign_loss)]
+    #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
     fn run_sum<S: NodeSampler>(
         &self,
         s: &S,
@@ -729,11 +873,12 @@ impl Ctx<'_> {
         k0: i64,
         k1: i64,
         st: &mut RayStats,
+        hint: &mut SkipHint,
     ) -> f64 {
         let mut acc = SumAcc::new();
         let acc = &mut acc;
         if !S::NEEDS_MARGINS {
-            self.run::<S, SumAcc>(s, p, k0, k1, acc, st);
+            self.run::<S, SumAcc>(s, p, k0, k1, acc, st, hint);
             return acc.0;
         }
         let (clo, chi) = self.centre_box();
@@ -754,7 +899,7 @@ impl Ctx<'_> {
             careful(k0, k1, acc, st);
         } else {
             careful(k0, f0 - 1, acc, st);
-            self.run::<S, SumAcc>(s, p, f0, f1, acc, st);
+            self.run::<S, SumAcc>(s, p, f0, f1, acc, st, hint);
             careful(f1 + 1, k1, acc, st);
         }
         acc.0
@@ -773,7 +918,13 @@ impl Ctx<'_> {
 
     /// One ray through continuous index `ray` at `t = 0`.
     #[allow(clippy::too_many_lines)]
-    pub fn cast<S: NodeSampler, A: Acc>(&self, s: &S, ray: [f64; 3], st: &mut RayStats) -> f32 {
+    pub fn cast<S: NodeSampler, A: Acc>(
+        &self,
+        s: &S,
+        ray: [f64; 3],
+        st: &mut RayStats,
+        hint: &mut SkipHint,
+    ) -> f32 {
         st.rays += 1;
         let is_sum = A::METHOD == RayMethod::Sum;
         let (lo, hi) = if is_sum {
@@ -803,7 +954,7 @@ impl Ctx<'_> {
         if uniform {
             // Whole-line sum: f vanishes at the support's faces, so every node weighs `|dt|`.
             #[allow(clippy::cast_possible_truncation)]
-            return (self.run_sum(s, &p, ray, klo, khi, st) * step) as f32;
+            return (self.run_sum(s, &p, ray, klo, khi, st, hint) * step) as f32;
         }
 
         // Interval methods: the nodes in [ta, tb] (for mip/minip/mean, the nodes in the centre box
@@ -838,7 +989,7 @@ impl Ctx<'_> {
         if matches!(A::METHOD, RayMethod::Mip | RayMethod::Minip) {
             acc.add(fa);
             acc.add(fb);
-            self.run::<S, A>(s, &p, k0, k1, &mut acc, st);
+            self.run::<S, A>(s, &p, k0, k1, &mut acc, st, hint);
             #[allow(clippy::cast_possible_truncation)]
             let v = acc.parts().0 as f32;
             return if v.is_finite() { v } else { self.miss };
@@ -879,9 +1030,9 @@ impl Ctx<'_> {
             add(wb - 0.5 * step, self.node_value::<S, A>(s, &p, kb));
             st.samples += 2;
             if is_sum {
-                num += step * self.run_sum(s, &p, ray, k0, k1, st);
+                num += step * self.run_sum(s, &p, ray, k0, k1, st, hint);
             } else {
-                self.run::<S, A>(s, &p, k0, k1, &mut acc, st);
+                self.run::<S, A>(s, &p, k0, k1, &mut acc, st, hint);
                 let (sum, count) = acc.parts();
                 num += step * sum;
                 den += step * count;

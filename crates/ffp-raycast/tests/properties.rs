@@ -210,3 +210,60 @@ fn cubic_never_skips_and_matches_trilinear_on_axis_views() {
         }
     }
 }
+
+/// The brick tests back off after repeated failures and carry that wait to the next ray of a row;
+/// a volume long enough for the wait to reach its cap (noise everywhere, zero slabs at both ends,
+/// a few bright vessels) still gives the same bits with and without skipping.
+#[test]
+fn skipping_with_backoff_is_invisible_on_long_noisy_rays() {
+    let dims = [70, 61, 180];
+    let mut rng = StdRng::seed_from_u64(7);
+    let data: Vec<f32> = (0..dims.iter().product::<usize>())
+        .map(|i| {
+            let z = i / (dims[0] * dims[1]);
+            if !(24..156).contains(&z) {
+                0.0
+            } else if i % 997 < 3 {
+                50.0
+            } else {
+                rng.random_range(0.0..1.0)
+            }
+        })
+        .collect();
+    let vol = Volume::from_vec(Dims::new(dims).unwrap(), Spacing::isotropic_mm(1.0), data).unwrap();
+    let caster = RayCaster::new(&vol).unwrap();
+    for a in [[5.0, 7.0, 3.0], [30.0, 20.0, 10.0]] {
+        let r = rotation(a);
+        let lattice = ImageLattice::covering(&vol, &r, None).unwrap();
+        for method in RayMethod::ALL {
+            let render = |skipping| {
+                let s = SamplingOptions {
+                    skipping,
+                    ..Default::default()
+                };
+                caster
+                    .render(
+                        &r,
+                        &lattice,
+                        &RayOptions {
+                            method,
+                            sampling: s,
+                        },
+                    )
+                    .unwrap()
+            };
+            let (on, off) = (render(Skipping::Bricks), render(Skipping::Off));
+            assert_eq!(on.stats.samples_due(), off.stats.samples);
+            if method != RayMethod::Mean {
+                assert!(on.stats.samples_skipped > 0, "{method}: nothing skipped");
+            }
+            assert!(
+                on.data
+                    .iter()
+                    .zip(&off.data)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{method} at {a:?}"
+            );
+        }
+    }
+}
