@@ -90,14 +90,15 @@ class Ffp:
                                  f"{n}x{n}", *extra, "--json", "-o", out))
         return np.load(out).astype(np.float64), js
 
-    def cine_seconds(self, vol, method, n, frames):
+    def cine_seconds(self, vol, method, n, frames, *extra):
         """Median per-view seconds of a turntable of `frames` views from VIEW (turning beta by
         360/frames degrees), after the first view (the warm-up). `--step 0` would give identical
         views; the ray caster's step is `--ray-step` (mm), apart from the cine's `--step` (degrees)."""
         out = os.path.join(self.work, f"c-{method}-{n}.npy")
         rot = ",".join(str(x) for x in VIEW)
         js = json.loads(self.run("cine", vol, "--method", method, "--rot", rot, "--size",
-                                 f"{n}x{n}", "--frames", str(frames), "--json", "-o", out))
+                                 f"{n}x{n}", "--frames", str(frames), *extra, "--json", "-o",
+                                 out))
         each = js.get("view_ms_each") or [js["view_ms"]]
         return statistics.median(each[1:] if len(each) > 1 else each) / 1e3
 
@@ -201,7 +202,7 @@ def rtk_filters(vol, R, n, m, threads, kind):
     return run
 
 
-def finufft_view(vol, R, n, m, eps, computed):
+def finufft_view(vol, R, n, m, eps, computed, threads):
     """The plane of `computed = [M1, M2]` samples (the size ffp computes so that the image does not
     wrap; the exact answer depends on the plane's sampling), inverse FFT, crop to m x m as ffp does."""
     import finufft
@@ -216,7 +217,7 @@ def finufft_view(vol, R, n, m, eps, computed):
 
     def run():
         F = finufft.nufft3d2(theta[:, 0].copy(), theta[:, 1].copy(), theta[:, 2].copy(), coeffs,
-                             isign=-1, eps=eps, nthreads=1)
+                             isign=-1, eps=eps, nthreads=threads)
         G = F.reshape(mc2, mc1) * inside
         full = np.real(np.fft.fftshift(np.fft.ifft2(np.fft.ifftshift(G))))
         return full[off2:off2 + m, off1:off1 + m]
@@ -301,6 +302,33 @@ def main():
         if have["itk"]:
             add("RTK Joseph forward projector", "sum", args.threads,
                 rtk_filters(vol, R, n, n, args.threads, "sum"), "sum")
+            rtk = rows[-1] if rows[-1]["peer"].startswith("RTK Joseph") else None
+            if rtk is not None and rtk["rel_l2_vs_exact"]:
+                # The issue's comparison: ffp at an accuracy no worse than RTK's. The tolerance is
+                # RTK's measured error rounded down to two digits; the row records the error ffp
+                # then reaches (it must not exceed RTK's) and its time in this run.
+                e = rtk["rel_l2_vs_exact"]
+                unit = 10.0 ** (math.floor(math.log10(e)) - 1)
+                tol = math.floor(e / unit) * unit
+                tol_arg = f"{tol:.1e}"
+                img, _ = ffp.render(path, "ffp", n, "--tol", tol_arg)
+                err = rel_l2(img, ours["exact"])
+                s_m = ffp.cine_seconds(path, "ffp", n, 9, "--tol", tol_arg)
+                rows.append({"peer": f"ffp --tol {tol_arg} (ours, RTK's accuracy)", "kind": "sum",
+                             "size": n, "image": [n, n], "threads": args.threads,
+                             "s_per_view": s_m, "compared_with": "ffp --tol 5e-7",
+                             "rel_l2_vs_ours": err, "rel_l2_vs_exact": err,
+                             "ffp_s_per_view": own_s["ffp"], "ratio": s_m / own_s["ffp"],
+                             "note": "ffp cine --json, median of 8 turntable views, same run; "
+                                     "tolerance = RTK's error rounded down"})
+                rtk["matched_tol"] = tol
+                rtk["matched_ffp_s_per_view"] = s_m
+                rtk["matched_ffp_rel_l2_vs_exact"] = err
+                rtk["matched_ratio"] = rtk["s_per_view"] / s_m
+                print(f"  ffp --tol {tol_arg}: {s_m:.4f} s, error {err:.2e} (RTK {e:.2e}); "
+                      f"RTK / ffp = {rtk['matched_ratio']:.1f}", file=sys.stderr)
+                if err > e:
+                    notes.append(f"at {n}^3 ffp --tol {tol_arg} reached {err:.2e}, above RTK's {e:.2e}")
             add("RTK maximum intensity projection", "mip", args.threads,
                 rtk_filters(vol, R, n, n, args.threads, "mip"), "mip")
         if have["vtk"]:
@@ -312,8 +340,8 @@ def main():
                 lambda: scipy_sum(vol, R, n, n), "sum_step1",
                 "1 mm steps; compared with our sum at --ray-step 1")
             if have["finufft"]:
-                add("FINUFFT type 2 on the plane + 2D inverse FFT", "sum", 1,
-                    finufft_view(vol, R, n, n, 1e-3, computed), "ffp",
+                add("FINUFFT type 2 on the plane + 2D inverse FFT", "sum", args.threads,
+                    finufft_view(vol, R, n, n, 1e-3, computed, args.threads), "ffp",
                     f"eps 1e-3, one view per call, plane {computed[0]}x{computed[1]} as ffp's")
         else:
             notes.append(f"scipy and FINUFFT skipped at {n}^3 (--slow-max {args.slow_max})")

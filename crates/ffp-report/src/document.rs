@@ -342,6 +342,23 @@ pub fn markdown(
                     row.rel_l2_vs_ours.map_or("-".into(), sci)
                 ));
             }
+            if let (Some(q), Some(tol), Some(s), Some(e), Some(e_rtk)) = (
+                row.matched_ratio,
+                row.matched_tol,
+                row.matched_ffp_s_per_view,
+                row.matched_ffp_rel_l2_vs_exact,
+                row.rel_l2_vs_exact,
+            ) {
+                headlines.push(format!(
+                    "At RTK's own accuracy ({} against the exact answer at {}^3), `ffp --tol {}` reaches {} in {} s per view: RTK takes {} its time (same run).",
+                    sci(e_rtk),
+                    row.size,
+                    sci(tol),
+                    sci(e),
+                    ms(s),
+                    ratio(q)
+                ));
+            }
         }
     }
     let _ = writeln!(md, "## Summary\n");

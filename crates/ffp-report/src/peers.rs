@@ -40,6 +40,18 @@ pub struct PeerRow {
     /// `s_per_view / ffp_s_per_view`.
     #[serde(default)]
     pub ratio: Option<f64>,
+    /// For RTK's sum: the `--tol` of the same-accuracy comparison (RTK's error rounded down).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matched_tol: Option<f64>,
+    /// Our seconds per view at `matched_tol`, same run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matched_ffp_s_per_view: Option<f64>,
+    /// The error our image at `matched_tol` reached against the exact answer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matched_ffp_rel_l2_vs_exact: Option<f64>,
+    /// `s_per_view / matched_ffp_s_per_view`: the peer's time over ours at no worse accuracy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matched_ratio: Option<f64>,
     /// Anything to know.
     #[serde(default)]
     pub note: Option<String>,
