@@ -43,6 +43,16 @@ pub trait Kernel: Copy + Send + Sync {
         start as i64
     }
 
+    /// [`Kernel::weights`] into exactly `W` slots, for callers that know `W == width()` at compile
+    /// time (the resampler's fast path): the same values, without the unused slots' work.
+    #[inline(always)]
+    fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
+        let mut raw = [0.0f32; MAX_WIDTH];
+        let start = self.weights(x, &mut raw);
+        out.copy_from_slice(&raw[..W]);
+        start
+    }
+
     /// Fourier transform `int phi(z) exp(-2 pi i xi z) dz` at `xi` cycles per sample (real: the
     /// kernels are even). The default integrates numerically, exactly enough for deapodization:
     /// composite 16-point Gauss-Legendre on each unit interval of the support, whose ends are the
@@ -209,6 +219,10 @@ impl Kernel for ExpSemicircle {
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         self.taps.weights(self.width, x, out)
     }
+    #[inline(always)]
+    fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
+        self.taps.weights_exact::<W>(self.width, x, out)
+    }
 }
 
 /// The Kaiser-Bessel kernel `I0(beta sqrt(1 - (2z/w)^2)) / I0(beta)` on `|z| < w/2`.
@@ -273,6 +287,10 @@ impl Kernel for KaiserBessel {
     #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         self.taps.weights(self.width, x, out)
+    }
+    #[inline(always)]
+    fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
+        self.taps.weights_exact::<W>(self.width, x, out)
     }
 }
 
@@ -370,9 +388,28 @@ impl TapPolynomials {
         start as i64
     }
 
+    /// [`TapPolynomials::weights`] for `W == w` lanes exactly: the same per-lane arithmetic.
+    #[inline(always)]
+    #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+    fn weights_exact<const W: usize>(&self, w: usize, x: f64, out: &mut [f32; W]) -> i64 {
+        let half_w = 0.5 * w as f64;
+        let start = (x - half_w).ceil();
+        let s = 2.0 * (x - start - (half_w - 1.0)) - 1.0;
+        // Whole vectors of lanes (4 f64 are one AVX2 register), the first `W` kept: the padding
+        // lanes hold zero coefficients.
+        if W <= 4 {
+            self.horner::<4>(s, out);
+        } else if W <= 8 {
+            self.horner::<8>(s, out);
+        } else {
+            self.horner::<MAX_WIDTH>(s, out);
+        }
+        start as i64
+    }
+
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
-    fn horner<const L: usize>(&self, s: f64, out: &mut [f32; MAX_WIDTH]) {
+    fn horner<const L: usize>(&self, s: f64, out: &mut [f32]) {
         let mut acc = [0.0f64; L];
         for row in &self.coef[..=self.degree] {
             let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
@@ -381,8 +418,8 @@ impl TapPolynomials {
                 acc[j] = acc[j] * s + c[j];
             }
         }
-        for j in 0..L {
-            out[j] = acc[j] as f32;
+        for (o, a) in out.iter_mut().zip(acc) {
+            *o = a as f32;
         }
     }
 }

@@ -354,7 +354,9 @@ fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge
     };
     let n_i = n as i64;
     let w = kernel.width().min(W);
-    if start >= 0 && start + w as i64 <= n_i {
+    // A periodic axis read where the taps do not straddle its seam is an interior read of the
+    // wrapped period: the same taps in the same order.
+    if let Some(first) = interior_start(start, w, n, edge) {
         // Interior: no edge rule applies. The kernels' zero weights can only be leading or trailing
         // taps (exact grid hits of the interpolating kernels), so trimming the ends drops them all.
         let (mut lo, mut hi) = (0, w);
@@ -364,7 +366,7 @@ fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge
         while hi > lo && raw[hi - 1] == 0.0 {
             hi -= 1;
         }
-        let first = start as usize + lo;
+        let first = first + lo;
         t.len = hi - lo;
         t.full = t.len == W;
         for j in 0..t.len {
@@ -405,9 +407,89 @@ fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge
     t
 }
 
+/// The first tap of a run of `w` taps from `start` that needs no edge rule on an axis of `n`
+/// samples: `start` itself inside the grid, or on a periodic axis the wrapped start when the run
+/// does not straddle the seam (the negative frequencies of a spectrum in FFT order).
+#[inline(always)]
+#[allow(clippy::cast_possible_wrap, clippy::cast_sign_loss)]
+fn interior_start(start: i64, w: usize, n: usize, edge: Edge) -> Option<usize> {
+    let (n, w) = (n as i64, w as i64);
+    let start = if edge == Edge::Wrap && (start < 0 || start + w > n) {
+        if (-n..0).contains(&start) {
+            start + n
+        } else if (n..2 * n).contains(&start) {
+            start - n
+        } else {
+            start.rem_euclid(n)
+        }
+    } else {
+        start
+    };
+    (start >= 0 && start + w <= n).then_some(start as usize)
+}
+
+/// [`interpolate`] where the kernel has exactly `W` taps, all inside the grid on every axis (after
+/// wrapping) and none of zero weight at either end: weights straight into `W` slots and loops of
+/// constant length. The same products summed in the same order as the general path, so the same
+/// bits; `None` sends every other case to it.
+#[inline(always)]
+fn interpolate_interior<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    edges: [Edge; 3],
+    g: [f64; 3],
+) -> Option<T> {
+    if kernel.width() != W {
+        return None;
+    }
+    let [n0, n1, n2] = grid.dims;
+    let (mut w0, mut w1, mut w2) = ([0.0f32; W], [0.0f32; W], [0.0f32; W]);
+    let s0 = kernel.weights_exact::<W>(g[0], &mut w0);
+    let s1 = kernel.weights_exact::<W>(g[1], &mut w1);
+    let s2 = kernel.weights_exact::<W>(g[2], &mut w2);
+    if [w0[0], w0[W - 1], w1[0], w1[W - 1], w2[0], w2[W - 1]].contains(&0.0) {
+        return None;
+    }
+    let s0 = interior_start(s0, W, n0, edges[0])?;
+    let s1 = interior_start(s1, W, n1, edges[1])?;
+    let s2 = interior_start(s2, W, n2, edges[2])?;
+    let data = grid.data;
+    let mut acc = T::default();
+    for (j2, &wz) in w2.iter().enumerate() {
+        let mut acc1 = T::default();
+        for (j1, &wy) in w1.iter().enumerate() {
+            let first = s0 + n0 * (s1 + j1 + n1 * (s2 + j2));
+            let taps: &[T; W] = data[first..first + W]
+                .try_into()
+                .unwrap_or_else(|_| unreachable!());
+            let mut acc0 = T::default();
+            for (&v, &wx) in taps.iter().zip(&w0) {
+                acc0 += v * wx;
+            }
+            acc1 += acc0 * wy;
+        }
+        acc += acc1 * wz;
+    }
+    Some(acc)
+}
+
 /// Separable interpolation of the grid at continuous index `g`.
 #[inline(always)]
 fn interpolate<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    edges: [Edge; 3],
+    g: [f64; 3],
+) -> T {
+    if let Some(v) = interpolate_interior::<T, K, W>(grid, kernel, edges, g) {
+        return v;
+    }
+    interpolate_general::<T, K, W>(grid, kernel, edges, g)
+}
+
+/// [`interpolate`] by per-axis tap lists, for every case (edges, zero weights, narrower kernels).
+#[inline(always)]
+fn interpolate_general<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     edges: [Edge; 3],
@@ -456,7 +538,7 @@ fn interpolate<T: Sample, K: Kernel, const W: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kernel::{ExpSemicircle, KaiserBessel};
+    use crate::kernel::{ExpSemicircle, KaiserBessel, Linear};
     use rand::{Rng, SeedableRng, rngs::StdRng};
 
     fn kernels() -> Vec<KernelSpec> {
@@ -696,6 +778,37 @@ mod tests {
             };
             k.with(Both(&Grid3::new(&real, dims), &real_plane));
         }
+    }
+
+    #[test]
+    fn interior_fast_path_is_bit_identical_to_the_tap_lists() {
+        let dims = [12, 10, 11];
+        let mut rng = StdRng::seed_from_u64(4);
+        let data: Vec<Complex<f32>> = (0..dims.iter().product())
+            .map(|_| Complex::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
+            .collect();
+        let grid = Grid3::new(&data, dims);
+        let edges = [Edge::Clamp, Edge::Wrap, Edge::Wrap];
+        let es = ExpSemicircle::for_oversampling(4, 2.0).unwrap();
+        let mut fast = 0;
+        for _ in 0..2000 {
+            // Wrapped axes reach a period beyond either end, as negative frequencies do.
+            let g = [
+                rng.random_range(-1.0..12.0),
+                rng.random_range(-14.0..14.0),
+                rng.random_range(-15.0..15.0),
+            ];
+            let general = interpolate_general::<_, _, 4>(&grid, &es, edges, g);
+            if let Some(v) = interpolate_interior::<_, _, 4>(&grid, &es, edges, g) {
+                fast += 1;
+                assert_eq!(v, general, "at {g:?}");
+            }
+            let lin = interpolate_general::<_, _, 2>(&grid, &Linear, edges, g);
+            if let Some(v) = interpolate_interior::<_, _, 2>(&grid, &Linear, edges, g) {
+                assert_eq!(v, lin, "linear at {g:?}");
+            }
+        }
+        assert!(fast > 500, "the fast path must take many points ({fast})");
     }
 
     #[test]
