@@ -219,6 +219,15 @@ fn fill_band<T: Sample, K: Kernel, const W: usize>(
         for r in 0..nrows {
             let row = &mut rows[r * m1..(r + 1) * m1];
             for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
+                if a + PREFETCH_AHEAD < a1 {
+                    prefetch_stencil::<T, W>(
+                        grid,
+                        kernel.width(),
+                        plane,
+                        a + PREFETCH_AHEAD,
+                        b0 + r,
+                    );
+                }
                 *px = sample_at_w::<T, K, W>(grid, kernel, plane, plane.point(a, b0 + r));
             }
         }
@@ -277,6 +286,67 @@ mod simd {
         #[cfg(not(target_arch = "x86_64"))]
         fill_band::<T, K, W>(grid, kernel, plane, b0, rows);
     }
+}
+
+/// How many points ahead [`fill_band`] asks the memory system for a point's grid lines.
+const PREFETCH_AHEAD: usize = 3;
+
+/// Prefetches the first cache line of each of the `w x w` grid lines that point `(a, b)` of
+/// `plane` will read, when its taps lie inside the grid (the interior fast path's case). A hint:
+/// it changes no value, and a wrong guess costs a wasted line.
+#[inline(always)]
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    clippy::cast_possible_wrap
+)]
+fn prefetch_stencil<T: Sample, const W: usize>(
+    grid: &Grid3<'_, T>,
+    width: usize,
+    plane: &PlaneSampling<T>,
+    a: usize,
+    b: usize,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if width != W {
+            return;
+        }
+        let mut g = plane.point(a, b);
+        if let Some(c) = plane.hermitian_centre
+            && g[0] < c[0]
+        {
+            g = [0, 1, 2].map(|k| 2.0 * c[k] - g[k]);
+        }
+        let half = 0.5 * W as f64;
+        let [n0, n1, n2] = grid.dims;
+        let start = |k: usize, n: usize| {
+            let x = g[k] - half;
+            if !x.is_finite() {
+                return None;
+            }
+            interior_start(x.ceil() as i64, W, n, plane.edges[k])
+        };
+        let (Some(s0), Some(s1), Some(s2)) = (start(0, n0), start(1, n1), start(2, n2)) else {
+            return;
+        };
+        let base = grid.data.as_ptr();
+        for j2 in 0..W {
+            for j1 in 0..W {
+                let line = base.wrapping_add(s0 + n0 * (s1 + j1 + n1 * (s2 + j2)));
+                #[allow(unsafe_code)]
+                // SAFETY: SSE is part of the x86-64 baseline, and a prefetch reads nothing: it
+                // cannot fault even on a bad address (this one is inside the grid).
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        line.cast::<i8>(),
+                    );
+                }
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (grid, width, plane, a, b);
 }
 
 /// Rows per parallel task of [`resample_plane_with`].

@@ -21,7 +21,13 @@ fn main() {
         },
     )
     .unwrap();
-    let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    // FFP_VIEW="a,b,c" (degrees) picks another view.
+    let view: Vec<f64> = std::env::var("FFP_VIEW")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.parse().ok()).collect())
+        .filter(|v: &Vec<f64>| v.len() == 3)
+        .unwrap_or_else(|| vec![30.0, 20.0, 10.0]);
+    let r = Rotation::from_angles(Angles::new(view[0], view[1], view[2]).unwrap());
     let lattice = match std::env::args()
         .nth(2)
         .and_then(|s| s.parse::<usize>().ok())

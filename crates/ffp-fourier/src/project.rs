@@ -56,13 +56,24 @@ struct Workspace {
     nyquist_real: Vec<f32>,
 }
 
+/// The FFT planners of a projector: they keep every plan they made, so a size seen before costs
+/// nothing to plan again.
+struct Planners {
+    complex: FftPlanner<f32>,
+    real: RealFftPlanner<f32>,
+}
+
+/// Workspaces kept per projector: the computed size follows the projected support, so a turntable
+/// or a drag cycles through a few sizes, and each keeps its buffers instead of reallocating.
+const WORKSPACES: usize = 8;
+
 impl Workspace {
-    fn new(size: [usize; 2]) -> Self {
+    fn new(size: [usize; 2], planners: &mut Planners) -> Self {
         let [m1, m2] = size;
         let m2h = m2 / 2 + 1;
-        let ifft = FftPlanner::<f32>::new().plan_fft_inverse(m1);
-        let c2r = RealFftPlanner::<f32>::new().plan_fft_inverse(m2);
-        let nyquist_fft = FftPlanner::<f32>::new().plan_fft_inverse(m2);
+        let ifft = planners.complex.plan_fft_inverse(m1);
+        let c2r = planners.real.plan_fft_inverse(m2);
+        let nyquist_fft = planners.complex.plan_fft_inverse(m2);
         let chunks = rayon::current_num_threads().max(1);
         let scratch_len = ifft.get_inplace_scratch_len().max(c2r.get_scratch_len());
         Self {
@@ -86,10 +97,13 @@ impl Workspace {
     }
 }
 
-/// Renders views of one prepared spectrum. Holds its buffers, so keep one per image size in use.
+/// Renders views of one prepared spectrum. Holds its FFT plans and the buffers of the last few
+/// computed sizes, so keep one for a sequence of views.
 pub struct Projector<'s> {
     spectrum: &'s Spectrum,
-    workspace: Option<Workspace>,
+    planners: Planners,
+    /// Most recently used first, at most [`WORKSPACES`].
+    workspaces: Vec<Workspace>,
 }
 
 impl<'s> Projector<'s> {
@@ -98,7 +112,11 @@ impl<'s> Projector<'s> {
     pub fn new(spectrum: &'s Spectrum) -> Self {
         Self {
             spectrum,
-            workspace: None,
+            planners: Planners {
+                complex: FftPlanner::new(),
+                real: RealFftPlanner::new(),
+            },
+            workspaces: Vec::new(),
         }
     }
 
@@ -138,13 +156,16 @@ impl<'s> Projector<'s> {
         );
         let start = Instant::now();
         let size = self.computed_size(rotation, lattice);
-        if self.workspace.as_ref().is_none_or(|w| w.size != size) {
-            self.workspace = Some(Workspace::new(size));
+        match self.workspaces.iter().position(|w| w.size == size) {
+            Some(i) => self.workspaces[..=i].rotate_right(1),
+            None => {
+                self.workspaces.truncate(WORKSPACES - 1);
+                let ws = Workspace::new(size, &mut self.planners);
+                self.workspaces.insert(0, ws);
+            }
         }
         let spectrum = self.spectrum;
-        let Some(ws) = self.workspace.as_mut() else {
-            unreachable!("workspace was just set")
-        };
+        let ws = &mut self.workspaces[0];
         let computed = ImageLattice::new(size, lattice.pixel_mm()).unwrap_or(*lattice);
         let mut report = if size == lattice.size() {
             render_full(spectrum, rotation, &computed, ws, out)

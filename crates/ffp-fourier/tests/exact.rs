@@ -315,3 +315,41 @@ fn huge_and_tiny_values_are_scaled_not_overflowed() {
     );
     assert!(err.to_string().contains("float32"), "{err}");
 }
+
+/// One projector over many views keeps plans and buffers per computed size; coming back to a
+/// size reuses them, and the image must be the very one a fresh projector renders.
+#[test]
+fn a_projector_reused_across_sizes_gives_fresh_results() {
+    let v = object([14, 11, 9], [1.0, 1.2, 0.9]);
+    let opts = PrepareOptions {
+        accuracy: Accuracy::Tolerance(1e-3),
+        ..PrepareOptions::default()
+    };
+    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let lattice = ImageLattice::new([12, 12], [1.0, 1.0]).unwrap();
+    let views: Vec<Rotation> = [[0.0, 0.0, 0.0], [30.0, 45.0, 10.0], [80.0, -20.0, 55.0]]
+        .iter()
+        .map(|a| Rotation::from_angles(Angles::new(a[0], a[1], a[2]).unwrap()))
+        .collect();
+    let mut shared = Projector::new(&s);
+    let sizes: std::collections::BTreeSet<[usize; 2]> = views
+        .iter()
+        .map(|r| shared.computed_size(r, &lattice))
+        .collect();
+    assert!(
+        sizes.len() > 1,
+        "the views must need different computed sizes"
+    );
+    for round in 0..2 {
+        for r in &views {
+            let (got, _) = shared.render_image(r, &lattice);
+            let (fresh, _) = Projector::new(&s).render_image(r, &lattice);
+            assert!(
+                got.iter()
+                    .zip(&fresh)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "round {round}"
+            );
+        }
+    }
+}
