@@ -7,7 +7,10 @@
 //! `Complex<f32>` spectrum samples in k-space. No other copy of this loop exists in the project.
 //!
 //! Rows run in parallel (rayon); each sample computes its separable weights once per axis on the stack
-//! and allocates nothing.
+//! and allocates nothing. Points whose taps lie inside the grid on every axis (after wrapping a
+//! periodic one) take a constant-width path; the band loop is compiled twice, portable and AVX2,
+//! picked at run time with identical results; and the grid lines of the point a few ahead are
+//! prefetched, since a plane through a large spectrum is bound by cache misses, not arithmetic.
 
 use std::ops::{Add, AddAssign, Mul};
 
