@@ -42,7 +42,7 @@
 //! bricks of zeros. The image is bit-for-bit the image without skipping: bounds are padded beyond
 //! the lookups' rounding, and sums skip only exact zeros. [`RayStats`] reports what was skipped.
 //! Where tests keep failing (a noisy background, whose every brick holds a value above the ray's
-//! running maximum) they back off: after two failures in a row the next 1, 2, 4 .. 16 groups of 8
+//! running maximum) they back off: after two failures in a row the next 1, 2, 4 .. 32 groups of 8
 //! slices are swept untested in one call, and the wait carries over to the next ray of the row.
 //! Which groups are tested changes the work only, never the image.
 //!

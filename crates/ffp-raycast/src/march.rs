@@ -349,7 +349,7 @@ pub(crate) struct SkipHint {
 }
 
 /// The most groups of [`BRICK`] slices swept untested after a failed brick test.
-const MAX_BACKOFF: u32 = 16;
+const MAX_BACKOFF: u32 = 32;
 
 /// Fraction bits of the sweep's fixed-point in-plane coordinates: 2^-32 voxel, so a ray of
 /// 10^5 nodes drifts from its f64 line by at most about 2^-32 10^5 = 2e-5 voxel (the step is
