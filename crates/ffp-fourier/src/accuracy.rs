@@ -1,11 +1,9 @@
 //! Accuracy control: from a requested tolerance to a kernel width and oversampling at least cost.
 //!
-//! Per view the cost is the gather (the 2D FFT does not depend on the setting): `w^3` taps per plane
-//! sample, and the cache lines each sample brings in from a spectrum far larger than the caches,
-//! which grow with the grid step between neighbouring samples (proportional to `sigma`) and with `w`.
-//! [`view_cost`] models both; preparation time and memory grow as `sigma^3` besides. So the rule
-//! picks, among the settings whose predicted error meets the tolerance at an oversampling that fits
-//! the memory budget, the one of least [`view_cost`], then the smaller `sigma`.
+//! Per view the cost is the gather, `w^3` taps per plane sample (the 2D FFT does not depend on the
+//! setting); preparation time and memory grow as `sigma^3`. So the rule picks the smallest width `w`
+//! whose predicted error at an oversampling that fits the memory budget meets the tolerance, and of
+//! those the smallest `sigma`.
 //!
 //! The predictions, [`PREDICTED_ERROR`], are measured, not estimated: the worst relative L2 error
 //! against the direct DFT over hard-edged, textured test objects (all frequencies present) at oblique
@@ -42,21 +40,6 @@ pub const PREDICTED_ERROR: [[f64; 9]; 3] = [
         7.4e-2, 7.6e-3, 8.8e-4, 1.1e-4, 1.0e-5, 9.8e-7, 1.8e-7, 1.9e-7, 1.6e-7,
     ],
 ];
-
-/// Weight of the memory term of [`view_cost`], from views at new angles (each plane meets the
-/// spectrum cold) of Shepp-Logan 256^3 on 256^2 images: a least-squares fit of the median time per
-/// view of `ffp cine --step 5` over nine settings, `w` 3 to 6 and `sigma` 1.25 to 2 (one noisy run:
-/// the fit explains the trend, not each point).
-pub const VIEW_MISS_WEIGHT: f64 = 14.0;
-
-/// Relative per-view cost of kernel width `w` at oversampling `sigma`: `w^3` taps plus
-/// [`VIEW_MISS_WEIGHT`]` w sigma^2` for the cache misses. Units are arbitrary; only comparisons count.
-#[must_use]
-#[allow(clippy::cast_precision_loss)]
-pub fn view_cost(w: usize, sigma: f64) -> f64 {
-    let w = w as f64;
-    w * w * w + VIEW_MISS_WEIGHT * w * sigma * sigma
-}
 
 /// A kernel family for a manual setting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -142,14 +125,10 @@ impl Accuracy {
                     let Some((w, predicted)) = width_for(tol, sigma) else {
                         continue;
                     };
-                    // SIGMAS ascend, so on a tie of cost the smaller sigma stays.
-                    let cheaper = |b: Option<(usize, f64, f64)>| {
-                        b.is_none_or(|(bw, bs, _)| view_cost(w, sigma) < view_cost(bw, bs))
-                    };
-                    if cheaper(any) {
+                    if any.is_none_or(|(bw, _, _)| w < bw) {
                         any = Some((w, sigma, predicted));
                     }
-                    if fits(sigma) && cheaper(best) {
+                    if fits(sigma) && best.is_none_or(|(bw, _, _)| w < bw) {
                         best = Some((w, sigma, predicted));
                     }
                 }
@@ -225,21 +204,14 @@ mod tests {
     }
 
     #[test]
-    fn picks_least_view_cost() {
-        // The cost model's choices, worked by hand from PREDICTED_ERROR and view_cost:
-        // 1e-3: (5, 1.25) 234 < (5, 1.5) 283 < (4, 2) 288; 1e-2: (4, 1.25) 152 < (3, 2) 195;
-        // 1e-4: (6, 1.5) 405 < (7, 1.25) 496 < (6, 2) 552.
-        let pick = |tol: f64| {
-            let s = Accuracy::Tolerance(tol).resolve(&|_| true).unwrap();
-            (s.kernel.width(), s.sigma)
-        };
-        assert_eq!(pick(1e-3), (5, 1.25));
-        assert_eq!(pick(1e-2), (4, 1.25));
-        assert_eq!(pick(1e-4), (6, 1.5));
-        assert_eq!(pick(1e-6), (7, 2.0));
+    fn picks_least_width_then_least_sigma() {
+        let s = Accuracy::Tolerance(1e-3).resolve(&|_| true).unwrap();
+        assert_eq!((s.kernel.width(), s.sigma), (4, 2.0));
+        let s = Accuracy::Tolerance(1e-2).resolve(&|_| true).unwrap();
+        assert_eq!((s.kernel.width(), s.sigma), (3, 2.0));
         // A budget that only fits the smallest oversampling.
-        let lean = Accuracy::Tolerance(1e-4).resolve(&|sg| sg <= 1.25).unwrap();
-        assert_eq!((lean.kernel.width(), lean.sigma), (7, 1.25));
+        let lean = Accuracy::Tolerance(1e-3).resolve(&|sg| sg <= 1.25).unwrap();
+        assert_eq!((lean.kernel.width(), lean.sigma), (5, 1.25));
         let at_floor = Accuracy::Tolerance(FLOAT32_FLOOR)
             .resolve(&|_| true)
             .unwrap();
