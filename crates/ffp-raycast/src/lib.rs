@@ -54,10 +54,15 @@
 //! `RAYON_NUM_THREADS=1`, `examples/raycast_timing.rs`, render minus setup), before -> after:
 //! shepp-logan `sum` 128^2 no skipping 180M -> 153M, with skipping 202M -> 150M; vessels `mip` at
 //! the default image with skipping 320M -> 247M (without: 223M -> 186M); shepp-logan `mip` with
-//! skipping 185M -> 143M; the 20 mm slab MIP on a 512^2 image 1201M -> 1016M. Wall clock, best of
-//! criterion's interval (`cargo bench --bench raycast -- /256/`, load average 6 to 7 on 2 cores,
-//! so these are upper bounds): 256^3 shepp-logan `sum` on 256^2 106 ms with skipping, 130 ms
-//! without (RTK's Joseph: 70 ms); `mip` at the default image 105 ms with skipping.
+//! skipping 185M -> 143M; the 20 mm slab MIP on a 512^2 image 1201M -> 1016M. Inside the array the
+//! nodes then run without the clamps (about 12% more). Criterion's means (`FFP_BENCH_512=1 cargo
+//! bench --bench raycast`, 2026-12-12, quiet machine; run-to-run spread up to 1.5x): 256^3
+//! shepp-logan `sum` on 256^2 47 ms with skipping (67 without), `mip` at the default image 40 ms
+//! (49 without); vessels `mip` 72 ms with skipping, 55 ms without (the timing example's best of 9:
+//! 51 and 48); 512^3 `sum` on 512^2 356 ms (563 without); the 20 mm slab MIP on 512^2 through
+//! 512^3 40 to 61 ms (two runs), whose 262144 short rays spend more on their set-up (clipping, chord ends)
+//! than on their 20 nodes. In the peers run, RTK's Joseph and MIP filters took 83 and 74 ms at
+//! 256^3 (ours 59 and 44) and 549 and 559 ms at 512^3 (ours 429 and 279).
 //!
 //! ```
 //! use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
