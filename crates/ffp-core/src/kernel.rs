@@ -20,6 +20,15 @@ use crate::{CoreError, Result};
 /// The widest kernel supported, in taps per axis.
 pub const MAX_WIDTH: usize = 16;
 
+/// The first tap `ceil(x - width / 2)` of a kernel of `width` taps at coordinate `x`, as a float
+/// (exact): the one rule of every kernel's weights and of the resampler's prefetch.
+#[inline(always)]
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn first_tap(x: f64, width: usize) -> f64 {
+    (x - 0.5 * width as f64).ceil()
+}
+
 /// An interpolation kernel on a unit-spaced grid.
 pub trait Kernel: Copy + Send + Sync {
     /// Number of taps per axis.
@@ -34,7 +43,7 @@ pub trait Kernel: Copy + Send + Sync {
     #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         let w = self.width();
-        let start = (x - 0.5 * w as f64).ceil();
+        let start = first_tap(x, w);
         let mut z = x - start;
         for o in out.iter_mut().take(w) {
             *o = self.eval(z) as f32;
@@ -91,7 +100,7 @@ impl Kernel for Nearest {
     #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         out[0] = 1.0;
-        (x - 0.5).ceil() as i64
+        first_tap(x, 1) as i64
     }
     fn fourier(&self, xi: f64) -> f64 {
         sinc(xi)
@@ -113,7 +122,7 @@ impl Kernel for Linear {
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
-        let start = (x - 1.0).ceil();
+        let start = first_tap(x, 2);
         let f = x - start; // in (0, 1]
         out[0] = (1.0 - f) as f32;
         out[1] = f as f32;
@@ -217,11 +226,11 @@ impl Kernel for ExpSemicircle {
     }
     #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
-        self.taps.weights(self.width, x, out)
+        self.taps.weights(self.width, x, &mut out[..self.width])
     }
     #[inline(always)]
     fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
-        self.taps.weights_exact::<W>(self.width, x, out)
+        self.taps.weights(self.width, x, out)
     }
 }
 
@@ -286,11 +295,11 @@ impl Kernel for KaiserBessel {
     }
     #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
-        self.taps.weights(self.width, x, out)
+        self.taps.weights(self.width, x, &mut out[..self.width])
     }
     #[inline(always)]
     fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
-        self.taps.weights_exact::<W>(self.width, x, out)
+        self.taps.weights(self.width, x, out)
     }
 }
 
@@ -372,34 +381,19 @@ impl TapPolynomials {
         poly
     }
 
+    /// The `out.len()` weights (`w`, or fewer) of a kernel of `w` taps at `x`, and the first tap.
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
-    fn weights(&self, w: usize, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
-        let half_w = 0.5 * w as f64;
-        let start = (x - half_w).ceil();
-        let s = 2.0 * (x - start - (half_w - 1.0)) - 1.0;
-        // Horner over a fixed number of lanes (8, or 16 for wide kernels) so the loop vectorizes; the
-        // lanes past `w` hold zero coefficients and cost nothing but their slot.
-        if w <= 8 {
-            self.horner::<8>(s, out);
-        } else {
-            self.horner::<MAX_WIDTH>(s, out);
-        }
-        start as i64
-    }
-
-    /// [`TapPolynomials::weights`] for `W == w` lanes exactly: the same per-lane arithmetic.
-    #[inline(always)]
-    #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
-    fn weights_exact<const W: usize>(&self, w: usize, x: f64, out: &mut [f32; W]) -> i64 {
-        let half_w = 0.5 * w as f64;
-        let start = (x - half_w).ceil();
-        let s = 2.0 * (x - start - (half_w - 1.0)) - 1.0;
-        // Whole vectors of lanes (4 f64 are one AVX2 register), the first `W` kept: the padding
-        // lanes hold zero coefficients.
-        if W <= 4 {
+    fn weights(&self, w: usize, x: f64, out: &mut [f32]) -> i64 {
+        let start = first_tap(x, w);
+        let s = 2.0 * (x - start - (0.5 * w as f64 - 1.0)) - 1.0;
+        // Horner over whole vectors of lanes (4 f64 are one AVX2 register) so the loop vectorizes;
+        // the lanes past `w` hold zero coefficients and cost nothing but their slot. With `out` of
+        // a constant length (the resampler's fast path) the choice is made at compile time.
+        let lanes = out.len();
+        if lanes <= 4 {
             self.horner::<4>(s, out);
-        } else if W <= 8 {
+        } else if lanes <= 8 {
             self.horner::<8>(s, out);
         } else {
             self.horner::<MAX_WIDTH>(s, out);

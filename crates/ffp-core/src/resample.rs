@@ -17,7 +17,7 @@ use std::ops::{Add, AddAssign, Mul};
 use num_complex::Complex;
 use rayon::prelude::*;
 
-use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel};
+use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel, first_tap};
 
 /// A value the resampler can interpolate: real voxels or complex spectrum samples.
 pub trait Sample:
@@ -120,6 +120,17 @@ impl<T: Sample> PlaneSampling<T> {
     pub fn point(&self, a: usize, b: usize) -> [f64; 3] {
         let (a, b) = (a as f64, b as f64);
         [0, 1, 2].map(|k| self.origin[k] + a * self.step_u[k] + b * self.step_v[k])
+    }
+
+    /// Where the grid holds point `g`: `g` itself, or under Hermitian symmetry its reflection
+    /// `2c - g` when `g` lies in the half that is not stored, with `true` (conjugate the value).
+    #[must_use]
+    #[inline(always)]
+    pub fn stored_point(&self, g: [f64; 3]) -> ([f64; 3], bool) {
+        match self.hermitian_centre {
+            Some(c) if g[0] < c[0] => ([0, 1, 2].map(|k| 2.0 * c[k] - g[k]), true),
+            _ => (g, false),
+        }
     }
 }
 
@@ -298,11 +309,7 @@ const PREFETCH_AHEAD: usize = 3;
 /// `plane` will read, when its taps lie inside the grid (the interior fast path's case). A hint:
 /// it changes no value, and a wrong guess costs a wasted line.
 #[inline(always)]
-#[allow(
-    clippy::cast_possible_truncation,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_wrap
-)]
+#[allow(clippy::cast_possible_truncation)]
 fn prefetch_stencil<T: Sample, const W: usize>(
     grid: &Grid3<'_, T>,
     width: usize,
@@ -315,20 +322,14 @@ fn prefetch_stencil<T: Sample, const W: usize>(
         if width != W {
             return;
         }
-        let mut g = plane.point(a, b);
-        if let Some(c) = plane.hermitian_centre
-            && g[0] < c[0]
-        {
-            g = [0, 1, 2].map(|k| 2.0 * c[k] - g[k]);
-        }
-        let half = 0.5 * W as f64;
+        let (g, _) = plane.stored_point(plane.point(a, b));
         let [n0, n1, n2] = grid.dims;
         let start = |k: usize, n: usize| {
-            let x = g[k] - half;
-            if !x.is_finite() {
+            let first = first_tap(g[k], W);
+            if !first.is_finite() {
                 return None;
             }
-            interior_start(x.ceil() as i64, W, n, plane.edges[k])
+            interior_start(first as i64, W, n, plane.edges[k])
         };
         let (Some(s0), Some(s1), Some(s2)) = (start(0, n0), start(1, n1), start(2, n2)) else {
             return;
@@ -380,15 +381,9 @@ fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
-    mut g: [f64; 3],
+    g: [f64; 3],
 ) -> T {
-    let mut conjugate = false;
-    if let Some(c) = plane.hermitian_centre
-        && g[0] < c[0]
-    {
-        g = [0, 1, 2].map(|k| 2.0 * c[k] - g[k]);
-        conjugate = true;
-    }
+    let (g, conjugate) = plane.stored_point(g);
     for (x, [lo, hi]) in g.iter().zip(plane.domain) {
         // `!(a && b)` rather than `||` so that NaN coordinates take the fill value too.
         if !(*x >= lo && *x <= hi) {

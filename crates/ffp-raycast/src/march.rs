@@ -367,29 +367,26 @@ fn fixed(x: f64) -> i64 {
 /// `VolView::cell` in fixed point: the cell `floor(q)` clamped to `[0, last]`, and the fraction
 /// within it clamped to `[0, 1]` (a node a rounding error outside the centre box reads its face).
 #[inline(always)]
-#[allow(
-    clippy::cast_precision_loss,
-    clippy::cast_sign_loss,
-    clippy::cast_possible_truncation
-)]
+#[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
 fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
     let i = (q >> FIXED_BITS).max(0).min(last);
-    let f = (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32);
-    (i as usize, f.clamp(0.0, 1.0))
+    (i as usize, fixed_fraction(q, i).clamp(0.0, 1.0))
+}
+
+/// `q`'s offset from the start of cell `i`, in cells.
+#[inline(always)]
+#[allow(clippy::cast_precision_loss)]
+fn fixed_fraction(q: i64, i: i64) -> f32 {
+    (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32)
 }
 
 /// [`fixed_cell`] for a `q` whose cell is known to lie in `[0, last]`: the clamps are the
 /// identity there, so this is the same value without them.
 #[inline(always)]
-#[allow(
-    clippy::cast_precision_loss,
-    clippy::cast_sign_loss,
-    clippy::cast_possible_truncation
-)]
+#[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
 fn fixed_cell_inside(q: i64) -> (usize, f32) {
     let i = q >> FIXED_BITS;
-    let f = (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32);
-    (i as usize, f)
+    (i as usize, fixed_fraction(q, i))
 }
 
 impl NodeSampler for SliceNodes {
