@@ -96,13 +96,56 @@ pub fn try_alloc<T: Clone>(what: &str, count: usize, value: T) -> Result<Vec<T>>
             needed_h: human_bytes(needed),
             limit_h: "memory the allocator could give".to_owned(),
         })?;
+    advise_huge_pages(&v);
     v.resize(count, value);
     Ok(v)
+}
+
+/// Buffers at least this large are offered 2 MiB pages.
+const HUGE_PAGE_MIN_BYTES: usize = 8 << 20;
+
+/// Asks the kernel to back the whole 2 MiB-aligned part of `v`'s (still untouched) buffer with
+/// transparent huge pages, where the system leaves that to the program (`madvise` mode, the usual
+/// default). Volumes and spectra are read along every axis: a ray or a k-space plane steps a slice
+/// (256 KiB to 1 MiB) at a time, so with 4 KiB pages nearly every sample is a TLB miss. A hint only:
+/// it changes no value, and where it is refused the buffer keeps ordinary pages.
+fn advise_huge_pages<T>(v: &Vec<T>) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = v.capacity().saturating_mul(std::mem::size_of::<T>());
+        if bytes < HUGE_PAGE_MIN_BYTES {
+            return;
+        }
+        let start = v.as_ptr() as usize;
+        let lo = start.next_multiple_of(HUGE);
+        let hi = (start + bytes) / HUGE * HUGE;
+        if hi > lo {
+            #[allow(unsafe_code)]
+            // SAFETY: `lo..hi` lies inside the allocation `v` owns, and MADV_HUGEPAGE only
+            // changes how the kernel backs those pages, never their contents or their mapping.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn large_buffers_offered_huge_pages_hold_their_values() {
+        // Past the huge-page threshold and not a multiple of 2 MiB, so the advice covers only
+        // the aligned middle.
+        let count = (HUGE_PAGE_MIN_BYTES + 12_345) / 4;
+        let v = try_alloc("test buffer", count, 1.5f32).unwrap();
+        assert_eq!(v.len(), count);
+        assert!(v.iter().all(|&x| x == 1.5));
+    }
 
     #[test]
     fn parses_suffixes() {
