@@ -4,6 +4,7 @@ use ffp_core::{ImageLattice, Rotation, Volume, memory::try_alloc};
 use rayon::prelude::*;
 
 use crate::bricks::Bricks;
+use crate::clip::Direction;
 use crate::control::{RenderControl, RowCounter};
 use crate::march::{
     Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SkipHint,
@@ -255,6 +256,7 @@ impl<'v> RayCaster<'v> {
             vol: VolView::new(self.volume.data(), n),
             bricks: (sampling.skipping == Skipping::Bricks).then_some(&self.bricks),
             dir,
+            direction: Direction::new(dir),
             lattice: node_lattice,
             extent,
             miss: self.miss_value(method),

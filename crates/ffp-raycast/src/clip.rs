@@ -5,20 +5,39 @@
 /// ray meant to graze an edge or a corner is not lost to rounding.
 pub(crate) const TOUCH_MM: f64 = 1e-9;
 
+/// A ray direction with its componentwise inverse, computed once per view so that clipping a ray
+/// costs multiplications, not divisions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Direction {
+    pub dir: [f64; 3],
+    /// `1 / dir` (infinite where a component is 0; [`clip`] does not use those).
+    pub inv: [f64; 3],
+}
+
+impl Direction {
+    pub fn new(dir: [f64; 3]) -> Self {
+        Self {
+            dir,
+            inv: dir.map(|x| 1.0 / x),
+        }
+    }
+}
+
 /// The parameter interval `[t0, t1]` over which `p + t dir` lies in the closed box `[lo, hi]`, or
 /// `None`. A component of `dir` that is exactly 0 keeps the ray in or out of the box's slab on that
-/// axis for all `t`.
+/// axis for all `t`. The face crossings are `(face - p) * (1 / dir)`, within an ulp or two of the
+/// quotient; rays meant to touch a face are held by [`TOUCH_MM`].
 #[inline]
-pub(crate) fn clip(p: [f64; 3], dir: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> Option<(f64, f64)> {
+pub(crate) fn clip(p: [f64; 3], d: &Direction, lo: [f64; 3], hi: [f64; 3]) -> Option<(f64, f64)> {
     let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
     for a in 0..3 {
-        if dir[a] == 0.0 {
+        if d.dir[a] == 0.0 {
             if !(p[a] >= lo[a] && p[a] <= hi[a]) {
                 return None;
             }
         } else {
-            let ta = (lo[a] - p[a]) / dir[a];
-            let tb = (hi[a] - p[a]) / dir[a];
+            let ta = (lo[a] - p[a]) * d.inv[a];
+            let tb = (hi[a] - p[a]) * d.inv[a];
             t0 = t0.max(ta.min(tb));
             t1 = t1.min(ta.max(tb));
         }
@@ -41,23 +60,29 @@ mod tests {
     fn clips_hits_grazes_and_misses() {
         let (lo, hi) = ([0.0; 3], [4.0, 4.0, 4.0]);
         assert_eq!(
-            clip([1.0, 1.0, -3.0], [0.0, 0.0, 1.0], lo, hi),
+            clip([1.0, 1.0, -3.0], &Direction::new([0.0, 0.0, 1.0]), lo, hi),
             Some((3.0, 7.0))
         );
         assert_eq!(
-            clip([1.0, 1.0, -3.0], [0.0, 0.0, -2.0], lo, hi),
+            clip([1.0, 1.0, -3.0], &Direction::new([0.0, 0.0, -2.0]), lo, hi),
             Some((-3.5, -1.5))
         );
         // Along an edge of the box: inside (closed box).
         assert_eq!(
-            clip([0.0, 4.0, 9.0], [0.0, 0.0, 1.0], lo, hi),
+            clip([0.0, 4.0, 9.0], &Direction::new([0.0, 0.0, 1.0]), lo, hi),
             Some((-9.0, -5.0))
         );
         // Just outside a face.
-        assert_eq!(clip([-1e-6, 1.0, 0.0], [0.0, 0.0, 1.0], lo, hi), None);
+        assert_eq!(
+            clip([-1e-6, 1.0, 0.0], &Direction::new([0.0, 0.0, 1.0]), lo, hi),
+            None
+        );
         // Through a corner only: (4, 0, 0) with direction (1, 1, 0)... touches at t = 0.
-        let c = clip([4.0, 0.0, 2.0], [1.0, 1.0, 0.0], lo, hi).unwrap();
+        let c = clip([4.0, 0.0, 2.0], &Direction::new([1.0, 1.0, 0.0]), lo, hi).unwrap();
         assert_eq!(c, (0.0, 0.0));
-        assert_eq!(clip([5.0, 0.0, 2.0], [1.0, 1.0, 0.0], lo, hi), None);
+        assert_eq!(
+            clip([5.0, 0.0, 2.0], &Direction::new([1.0, 1.0, 0.0]), lo, hi),
+            None
+        );
     }
 }

@@ -16,7 +16,7 @@
 use ffp_core::kernel::{Cubic, Linear};
 
 use crate::bricks::{BRICK, BRICK_SHIFT, Bricks};
-use crate::clip::clip;
+use crate::clip::{Direction, clip};
 use crate::sampler::{TapRule, VolView};
 use crate::{RayMethod, RayStats};
 
@@ -30,9 +30,16 @@ const SNAP: f64 = 1e-9;
 /// one-voxel-thick volume seen edge-on, is not lost to a direction component of 1e-17 instead of 0.
 pub(crate) const INSIDE_VOX: f64 = SNAP;
 
-#[inline]
+/// `x` snapped to the nearest integer if it lies within [`SNAP`] of it. The candidate integer is
+/// `(x + 1.5 2^52) - 1.5 2^52`, the nearest integer for `|x| < 2^51` in two additions (ties go to
+/// even, unlike libm's `round`, a call here; a tie is half a voxel from any integer, where both
+/// leave `x` unchanged). For larger `|x|`, NaN and infinities the candidate is `x` itself or
+/// differs from it by at least an ulp of `x`, far more than [`SNAP`], so `x` is returned as is.
+#[inline(always)]
 pub(crate) fn snap(x: f64) -> f64 {
-    let r = x.round();
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    // The sign keeps -0.0 (and values a hair below 0) snapping to -0.0, as `round` does.
+    let r = ((x + MAGIC) - MAGIC).copysign(x);
     if (x - r).abs() < SNAP { r } else { x }
 }
 
@@ -133,6 +140,31 @@ pub(crate) trait NodeSampler: Sync {
     /// Any point (chord ends, margins, NaN fallback) by the careful rules.
     fn careful(&self, vol: &VolView<'_>, g: [f64; 3], rule: TapRule) -> f32;
 
+    /// What a sampler computes once per ray run and its sweeps and cell lookups then share.
+    type Ray: Copy;
+    /// The per-ray constants of nodes `k0..=k1` of `p` (every later sweep lies within them).
+    fn ray(&self, vol: &VolView<'_>, p: &Prog, k0: i64, k1: i64) -> Self::Ray;
+
+    /// [`NodeSampler::sweep`] with the constants of [`NodeSampler::ray`].
+    #[inline]
+    fn sweep_ray<A: Acc>(
+        &self,
+        vol: &VolView<'_>,
+        p: &Prog,
+        _ray: &Self::Ray,
+        k0: i64,
+        k1: i64,
+        acc: &mut A,
+    ) {
+        self.sweep(vol, p, k0, k1, acc);
+    }
+
+    /// [`NodeSampler::node_cells`] with the constants of [`NodeSampler::ray`].
+    #[inline]
+    fn ray_cells(&self, vol: &VolView<'_>, p: &Prog, _ray: &Self::Ray, k: i64) -> [usize; 3] {
+        self.node_cells(vol, p, k)
+    }
+
     /// Nodes `k0..=k1` of `p`, all in the centre box, into `acc` in increasing `k`, without
     /// skipping: the innermost loop of every method.
     #[inline]
@@ -174,6 +206,7 @@ pub(crate) struct SliceNodes {
 }
 
 /// One ray's constants for the Joseph loop, hoisted out of it.
+#[derive(Clone, Copy)]
 struct SweepRay {
     qb0: i64,
     dqb: i64,
@@ -188,6 +221,7 @@ struct SweepRay {
     tc: usize,
     lb: i64,
     lc: i64,
+    la: i64,
 }
 
 impl SweepRay {
@@ -205,7 +239,30 @@ impl SweepRay {
             tc: vol.tap_stride[c],
             lb: vol.last_cell[b],
             lc: vol.last_cell[c],
+            la: vol.last_cell[ax],
         }
+    }
+
+    /// Whether node `k`'s cell lies inside the array on both in-plane axes, so that the clamps of
+    /// [`fixed_cell`] are the identity for it.
+    #[inline(always)]
+    fn inside(&self, k: i64) -> bool {
+        let (ib, ic) = (
+            (self.qb0 + k * self.dqb) >> FIXED_BITS,
+            (self.qc0 + k * self.dqc) >> FIXED_BITS,
+        );
+        (0..=self.lb).contains(&ib) && (0..=self.lc).contains(&ic)
+    }
+
+    /// The cells node `k`'s lookup reads, on axes `[ax, b, c]`.
+    #[inline(always)]
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
+    fn cells(&self, [ax, b, c]: [usize; 3], k: i64) -> [usize; 3] {
+        let mut cell = [0; 3];
+        cell[ax] = k.clamp(0, self.la) as usize;
+        cell[b] = fixed_cell(self.qb0 + k * self.dqb, self.lb).0;
+        cell[c] = fixed_cell(self.qc0 + k * self.dqc, self.lc).0;
+        cell
     }
 
     /// Nodes `k0..=k1` (none if `k1 < k0`) until a NaN, as [`SliceNodes::sweep_fast`]. `CLAMP`:
@@ -281,62 +338,51 @@ impl SweepRay {
     }
 }
 
-impl SliceNodes {
+/// A [`SliceNodes`] ray: its Joseph constants and the run of nodes, within the range it was made
+/// for, whose cells lie inside the array (found once by [`shrink`], since the cells are monotone
+/// in `k`; empty if `i0 > i1`).
+#[derive(Clone, Copy)]
+pub(crate) struct SliceRay {
+    r: SweepRay,
+    i0: i64,
+    i1: i64,
+}
+
+impl SliceRay {
     /// Nodes `k0..=k1` into `acc` until one has a NaN tap, whose index is returned (unevaluated).
     /// The slow fallback stays outside this loop, so that no call inside it forces the per-ray
     /// values out of registers.
     ///
-    /// Nodes whose fixed-point cell lies inside the array on both in-plane axes (all but a few at
-    /// the ends of a ray, found by [`shrink`] since the cells are monotone in `k`) take a loop
-    /// without the clamps of [`fixed_cell`], which are the identity there, and with the two taps
-    /// of a row read as one pair when the first in-plane axis is the array's contiguous one: the
-    /// same arithmetic on the same values, so the same bits.
+    /// Nodes in the interior run take a loop without the clamps of [`fixed_cell`], which are the
+    /// identity there, and with the two taps of a row read as one pair when the first in-plane
+    /// axis is the array's contiguous one: the same arithmetic on the same values, so the same bits.
     #[inline]
-    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
-    fn sweep_fast<A: Acc>(
-        &self,
-        vol: &VolView<'_>,
-        p: &Prog,
-        k0: i64,
-        k1: i64,
-        acc: &mut A,
-    ) -> Option<i64> {
-        let r = SweepRay::new(self.axes, vol, p);
-        let inside = |k: i64| {
-            let (ib, ic) = (
-                (r.qb0 + k * r.dqb) >> FIXED_BITS,
-                (r.qc0 + k * r.dqc) >> FIXED_BITS,
-            );
-            (0..=r.lb).contains(&ib) && (0..=r.lc).contains(&ic)
-        };
-        let (i0, i1) = shrink(k0, k1, inside);
+    fn sweep<A: Acc>(&self, d: &[f32], k0: i64, k1: i64, acc: &mut A) -> Option<i64> {
+        let r = &self.r;
+        let (i0, i1) = (self.i0.max(k0), self.i1.min(k1));
         if i0 > i1 {
-            return r.sweep::<A, true, false>(vol.data, k0, k1, acc);
+            return r.sweep::<A, true, false>(d, k0, k1, acc);
         }
-        if let Some(nan) = r.sweep::<A, true, false>(vol.data, k0, i0 - 1, acc) {
+        if let Some(nan) = r.sweep::<A, true, false>(d, k0, i0 - 1, acc) {
             return Some(nan);
         }
         let middle = if r.tb == 1 {
-            r.sweep::<A, false, true>(vol.data, i0, i1, acc)
+            r.sweep::<A, false, true>(d, i0, i1, acc)
         } else {
-            r.sweep::<A, false, false>(vol.data, i0, i1, acc)
+            r.sweep::<A, false, false>(d, i0, i1, acc)
         };
         if middle.is_some() {
             return middle;
         }
-        r.sweep::<A, true, false>(vol.data, i1 + 1, k1, acc)
+        r.sweep::<A, true, false>(d, i1 + 1, k1, acc)
     }
+}
 
+impl SliceNodes {
     /// The cells node `k`'s lookup reads: the same fixed-point coordinates as the sweep.
     #[inline]
-    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
     fn cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
-        let mut cell = [0; 3];
-        let [ax, b, c] = self.axes;
-        cell[ax] = k.clamp(0, vol.last_cell[ax]) as usize;
-        cell[b] = fixed_cell(fixed(p.a[b]) + k * fixed(p.c[b]), vol.last_cell[b]).0;
-        cell[c] = fixed_cell(fixed(p.a[c]) + k * fixed(p.c[c]), vol.last_cell[c]).0;
-        cell
+        SweepRay::new(self.axes, vol, p).cells(self.axes, k)
     }
 }
 
@@ -424,9 +470,31 @@ impl NodeSampler for SliceNodes {
         clippy::cast_possible_truncation
     )]
     fn sweep<A: Acc>(&self, vol: &VolView<'_>, p: &Prog, k0: i64, k1: i64, acc: &mut A) {
+        let ray = self.ray(vol, p, k0, k1);
+        self.sweep_ray(vol, p, &ray, k0, k1, acc);
+    }
+
+    type Ray = SliceRay;
+    #[inline]
+    fn ray(&self, vol: &VolView<'_>, p: &Prog, k0: i64, k1: i64) -> SliceRay {
+        let r = SweepRay::new(self.axes, vol, p);
+        let (i0, i1) = shrink(k0, k1, |k| r.inside(k));
+        SliceRay { r, i0, i1 }
+    }
+
+    #[inline]
+    fn sweep_ray<A: Acc>(
+        &self,
+        vol: &VolView<'_>,
+        p: &Prog,
+        ray: &SliceRay,
+        k0: i64,
+        k1: i64,
+        acc: &mut A,
+    ) {
         let mut k = k0;
         while k <= k1 {
-            match self.sweep_fast(vol, p, k, k1, acc) {
+            match ray.sweep(vol.data, k, k1, acc) {
                 None => return,
                 Some(nan) => {
                     acc.add(vol.careful(Linear, p.pos(nan), A::RULE));
@@ -434,6 +502,11 @@ impl NodeSampler for SliceNodes {
                 }
             }
         }
+    }
+
+    #[inline]
+    fn ray_cells(&self, _: &VolView<'_>, _: &Prog, ray: &SliceRay, k: i64) -> [usize; 3] {
+        ray.r.cells(self.axes, k)
     }
 
     /// The zero-padded bilinear lookup on slice `k` (taps beyond the array read 0), which is what
@@ -502,6 +575,8 @@ pub(crate) struct StepNodes;
 impl NodeSampler for StepNodes {
     const BRICKS: bool = true;
     const NEEDS_MARGINS: bool = true;
+    type Ray = ();
+    fn ray(&self, _: &VolView<'_>, _: &Prog, _: i64, _: i64) {}
     #[inline(always)]
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
         vol.trilinear(p.pos(k))
@@ -519,6 +594,8 @@ pub(crate) struct CubicNodes {
 impl NodeSampler for CubicNodes {
     const BRICKS: bool = false;
     const NEEDS_MARGINS: bool = false;
+    type Ray = ();
+    fn ray(&self, _: &VolView<'_>, _: &Prog, _: i64, _: i64) {}
     #[inline(always)]
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
         vol.careful(Cubic, p.pos(k), self.rule)
@@ -656,6 +733,8 @@ pub(crate) struct Ctx<'a> {
     pub bricks: Option<&'a Bricks>,
     /// `r3 / d`: index units per mm of `t`.
     pub dir: [f64; 3],
+    /// `dir` and its inverse, for clipping.
+    pub direction: Direction,
     pub lattice: NodeLattice,
     pub extent: Extent,
     pub miss: f32,
@@ -671,7 +750,7 @@ impl Ctx<'_> {
         match self.lattice {
             NodeLattice::Slices { axes } => {
                 let ax = axes[0];
-                let inv = 1.0 / self.dir[ax];
+                let inv = self.direction.inv[ax];
                 let mut c = self.dir.map(|x| x * inv);
                 c[ax] = 1.0;
                 let mut a = [0, 1, 2].map(|i| snap(p[i] - p[ax] * c[i]));
@@ -828,9 +907,10 @@ impl Ctx<'_> {
         // a skipped group is one no sample of which could change `acc`.
         let (mut wait, mut backoff) = (0u32, hint.backoff);
         let mut pending: Option<i64> = None;
+        let ray = s.ray(&self.vol, p, k0, k1);
         let flush = |from: &mut Option<i64>, to: i64, acc: &mut A, st: &mut RayStats| {
             if let Some(start) = from.take() {
-                s.sweep(&self.vol, p, start, to, acc);
+                s.sweep_ray(&self.vol, p, &ray, start, to, acc);
                 st.samples += (to - start + 1) as u64;
             }
         };
@@ -842,8 +922,8 @@ impl Ctx<'_> {
                 continue;
             }
             flush(&mut pending, k - 1, acc, st);
-            let first = s.node_cells(&self.vol, p, k);
-            let last = s.node_cells(&self.vol, p, end);
+            let first = s.ray_cells(&self.vol, p, &ray, k);
+            let last = s.ray_cells(&self.vol, p, &ray, end);
             let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
             let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
             if acc.skip_box(bricks, lo, hi) {
@@ -879,7 +959,7 @@ impl Ctx<'_> {
             return acc.0;
         }
         let (clo, chi) = self.centre_box();
-        let (f0, f1) = match clip(ray, self.dir, clo, chi) {
+        let (f0, f1) = match clip(ray, &self.direction, clo, chi) {
             Some((tc0, tc1)) => {
                 let (e0, e1) = p.range(tc0, tc1);
                 shrink(e0.max(k0), e1.min(k1), |k| self.inside_centre(p.pos(k)))
@@ -929,7 +1009,7 @@ impl Ctx<'_> {
         } else {
             self.centre_box()
         };
-        let Some((c0, c1)) = clip(ray, self.dir, lo, hi) else {
+        let Some((c0, c1)) = clip(ray, &self.direction, lo, hi) else {
             st.rays_missed += 1;
             return self.miss;
         };
@@ -1051,6 +1131,60 @@ impl Ctx<'_> {
             s.careful(&self.vol, p.pos(k), TapRule::ZeroPadded)
         } else {
             self.eval::<S, A>(s, p, k)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    /// The definition `snap` replaces: libm's `round`, then the same window.
+    fn snap_by_round(x: f64) -> f64 {
+        let r = x.round();
+        if (x - r).abs() < SNAP { r } else { x }
+    }
+
+    #[test]
+    fn snap_agrees_with_rounding_everywhere() {
+        let same = |x: f64| {
+            let (a, b) = (snap(x), snap_by_round(x));
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{x:e}: {a:e} vs {b:e}"
+            );
+        };
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            2.5,
+            -3.5,
+            0.499_999_999_999_999_94,
+            1.0 - 1e-10,
+            -1.0 + 1e-10,
+            7.0 + 0.9e-9,
+            7.0 + 1.1e-9,
+            (1u64 << 51) as f64 + 0.5,
+            (1u64 << 52) as f64 + 1.0,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut rng = StdRng::seed_from_u64(7);
+        for _ in 0..100_000 {
+            let base = f64::from(rng.random_range(-5000i32..5000));
+            let scale = 10f64.powi(rng.random_range(-12i32..1));
+            cases.push(base + scale * rng.random_range(-1.0..1.0));
+        }
+        for x in cases {
+            same(x);
         }
     }
 }
