@@ -14,7 +14,8 @@
 //! samples that is grid index `kappa_a = k_a d_a L_a`.
 //!
 //! Evaluating `F` on the plane is a type-2 nonuniform FFT whose expensive half is the same for every
-//! view, so it is done once ([`Spectrum::prepare`]): crop to the support, divide by the kernel's
+//! view, so it is done once ([`Spectrum::prepare`]): crop to the support plus one zero guard voxel
+//! on each side ([`spectrum::GUARD`]), divide by the kernel's
 //! Fourier transform (deapodization), zero-pad by `sigma`, real-to-complex 3D FFT keeping the
 //! Hermitian half. Per view ([`Projector::render`]) the plane is interpolated with a compact kernel
 //! through ffp-core's one plane resampler (half the plane: the rest is its conjugate), multiplied by

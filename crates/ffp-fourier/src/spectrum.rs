@@ -92,6 +92,26 @@ pub struct Spectrum {
     pub(crate) report: PrepareReport,
 }
 
+/// Zero voxels added on each side of the support before deapodization and the transform.
+///
+/// Cropping to the support makes the content touch the transformed box's faces, where the
+/// deapodization divides by the kernel transform's smallest values; an object that fills an axis
+/// (a slab, a CT body filling the field of view) then has much of its mass there, and its views
+/// erred by up to twice the calibrated prediction (1.8e-3 at `--tol 1e-3` on a textured
+/// 48x48x4 slab). One zero voxel on each side brings such objects back under the prediction
+/// (4.5e-4 on the same slab; the calibration objects do not touch their box), at the cost of two
+/// voxels per axis (none for the paper's method, which is reproduced as published). Tested in
+/// `tests/exact.rs`.
+pub const GUARD: usize = 1;
+
+/// The box transformed for a support of `m` voxels: with oversampling, [`GUARD`] zero voxels on
+/// each side; without (the paper's method, `sigma = 1`), the support alone.
+#[must_use]
+pub fn transformed_box(m: [usize; 3], sigma: f64) -> [usize; 3] {
+    let guard = if sigma > 1.0 { GUARD } else { 0 };
+    m.map(|x| x + 2 * guard)
+}
+
 /// Padded sizes for a box of `m` voxels at oversampling `sigma` (exactly `m` at `sigma = 1`).
 #[must_use]
 #[allow(
@@ -138,14 +158,17 @@ impl Spectrum {
         } else {
             CropBox::whole(n)
         };
-        let m = crop.size;
         let budget = options
             .memory_budget
             .unwrap_or_else(|| memory_limit().min(DEFAULT_SPECTRUM_BUDGET));
-        let bytes_at =
-            |sigma: f64, width: usize| stored_bytes(padded_sizes(m, sigma), margin_for(width));
-        let fits = |sigma: f64| bytes_at(sigma, 8) <= budget;
+        let fits = |sigma: f64| {
+            let m = transformed_box(crop.size, sigma);
+            stored_bytes(padded_sizes(m, sigma), margin_for(8)) <= budget
+        };
         let setting = options.accuracy.resolve(&fits)?;
+        // The transformed box: the support plus the guard voxels (see [`GUARD`]).
+        let m = transformed_box(crop.size, setting.sigma);
+        let guard = (m[0] - crop.size[0]) / 2;
         let width = setting.kernel.width();
         let padded = padded_sizes(m, setting.sigma);
         let margin = margin_for(width);
@@ -183,12 +206,13 @@ impl Spectrum {
         let d = spacing.mm();
         // One pass over the box in f64: the exact zero frequency, and the magnitudes that decide
         // whether float32 can hold the spectrum and the projections.
-        let (sum, abs_sum, max_abs) = (0..m[1] * m[2])
+        let sm = crop.size;
+        let (sum, abs_sum, max_abs) = (0..sm[1] * sm[2])
             .into_par_iter()
             .map(|r| {
                 let base =
-                    crop.lo[0] + n[0] * (crop.lo[1] + r % m[1] + n[1] * (crop.lo[2] + r / m[1]));
-                data[base..base + m[0]]
+                    crop.lo[0] + n[0] * (crop.lo[1] + r % sm[1] + n[1] * (crop.lo[2] + r / sm[1]));
+                data[base..base + sm[0]]
                     .iter()
                     .fold((0.0, 0.0, 0.0f64), |(s, a, mx), &v| {
                         let x = f64::from(pre.apply(v));
@@ -227,10 +251,22 @@ impl Spectrum {
         #[allow(clippy::cast_possible_truncation)]
         let prescale_f32 = prescale as f32;
         let row = |j1: usize, j2: usize, out: &mut [f32]| {
-            let (i1, i2) = (crop.lo[1] + j1, crop.lo[2] + j2);
+            // Guard rows and the two guard values of each row are the zeros around the support.
+            let inner = |j: usize, a: usize| (guard..guard + sm[a]).contains(&j);
+            if !(inner(j1, 1) && inner(j2, 2)) {
+                out.fill(0.0);
+                return;
+            }
+            let (i1, i2) = (crop.lo[1] + j1 - guard, crop.lo[2] + j2 - guard);
             let base = crop.lo[0] + n[0] * (i1 + n[1] * i2);
             let f12 = deapod[1][j1] * deapod[2][j2] * prescale_f32;
-            for ((o, &v), &f0) in out.iter_mut().zip(&data[base..base + m[0]]).zip(&deapod[0]) {
+            out[..guard].fill(0.0);
+            out[guard + sm[0]..].fill(0.0);
+            for ((o, &v), &f0) in out[guard..guard + sm[0]]
+                .iter_mut()
+                .zip(&data[base..base + sm[0]])
+                .zip(&deapod[0][guard..])
+            {
                 *o = pre.apply(v) * f0 * f12;
             }
         };
@@ -248,8 +284,8 @@ impl Spectrum {
 
         let c = dims.centre();
         #[allow(clippy::cast_precision_loss)]
-        let centre_mm =
-            [0, 1, 2].map(|a| (crop.lo[a] as f64 + (m[a] / 2) as f64 - c[a] as f64) * d[a]);
+        let centre_mm = [0, 1, 2]
+            .map(|a| (crop.lo[a] as f64 - guard as f64 + (m[a] / 2) as f64 - c[a] as f64) * d[a]);
         let full = padded_sizes(n, setting.sigma);
         let full_spectrum_bytes = (full[0] as u64)
             .saturating_mul(full[1] as u64)
@@ -313,8 +349,9 @@ impl Spectrum {
 #[must_use]
 pub fn estimate_bytes(dims: [usize; 3], accuracy: &Accuracy) -> u64 {
     let budget = memory_limit().min(DEFAULT_SPECTRUM_BUDGET);
-    let fits = |sigma: f64| stored_bytes(padded_sizes(dims, sigma), margin_for(8)) <= budget;
+    let padded = |sigma: f64| padded_sizes(transformed_box(dims, sigma), sigma);
+    let fits = |sigma: f64| stored_bytes(padded(sigma), margin_for(8)) <= budget;
     accuracy.resolve(&fits).map_or(0, |s| {
-        stored_bytes(padded_sizes(dims, s.sigma), margin_for(s.kernel.width()))
+        stored_bytes(padded(s.sigma), margin_for(s.kernel.width()))
     })
 }

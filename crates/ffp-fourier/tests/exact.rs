@@ -5,8 +5,9 @@
 use std::sync::atomic::AtomicBool;
 
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_fourier::accuracy::width_for;
 use ffp_fourier::reference::exact_projection;
-use ffp_fourier::{Accuracy, PrepareOptions, Projector, Spectrum};
+use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
 fn rel_l2(got: &[f32], want: &[f64]) -> (f64, usize) {
     let (mut num, mut den, mut worst, mut worst_i) = (0.0, 0.0, 0.0, 0);
@@ -96,6 +97,55 @@ fn meets_requested_tolerance_against_direct_dft() {
                 "{n:?} {d:?} {angles:?} tol {tol}: error {err:.3e}, worst pixel {worst}: {} vs {}",
                 img[worst],
                 exact[worst]
+            );
+        }
+    }
+}
+
+/// A textured elliptic slab that fills its short third axis: cropped to its support, half of its
+/// mass lies on the faces of the transformed box, the worst place for deapodization.
+#[allow(clippy::cast_precision_loss)]
+fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
+    let dims = Dims::new(n).unwrap();
+    let c = dims.centre();
+    Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
+        let x = (i[0] as f64 - c[0] as f64) / (n[0] as f64 * 0.5);
+        let y = (i[1] as f64 - c[1] as f64) / (n[1] as f64 * 0.5);
+        let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
+        if x * x / 0.7 + y * y / 0.5 < 1.0 {
+            1.0 + 0.1 * hash as f32 / 1000.0
+        } else {
+            0.0
+        }
+    })
+    .unwrap()
+}
+
+/// Without the guard voxels around the support this object erred by up to 1.8e-3 at `--tol 1e-3`
+/// (and 6.9e-3 with the memory-lean w = 5, sigma = 1.25); with them `--tol 1e-3` and both settings
+/// a tight memory budget falls back to meet the tolerance (the sigma 1.25 prediction, 5.3e-4, is
+/// still exceeded here, by up to 1.4x: within the tolerance, not within the table).
+#[test]
+fn objects_filling_an_axis_meet_the_tolerance() {
+    let v = axis_filling_slab([48, 48, 4]);
+    for angles in [[30.0, 20.0, 10.0], [0.0, 90.0, 0.0], [-47.0, 88.0, 133.0]] {
+        let (img, exact) = render(&v, Accuracy::Tolerance(1e-3), angles, None);
+        let (err, _) = rel_l2(&img, &exact);
+        assert!(err <= 1e-3, "{angles:?} tol 1e-3: error {err:.3e}");
+        // The settings a tight memory budget falls back to at this tolerance.
+        for sigma in [1.5, 1.25] {
+            let (w, _) = width_for(1e-3, sigma).unwrap();
+            let manual = Accuracy::Manual {
+                family: KernelFamily::ExpSemicircle,
+                width: Some(w),
+                sigma,
+                deapodize: true,
+            };
+            let (img, exact) = render(&v, manual, angles, None);
+            let (err, _) = rel_l2(&img, &exact);
+            assert!(
+                err <= 1e-3,
+                "{angles:?} w {w} sigma {sigma}: error {err:.3e}"
             );
         }
     }
@@ -250,10 +300,10 @@ fn plane_points_on_the_nyquist_box_boundary_are_kept() {
     // An axial view of 1 mm voxels on a 20 x 20 image of 1 mm: the unpaired column a = -10 has
     // k1 = -1/(2 d1) exactly, on the Nyquist box's face, where rounding of the plane coordinate must
     // not decide whether the column is kept (the report's stability case found 2.7e-2 error here).
-    let v = object([16, 16, 16], [1.0; 3]);
+    let v = object([14, 14, 14], [1.0; 3]);
     let r = Rotation::identity();
-    // At --tol 1e-4 the grid is padded to 24 (sigma 1.5), and the column sits at -10 * 24/20, which
-    // is -12.000000000000002 in floating point.
+    // At --tol 1e-4 the 14 voxels and their two guard voxels are padded to 24 (sigma 1.5), and the
+    // column sits at -10 * 24/20, which is -12.000000000000002 in floating point.
     let lattice = ImageLattice::new([20, 20], [1.0, 1.0]).unwrap();
     let opts = PrepareOptions {
         accuracy: Accuracy::Tolerance(1e-4),
