@@ -55,14 +55,18 @@
 //! shepp-logan `sum` 128^2 no skipping 180M -> 153M, with skipping 202M -> 150M; vessels `mip` at
 //! the default image with skipping 320M -> 247M (without: 223M -> 186M); shepp-logan `mip` with
 //! skipping 185M -> 143M; the 20 mm slab MIP on a 512^2 image 1201M -> 1016M. Inside the array the
-//! nodes then run without the clamps (about 12% more). Criterion's means (`FFP_BENCH_512=1 cargo
-//! bench --bench raycast`, 2026-12-12, quiet machine; run-to-run spread up to 1.5x): 256^3
-//! shepp-logan `sum` on 256^2 47 ms with skipping (67 without), `mip` at the default image 40 ms
-//! (49 without); vessels `mip` 72 ms with skipping, 55 ms without (the timing example's best of 9:
-//! 51 and 48); 512^3 `sum` on 512^2 356 ms (563 without); the 20 mm slab MIP on 512^2 through
-//! 512^3 40 to 61 ms (two runs), whose 262144 short rays spend more on their set-up (clipping, chord ends)
-//! than on their 20 nodes. In the peers run, RTK's Joseph and MIP filters took 83 and 74 ms at
-//! 256^3 (ours 59 and 44) and 549 and 559 ms at 512^3 (ours 429 and 279).
+//! nodes then run without the clamps (about 12% more). Each ray's Joseph constants and interior
+//! run are computed once per run and shared by its brick tests and sub-sweeps, and `snap` rounds
+//! without a libm call; at 512^3 this took the 20 mm slab MIP from 674 to 559 M instructions per
+//! render and shepp-logan MIP at 256^3 from 771 to about 620 M, images unchanged bit for bit.
+//! Criterion's means (`FFP_BENCH_512=1 cargo bench --bench raycast`, 2026-12-12 third session;
+//! run-to-run spread up to 1.5x): 256^3 shepp-logan `sum` on 256^2 39 ms with skipping; vessels
+//! `mip` at the default image 53 ms with skipping (54 without); 512^3 `sum` on 512^2 330 ms; the
+//! 20 mm slab MIP on 512^2 through 512^3 37 ms (shepp-logan) and 44 ms (vessels), 30 and 34 ms in
+//! the timing example's best of 15, whose 262144 short rays still spend about four fifths of their
+//! ~2200 instructions on set-up (ray position, clipping, chord ends) rather than on their nodes. In
+//! the peers run, RTK's Joseph and MIP filters took 58 and 55 ms at 256^3 (ours 44 and 29) and 568
+//! and 552 ms at 512^3 (ours 373 and 249).
 //!
 //! ```
 //! use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
