@@ -330,9 +330,17 @@ fn dispatch<S: NodeSampler>(
     }
 }
 
+/// How many rays ahead a slab's chord ends are prefetched (2 to 16 measured alike).
+const PREFETCH_RAYS: usize = 8;
+
 /// Rows in parallel (rayon); each row's rays in order, so that neighbouring rays reuse the cache
 /// lines their predecessor loaded. Each row first reads the cancel flag (one relaxed load per row
 /// is nothing beside a row of rays) and reports itself done.
+///
+/// A slab's rays are short, and a third of their time went to the first read of each ray, the
+/// trilinear lookup of its near chord end, waiting for memory; so the chord ends of the ray
+/// [`PREFETCH_RAYS`] ahead are prefetched (20 mm slab MIP on 512^2 through 512^3, best of 15:
+/// 31-34 -> 27-29 ms shepp-logan, 37-39 -> 32-34 ms vessels).
 fn rows<S: NodeSampler, A: Acc>(
     ctx: &Ctx<'_>,
     geometry: &RayGeometry,
@@ -351,6 +359,15 @@ fn rows<S: NodeSampler, A: Acc>(
             }
             let mut hint = SkipHint::default();
             for (u, px) in row.iter_mut().enumerate() {
+                if let Extent::Slab { lo, hi } = ctx.extent
+                    && u + PREFETCH_RAYS < m1
+                {
+                    let ahead = geometry.ray(u + PREFETCH_RAYS, v);
+                    for t in [lo, hi] {
+                        ctx.vol
+                            .prefetch_trilinear([0, 1, 2].map(|a| ahead[a] + t * ctx.dir[a]));
+                    }
+                }
                 *px = ctx.cast::<S, A>(s, geometry.ray(u, v), &mut st, &mut hint);
             }
             counter.row_done();

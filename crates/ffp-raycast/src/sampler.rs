@@ -85,6 +85,34 @@ impl<'a> VolView<'a> {
         lerp(lerp(c00, c10, f1, g1), lerp(c01, c11, f1, g1), f2, g2)
     }
 
+    /// Asks the memory system for the four cache lines (rows of two taps) that
+    /// [`VolView::trilinear`] at `g` will read. A hint: it changes no value.
+    #[inline(always)]
+    pub fn prefetch_trilinear(&self, g: [f64; 3]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let (i0, _) = self.cell(0, g[0]);
+            let (i1, _) = self.cell(1, g[1]);
+            let (i2, _) = self.cell(2, g[2]);
+            let base = i0 + i1 * self.index_stride[1] + i2 * self.index_stride[2];
+            let [_, t1, t2] = self.tap_stride;
+            for i in [base, base + t1, base + t2, base + t1 + t2] {
+                let line = self.data.as_ptr().wrapping_add(i);
+                #[allow(unsafe_code)]
+                // SAFETY: SSE is part of the x86-64 baseline, and a prefetch reads nothing: it
+                // cannot fault even on a bad address (these lie inside the volume: the cells are
+                // clamped to it).
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        line.cast::<i8>(),
+                    );
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = g;
+    }
+
     /// Bilinear value on slice `k` of axis `axes[0]` at in-plane coordinates `qb` (axis `axes[1]`)
     /// and `qc` (axis `axes[2]`), which must lie in the centre box up to rounding. On a voxel plane
     /// this is exactly [`VolView::trilinear`]'s interpolant, with 4 taps instead of 8.
