@@ -47,6 +47,7 @@ fn main() {
         return;
     }
     let mut best = f64::INFINITY;
+    let mut total = 0.0;
     let mut stats = None;
     for _ in 0..reps {
         let start = Instant::now();
@@ -65,17 +66,20 @@ fn main() {
             caster.render_into(&rotation, &lattice, &options, &mut out)
         }
         .unwrap();
-        best = best.min(start.elapsed().as_secs_f64());
+        let took = start.elapsed().as_secs_f64();
+        best = best.min(took);
+        total += took;
         stats = Some(st);
     }
     let st = stats.unwrap();
     let checksum: f64 = out.iter().map(|&x| f64::from(x)).sum();
     println!(
-        "{} {n} {method} {skipping:?} {image} {}x{}: best {:.1} ms, {} samples, {:.1}% skipped, checksum {checksum:.9e}",
+        "{} {n} {method} {skipping:?} {image} {}x{}: best {:.1} ms, mean {:.1} ms, {} samples, {:.1}% skipped, checksum {checksum:.9e}",
         phantom.name(),
         lattice.size()[0],
         lattice.size()[1],
         best * 1e3,
+        total / reps as f64 * 1e3,
         st.samples,
         100.0 * st.skipped_fraction(),
     );

@@ -59,12 +59,15 @@
 //! run are computed once per run and shared by its brick tests and sub-sweeps, and `snap` rounds
 //! without a libm call; at 512^3 this took the 20 mm slab MIP from 674 to 559 M instructions per
 //! render and shepp-logan MIP at 256^3 from 771 to about 620 M, images unchanged bit for bit.
-//! Criterion's means (`FFP_BENCH_512=1 cargo bench --bench raycast`, 2026-12-12 third session;
-//! run-to-run spread up to 1.5x): 256^3 shepp-logan `sum` on 256^2 39 ms with skipping; vessels
-//! `mip` at the default image 53 ms with skipping (54 without); 512^3 `sum` on 512^2 330 ms; the
-//! 20 mm slab MIP on 512^2 through 512^3 37 ms (shepp-logan) and 44 ms (vessels), 30 and 34 ms in
-//! the timing example's best of 15, whose 262144 short rays still spend about four fifths of their
-//! ~2200 instructions on set-up (ray position, clipping, chord ends) rather than on their nodes. In
+//! A slab's chord ends are prefetched 8 rays ahead (a third of a slab render waited on them).
+//! Criterion's means (`FFP_BENCH_512=1 cargo bench --bench raycast`, 2026-12-12 third session,
+//! three runs within an hour; the machine's noise moves means by up to 1.5x while the best times
+//! stay put): 256^3 shepp-logan `sum` on 256^2 39 and 52 ms with skipping; vessels `mip` at the
+//! default image with skipping 53, 72 and 64 ms (without: 54, 56, 51; the timing example over 30
+//! renders: best 48 ms both ways, means 58 to 71 ms); 512^3 `sum` on 512^2 286 to 330 ms; the
+//! 20 mm slab MIP on 512^2 through 512^3 30 and 39 ms (shepp-logan) and 36 ms twice (vessels),
+//! best of 15 in the timing example 27-29 and 32-34 ms. Its 262144 short rays still spend about
+//! four fifths of their ~2200 instructions on set-up (ray position, clipping, chord ends). In
 //! the peers run, RTK's Joseph and MIP filters took 58 and 55 ms at 256^3 (ours 44 and 29) and 568
 //! and 552 ms at 512^3 (ours 373 and 249).
 //!
