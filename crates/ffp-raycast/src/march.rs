@@ -265,7 +265,7 @@ impl SweepRay {
         cell
     }
 
-    /// Nodes `k0..=k1` (none if `k1 < k0`) until a NaN, as [`SliceNodes::sweep_fast`]. `CLAMP`:
+    /// Nodes `k0..=k1` (none if `k1 < k0`) until a NaN, as [`SliceRay::sweep`]. `CLAMP`:
     /// the cells may leave the array (else the caller checked they do not); `PAIR`: the first
     /// in-plane axis has tap stride 1, so a row's two taps are adjacent.
     #[inline(always)]
