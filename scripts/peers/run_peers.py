@@ -103,6 +103,12 @@ class Ffp:
         return statistics.median(each[1:] if len(each) > 1 else each) / 1e3
 
 
+# Views per turntable of our own timings (the first is a warm-up): a view's cost depends on its
+# angle (up to 2x for Fourier projection, whose spectrum is read along or across its contiguous
+# axis), so the median of 8 moved by up to 1.6x between runs; 24 steadies it at little cost.
+TURNTABLE = 25
+
+
 def geometry(n, m, d=1.0, p=1.0):
     """Voxel centre index c = floor(n/2), image centre f = floor(M/2)."""
     return n // 2, m // 2
@@ -269,21 +275,21 @@ def main():
                                    ("mip", "mip", ())]:
             ours[key], facts[key] = ffp.render(path, method, n, *extra)
         computed = facts["ffp"].get("view", {}).get("computed_size", [n, n])
-        own_s = {k: ffp.cine_seconds(path, k, n, 9) for k in ("ffp", "sum", "mip")}
+        own_s = {k: ffp.cine_seconds(path, k, n, TURNTABLE) for k in ("ffp", "sum", "mip")}
         rows.append({"peer": "ffp --tol 1e-3 (ours)", "kind": "sum", "size": n,
                      "image": [n, n], "threads": args.threads, "s_per_view": own_s["ffp"],
                      "compared_with": "ffp --tol 5e-7",
                      "rel_l2_vs_ours": rel_l2(ours["ffp"], ours["exact"]),
                      "rel_l2_vs_exact": rel_l2(ours["ffp"], ours["exact"]),
                      "ffp_s_per_view": own_s["ffp"], "ratio": 1.0,
-                     "note": "ffp cine --json, median of 8 turntable views, same run"})
+                     "note": "ffp cine --json, median of 24 turntable views, same run"})
         for kind in ("sum", "mip"):
             rows.append({"peer": f"ffp ray-cast {kind} (ours)", "kind": kind, "size": n,
                          "image": [n, n], "threads": args.threads, "s_per_view": own_s[kind],
                          "compared_with": kind, "rel_l2_vs_ours": 0.0,
                          "rel_l2_vs_exact": rel_l2(ours[kind], ours["exact"]) if kind == "sum" else None,
                          "ffp_s_per_view": own_s["ffp"], "ratio": own_s[kind] / own_s["ffp"],
-                         "note": "ffp cine --json, median of 8 turntable views, same run"})
+                         "note": "ffp cine --json, median of 24 turntable views, same run"})
 
         def add(peer, kind, threads, run, compare, note=""):
             try:
@@ -313,13 +319,13 @@ def main():
                 tol_arg = f"{tol:.1e}"
                 img, _ = ffp.render(path, "ffp", n, "--tol", tol_arg)
                 err = rel_l2(img, ours["exact"])
-                s_m = ffp.cine_seconds(path, "ffp", n, 9, "--tol", tol_arg)
+                s_m = ffp.cine_seconds(path, "ffp", n, TURNTABLE, "--tol", tol_arg)
                 rows.append({"peer": f"ffp --tol {tol_arg} (ours, RTK's accuracy)", "kind": "sum",
                              "size": n, "image": [n, n], "threads": args.threads,
                              "s_per_view": s_m, "compared_with": "ffp --tol 5e-7",
                              "rel_l2_vs_ours": err, "rel_l2_vs_exact": err,
                              "ffp_s_per_view": own_s["ffp"], "ratio": s_m / own_s["ffp"],
-                             "note": "ffp cine --json, median of 8 turntable views, same run; "
+                             "note": "ffp cine --json, median of 24 turntable views, same run; "
                                      "tolerance = RTK's error rounded down"})
                 rtk["matched_tol"] = tol
                 rtk["matched_ffp_s_per_view"] = s_m

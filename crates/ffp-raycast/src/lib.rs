@@ -68,8 +68,8 @@
 //! 20 mm slab MIP on 512^2 through 512^3 30 and 39 ms (shepp-logan) and 36 ms twice (vessels),
 //! best of 15 in the timing example 27-29 and 32-34 ms. Its 262144 short rays still spend about
 //! four fifths of their ~2200 instructions on set-up (ray position, clipping, chord ends). In
-//! the peers run, RTK's Joseph and MIP filters took 58 and 55 ms at 256^3 (ours 44 and 29) and 568
-//! and 552 ms at 512^3 (ours 373 and 249).
+//! the peers run (medians of 24 turntable views), RTK's Joseph and MIP filters took 59 and 71 ms
+//! at 256^3 (ours 45 and 31) and 568 and 565 ms at 512^3 (ours 419 and 228).
 //!
 //! ```
 //! use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
