@@ -101,6 +101,27 @@ pub fn try_alloc<T: Clone>(what: &str, count: usize, value: T) -> Result<Vec<T>>
     Ok(v)
 }
 
+/// Asks the memory system for the cache line holding `data[index]`, to be read soon. A hint: it
+/// changes no value, and an index past the end costs at most a wasted line. The one prefetch of
+/// the project (the plane resampler's stencils, the ray caster's chord ends).
+#[inline(always)]
+pub fn prefetch<T>(data: &[T], index: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let line = data.as_ptr().wrapping_add(index);
+        #[allow(unsafe_code)]
+        // SAFETY: SSE is part of the x86-64 baseline, and a prefetch reads nothing: it cannot
+        // fault even on an address outside `data`.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                line.cast::<i8>(),
+            );
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (data, index);
+}
+
 /// Buffers at least this large are offered 2 MiB pages.
 const HUGE_PAGE_MIN_BYTES: usize = 8 << 20;
 

@@ -18,6 +18,7 @@ use num_complex::Complex;
 use rayon::prelude::*;
 
 use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel, first_tap};
+use crate::memory::prefetch;
 
 /// A value the resampler can interpolate: real voxels or complex spectrum samples.
 pub trait Sample:
@@ -334,18 +335,9 @@ fn prefetch_stencil<T: Sample, const W: usize>(
         let (Some(s0), Some(s1), Some(s2)) = (start(0, n0), start(1, n1), start(2, n2)) else {
             return;
         };
-        let base = grid.data.as_ptr();
         for j2 in 0..W {
             for j1 in 0..W {
-                let line = base.wrapping_add(s0 + n0 * (s1 + j1 + n1 * (s2 + j2)));
-                #[allow(unsafe_code)]
-                // SAFETY: SSE is part of the x86-64 baseline, and a prefetch reads nothing: it
-                // cannot fault even on a bad address (this one is inside the grid).
-                unsafe {
-                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                        line.cast::<i8>(),
-                    );
-                }
+                prefetch(grid.data, s0 + n0 * (s1 + j1 + n1 * (s2 + j2)));
             }
         }
     }

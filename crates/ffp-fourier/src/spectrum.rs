@@ -98,18 +98,24 @@ pub struct Spectrum {
 /// deapodization divides by the kernel transform's smallest values; an object that fills an axis
 /// (a slab, a CT body filling the field of view) then has much of its mass there, and its views
 /// erred by up to twice the calibrated prediction (1.8e-3 at `--tol 1e-3` on a textured
-/// 48x48x4 slab). One zero voxel on each side brings such objects back under the prediction
-/// (4.5e-4 on the same slab; the calibration objects do not touch their box), at the cost of two
-/// voxels per axis (none for the paper's method, which is reproduced as published). Tested in
-/// `tests/exact.rs`.
+/// 48x48x4 slab; the calibration objects do not touch their box). One zero voxel on each side
+/// brings that slab to 5-6e-4 at `--tol 1e-3` (7.3e-4 with the memory-lean w = 5, sigma = 1.25),
+/// at the cost of two voxels per axis (none for the paper's method, which is reproduced as
+/// published). Tested in `tests/exact.rs`.
 pub const GUARD: usize = 1;
 
-/// The box transformed for a support of `m` voxels: with oversampling, [`GUARD`] zero voxels on
-/// each side; without (the paper's method, `sigma = 1`), the support alone.
+/// The zero voxels on each side of the support at oversampling `sigma`: [`GUARD`], or none for
+/// the paper's method (`sigma = 1`).
+#[must_use]
+pub fn guard_for(sigma: f64) -> usize {
+    if sigma > 1.0 { GUARD } else { 0 }
+}
+
+/// The box transformed for a support of `m` voxels at oversampling `sigma`: the support and
+/// [`guard_for`] zero voxels on each side.
 #[must_use]
 pub fn transformed_box(m: [usize; 3], sigma: f64) -> [usize; 3] {
-    let guard = if sigma > 1.0 { GUARD } else { 0 };
-    m.map(|x| x + 2 * guard)
+    m.map(|x| x + 2 * guard_for(sigma))
 }
 
 /// Padded sizes for a box of `m` voxels at oversampling `sigma` (exactly `m` at `sigma = 1`).
@@ -168,7 +174,7 @@ impl Spectrum {
         let setting = options.accuracy.resolve(&fits)?;
         // The transformed box: the support plus the guard voxels (see [`GUARD`]).
         let m = transformed_box(crop.size, setting.sigma);
-        let guard = (m[0] - crop.size[0]) / 2;
+        let guard = guard_for(setting.sigma);
         let width = setting.kernel.width();
         let padded = padded_sizes(m, setting.sigma);
         let margin = margin_for(width);

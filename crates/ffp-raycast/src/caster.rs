@@ -255,7 +255,6 @@ impl<'v> RayCaster<'v> {
         let ctx = Ctx {
             vol: VolView::new(self.volume.data(), n),
             bricks: (sampling.skipping == Skipping::Bricks).then_some(&self.bricks),
-            dir,
             direction: Direction::new(dir),
             lattice: node_lattice,
             extent,
@@ -364,8 +363,7 @@ fn rows<S: NodeSampler, A: Acc>(
                 {
                     let ahead = geometry.ray(u + PREFETCH_RAYS, v);
                     for t in [lo, hi] {
-                        ctx.vol
-                            .prefetch_trilinear([0, 1, 2].map(|a| ahead[a] + t * ctx.dir[a]));
+                        ctx.vol.prefetch_trilinear(ctx.point_at(ahead, t));
                     }
                 }
                 *px = ctx.cast::<S, A>(s, geometry.ray(u, v), &mut st, &mut hint);

@@ -159,10 +159,12 @@ pub(crate) trait NodeSampler: Sync {
         self.sweep(vol, p, k0, k1, acc);
     }
 
-    /// [`NodeSampler::node_cells`] with the constants of [`NodeSampler::ray`].
+    /// The interpolation cells node `k` reads, by the very arithmetic of the lookup (with the
+    /// constants of [`NodeSampler::ray`]), so that a node's brick is exactly the brick of its taps.
     #[inline]
     fn ray_cells(&self, vol: &VolView<'_>, p: &Prog, _ray: &Self::Ray, k: i64) -> [usize; 3] {
-        self.node_cells(vol, p, k)
+        let g = p.pos(k);
+        [0, 1, 2].map(|a| vol.cell(a, g[a]).0)
     }
 
     /// Nodes `k0..=k1` of `p`, all in the centre box, into `acc` in increasing `k`, without
@@ -189,14 +191,6 @@ pub(crate) trait NodeSampler: Sync {
     /// plane `k`, and bricks can be taken a slab of [`crate::bricks::BRICK`] planes at a time.
     fn slice_axis(&self) -> Option<usize> {
         None
-    }
-
-    /// The interpolation cells node `k` reads, by the very arithmetic of the lookup, so that a
-    /// node's brick is exactly the brick of its taps.
-    #[inline]
-    fn node_cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
-        let g = p.pos(k);
-        [0, 1, 2].map(|a| vol.cell(a, g[a]).0)
     }
 }
 
@@ -299,7 +293,7 @@ impl SweepRay {
         let t11 = tc + tb;
         let mut value = *acc;
         // Exact integers, so stepping by `dq` gives every node the value `q0 + k dq` that
-        // `SliceNodes::cells` computes directly for the bricks.
+        // `SweepRay::cells` computes directly for the bricks.
         let (mut qb, mut qc) = (self.qb0 + k0 * dqb, self.qc0 + k0 * dqc);
         let mut slice = k0 as usize * sa;
         // The slice index is the loop counter: one register fewer than a separate `k`.
@@ -375,14 +369,6 @@ impl SliceRay {
             return middle;
         }
         r.sweep::<A, true, false>(d, i1 + 1, k1, acc)
-    }
-}
-
-impl SliceNodes {
-    /// The cells node `k`'s lookup reads: the same fixed-point coordinates as the sweep.
-    #[inline]
-    fn cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
-        SweepRay::new(self.axes, vol, p).cells(self.axes, k)
     }
 }
 
@@ -553,11 +539,6 @@ impl NodeSampler for SliceNodes {
 
     fn slice_axis(&self) -> Option<usize> {
         Some(self.axes[0])
-    }
-
-    #[inline]
-    fn node_cells(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> [usize; 3] {
-        self.cells(vol, p, k)
     }
 }
 
@@ -731,9 +712,7 @@ pub(crate) struct Ctx<'a> {
     pub vol: VolView<'a>,
     /// Present when skipping is on and the sampler and method can use it.
     pub bricks: Option<&'a Bricks>,
-    /// `r3 / d`: index units per mm of `t`.
-    pub dir: [f64; 3],
-    /// `dir` and its inverse, for clipping.
+    /// `r3 / d` (index units per mm of `t`) and its inverse, for clipping.
     pub direction: Direction,
     pub lattice: NodeLattice,
     pub extent: Extent,
@@ -751,7 +730,7 @@ impl Ctx<'_> {
             NodeLattice::Slices { axes } => {
                 let ax = axes[0];
                 let inv = self.direction.inv[ax];
-                let mut c = self.dir.map(|x| x * inv);
+                let mut c = self.direction.dir.map(|x| x * inv);
                 c[ax] = 1.0;
                 let mut a = [0, 1, 2].map(|i| snap(p[i] - p[ax] * c[i]));
                 a[ax] = 0.0;
@@ -766,7 +745,7 @@ impl Ctx<'_> {
             }
             NodeLattice::Step { h } => Prog {
                 a: p,
-                c: self.dir.map(|x| x * h),
+                c: self.direction.dir.map(|x| x * h),
                 t0: 0.0,
                 dt: h,
                 kmin: i64::MIN / 4,
@@ -785,9 +764,10 @@ impl Ctx<'_> {
         ([-INSIDE_VOX; 3], self.centre_hi.map(|x| x + INSIDE_VOX))
     }
 
+    /// The point at depth `t` of the ray through `p`, as the chord ends are sampled.
     #[inline]
-    fn point_at(&self, p: [f64; 3], t: f64) -> [f64; 3] {
-        [0, 1, 2].map(|a| snap(p[a] + t * self.dir[a]))
+    pub fn point_at(&self, p: [f64; 3], t: f64) -> [f64; 3] {
+        [0, 1, 2].map(|a| snap(p[a] + t * self.direction.dir[a]))
     }
 
     /// The brick `b` of node `k`, and the first index past the run of nodes from `k` (at most

@@ -3,6 +3,7 @@
 //! fallback and their slow, obviously right twin.
 
 use ffp_core::kernel::{Kernel, MAX_WIDTH};
+use ffp_core::memory::prefetch;
 
 /// How the careful sampler treats taps beyond the array and NaN voxels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,12 +72,9 @@ impl<'a> VolView<'a> {
     /// A NaN tap, even of weight 0, gives NaN: callers then ask [`VolView::careful`].
     #[inline(always)]
     pub fn trilinear(&self, g: [f64; 3]) -> f32 {
-        let (i0, f0) = self.cell(0, g[0]);
-        let (i1, f1) = self.cell(1, g[1]);
-        let (i2, f2) = self.cell(2, g[2]);
+        let (base, [f0, f1, f2]) = self.corner(g);
         let (g0, g1, g2) = (1.0 - f0, 1.0 - f1, 1.0 - f2);
         let [t0, t1, t2] = self.tap_stride;
-        let base = i0 + i1 * self.index_stride[1] + i2 * self.index_stride[2];
         let d = self.data;
         let c00 = lerp(d[base], d[base + t0], f0, g0);
         let c10 = lerp(d[base + t1], d[base + t1 + t0], f0, g0);
@@ -85,32 +83,25 @@ impl<'a> VolView<'a> {
         lerp(lerp(c00, c10, f1, g1), lerp(c01, c11, f1, g1), f2, g2)
     }
 
+    /// The index of the first tap of the trilinear lookup at `g` and the fractions per axis.
+    #[inline(always)]
+    fn corner(&self, g: [f64; 3]) -> (usize, [f32; 3]) {
+        let (i0, f0) = self.cell(0, g[0]);
+        let (i1, f1) = self.cell(1, g[1]);
+        let (i2, f2) = self.cell(2, g[2]);
+        let base = i0 + i1 * self.index_stride[1] + i2 * self.index_stride[2];
+        (base, [f0, f1, f2])
+    }
+
     /// Asks the memory system for the four cache lines (rows of two taps) that
     /// [`VolView::trilinear`] at `g` will read. A hint: it changes no value.
     #[inline(always)]
     pub fn prefetch_trilinear(&self, g: [f64; 3]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            let (i0, _) = self.cell(0, g[0]);
-            let (i1, _) = self.cell(1, g[1]);
-            let (i2, _) = self.cell(2, g[2]);
-            let base = i0 + i1 * self.index_stride[1] + i2 * self.index_stride[2];
-            let [_, t1, t2] = self.tap_stride;
-            for i in [base, base + t1, base + t2, base + t1 + t2] {
-                let line = self.data.as_ptr().wrapping_add(i);
-                #[allow(unsafe_code)]
-                // SAFETY: SSE is part of the x86-64 baseline, and a prefetch reads nothing: it
-                // cannot fault even on a bad address (these lie inside the volume: the cells are
-                // clamped to it).
-                unsafe {
-                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                        line.cast::<i8>(),
-                    );
-                }
-            }
+        let (base, _) = self.corner(g);
+        let [_, t1, t2] = self.tap_stride;
+        for i in [base, base + t1, base + t2, base + t1 + t2] {
+            prefetch(self.data, i);
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = g;
     }
 
     /// Bilinear value on slice `k` of axis `axes[0]` at in-plane coordinates `qb` (axis `axes[1]`)
