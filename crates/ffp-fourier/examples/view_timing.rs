@@ -108,6 +108,7 @@ fn main() {
         let _ = p.render_image(&r, &lattice);
         let mut best = f64::INFINITY;
         let mut ex = 0.0;
+        let mut computed = [0, 0];
         let reps: usize = std::env::args()
             .nth(4)
             .and_then(|s| s.parse().ok())
@@ -117,10 +118,12 @@ fn main() {
             if rep.view_ms < best {
                 best = rep.view_ms;
                 ex = rep.extract_ms;
+                computed = rep.computed_size;
             }
         }
         println!(
-            "{name:10} {} prep {prep:7.1} ms  view {best:6.2} ms (extract {ex:6.2})  image {:?}",
+            "{name:10} {} prep {prep:7.1} ms  view {best:6.2} ms (extract {ex:6.2})  image {:?} \
+             computed {computed:?}",
             s.report().kernel,
             lattice.size()
         );

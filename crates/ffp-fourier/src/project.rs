@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::{Fft, FftPlanner};
 
-use ffp_core::lattice::covering_box_size;
+use ffp_core::lattice::covering_size;
 use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
 use ffp_core::{ImageLattice, Rotation};
 
@@ -122,20 +122,27 @@ impl<'s> Projector<'s> {
 
     /// The image size computed for a requested lattice: the request, widened where it does not cover
     /// the projected support (a zoomed view would otherwise wrap the rest of the object back in).
+    /// The projected support is the shadow of the support's outer bricks, each widened by a voxel,
+    /// not of its bounding box, whose corners a round object leaves empty (a ball's box casts a
+    /// shadow up to 1.7 times as wide as the ball's).
     #[must_use]
     pub fn computed_size(&self, rotation: &Rotation, lattice: &ImageLattice) -> [usize; 2] {
         let s = self.spectrum;
-        let d = s.spacing.mm();
-        let c = s.dims.centre();
-        // The transformed box widened by one voxel (the trilinear support, as the default lattice of
-        // ffp-core uses), in absolute mm.
-        #[allow(clippy::cast_precision_loss)]
-        let lo = [0, 1, 2].map(|a| (s.crop.lo[a] as f64 - 1.0 - c[a] as f64) * d[a]);
-        #[allow(clippy::cast_precision_loss)]
-        let hi = [0, 1, 2].map(|a| ((s.crop.lo[a] + s.crop.size[a]) as f64 - c[a] as f64) * d[a]);
-        let cover = covering_box_size(lo, hi, rotation, lattice.pixel_mm());
         let req = lattice.size();
-        [0, 1].map(|a| req[a].max(cover[a]))
+        let pixel = lattice.pixel_mm();
+        let axes = [rotation.u_axis(), rotation.v_axis()];
+        [0, 1].map(|axis| {
+            let r = axes[axis];
+            let (lo, hi) =
+                s.shell
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (c, h)| {
+                        let mid = r[0] * c[0] + r[1] * c[1] + r[2] * c[2];
+                        let half = r[0].abs() * h[0] + r[1].abs() * h[1] + r[2].abs() * h[2];
+                        (lo.min(mid - half), hi.max(mid + half))
+                    });
+            req[axis].max(covering_size(lo, hi, pixel[axis]))
+        })
     }
 
     /// Renders the transparent projection of `rotation` on `lattice` into `out` (row-major, `M2`

@@ -10,7 +10,7 @@ use ffp_core::{CoreError, Dims, Spacing, Volume};
 
 use crate::accuracy::{Accuracy, Setting};
 use crate::fft3::{Fft3Input, FftCounts, HalfSpectrum, half_spectrum, stored_bytes};
-use crate::preprocess::{CropBox, Preprocess, support};
+use crate::preprocess::{CropBox, Preprocess, support, support_shell};
 use rayon::prelude::*;
 
 use crate::{FourierError, Result};
@@ -82,7 +82,10 @@ pub struct Spectrum {
     pub(crate) setting: Setting,
     pub(crate) spacing: Spacing,
     pub(crate) dims: Dims,
-    pub(crate) crop: CropBox,
+    /// Boxes whose union holds the support, as (centre, half extent) in absolute mm, each widened by
+    /// one voxel (the trilinear support, as the default lattice of ffp-core uses): the projected
+    /// support of a view is their shadow (see `Projector::computed_size`).
+    pub(crate) shell: Vec<([f64; 3], [f64; 3])>,
     /// Absolute position (mm) of the transformed box's centre voxel `lo + floor(m/2)`.
     pub(crate) centre_mm: [f64; 3],
     /// The spectrum's exact zero-frequency sample: the sum of the transformed values (prescaled).
@@ -289,6 +292,24 @@ impl Spectrum {
         let dc = (sum * prescale) as f32;
 
         let c = dims.centre();
+        let bricks = if options.crop_to_support {
+            support_shell(volume, &pre, &crop)
+        } else {
+            vec![crop]
+        };
+        #[allow(clippy::cast_precision_loss)]
+        let shell = bricks
+            .iter()
+            .map(|b| {
+                // Voxels lo - 1 ..= lo + size, relative to the volume's centre voxel.
+                let lo = [0, 1, 2].map(|a| (b.lo[a] as f64 - 1.0 - c[a] as f64) * d[a]);
+                let hi = [0, 1, 2].map(|a| ((b.lo[a] + b.size[a]) as f64 - c[a] as f64) * d[a]);
+                (
+                    [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a])),
+                    [0, 1, 2].map(|a| 0.5 * (hi[a] - lo[a])),
+                )
+            })
+            .collect();
         #[allow(clippy::cast_precision_loss)]
         let centre_mm = [0, 1, 2]
             .map(|a| (crop.lo[a] as f64 - guard as f64 + (m[a] / 2) as f64 - c[a] as f64) * d[a]);
@@ -317,7 +338,7 @@ impl Spectrum {
             setting,
             spacing,
             dims,
-            crop,
+            shell,
             centre_mm,
             dc,
             prescale,
