@@ -62,6 +62,19 @@ pub trait Kernel: Copy + Send + Sync {
         start
     }
 
+    /// [`Kernel::weights_exact`] for the three coordinates of a point at once (a polynomial kernel
+    /// evaluates them side by side, three independent chains), with the three first taps. The same
+    /// values as three separate calls.
+    #[inline(always)]
+    fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
+        let [o0, o1, o2] = out;
+        [
+            self.weights_exact::<W>(g[0], o0),
+            self.weights_exact::<W>(g[1], o1),
+            self.weights_exact::<W>(g[2], o2),
+        ]
+    }
+
     /// Fourier transform `int phi(z) exp(-2 pi i xi z) dz` at `xi` cycles per sample (real: the
     /// kernels are even). The default integrates numerically, exactly enough for deapodization:
     /// composite 16-point Gauss-Legendre on each unit interval of the support, whose ends are the
@@ -230,7 +243,11 @@ impl Kernel for ExpSemicircle {
     }
     #[inline(always)]
     fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
-        self.taps.weights(self.width, x, out)
+        self.taps.weights_exact(self.width, x, out)
+    }
+    #[inline(always)]
+    fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
+        self.taps.weights3_exact(self.width, g, out)
     }
 }
 
@@ -299,12 +316,25 @@ impl Kernel for KaiserBessel {
     }
     #[inline(always)]
     fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
-        self.taps.weights(self.width, x, out)
+        self.taps.weights_exact(self.width, x, out)
+    }
+    #[inline(always)]
+    fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
+        self.taps.weights3_exact(self.width, g, out)
     }
 }
 
 /// Highest polynomial degree of the tap approximations.
 const TAP_DEGREE: usize = 15;
+
+/// The degree of the tap polynomials of a kernel of `w` taps: `w + 4`, capped at [`TAP_DEGREE`].
+const fn degree_for(w: usize) -> usize {
+    if w + 4 < TAP_DEGREE {
+        w + 4
+    } else {
+        TAP_DEGREE
+    }
+}
 
 /// Per-tap polynomial approximations of a gridding kernel, so that a sample's `w` weights cost
 /// `w * (degree + 1)` fused multiply-adds instead of `w` exponentials or Bessel series (the approach
@@ -333,7 +363,7 @@ impl TapPolynomials {
     #[allow(clippy::cast_precision_loss)]
     fn fit<K: Kernel>(kernel: &K) -> Self {
         let w = kernel.width();
-        let degree = (w + 4).min(TAP_DEGREE);
+        let degree = degree_for(w);
         let n = degree + 1;
         // t_mono[k][p]: coefficient of s^p in the Chebyshev polynomial T_k.
         let mut t_mono = vec![vec![0.0f64; n]; n];
@@ -383,29 +413,118 @@ impl TapPolynomials {
 
     /// The `out.len()` weights (`w`, or fewer) of a kernel of `w` taps at `x`, and the first tap.
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
+    #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, w: usize, x: f64, out: &mut [f32]) -> i64 {
-        let start = first_tap(x, w);
-        let s = 2.0 * (x - start - (0.5 * w as f64 - 1.0)) - 1.0;
+        let (start, s) = Self::offset(w, x);
         // Horner over whole vectors of lanes (4 f64 are one AVX2 register) so the loop vectorizes;
         // the lanes past `w` hold zero coefficients and cost nothing but their slot. With `out` of
         // a constant length (the resampler's fast path) the choice is made at compile time.
         let lanes = out.len();
         if lanes <= 4 {
-            self.horner::<4>(s, out);
+            self.horner::<4>(self.degree, s, out);
         } else if lanes <= 8 {
-            self.horner::<8>(s, out);
+            self.horner::<8>(self.degree, s, out);
         } else {
-            self.horner::<MAX_WIDTH>(s, out);
+            self.horner::<MAX_WIDTH>(self.degree, s, out);
         }
         start as i64
     }
 
+    /// [`TapPolynomials::weights`] into exactly `W` slots: when `W` is the kernel's width `w`, the
+    /// degree is known at compile time too, so Horner's loop has a constant trip count and unrolls.
+    /// The same operations in the same order, so the same bits.
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
-    fn horner<const L: usize>(&self, s: f64, out: &mut [f32]) {
+    fn weights_exact<const W: usize>(&self, w: usize, x: f64, out: &mut [f32; W]) -> i64 {
+        if w != W {
+            return self.weights(w, x, out);
+        }
+        let (start, s) = Self::offset(W, x);
+        let degree = degree_for(W);
+        if W <= 4 {
+            self.horner::<4>(degree, s, out);
+        } else if W <= 8 {
+            self.horner::<8>(degree, s, out);
+        } else {
+            self.horner::<MAX_WIDTH>(degree, s, out);
+        }
+        start as i64
+    }
+
+    /// [`TapPolynomials::weights_exact`] of three coordinates side by side: one pass over the
+    /// coefficient rows feeds three independent Horner chains (the resampler's interior path, where
+    /// the weights are most of a point's arithmetic). Lane by lane the operations of three separate
+    /// evaluations, so the same bits.
+    #[inline(always)]
+    #[allow(clippy::cast_possible_truncation)]
+    fn weights3_exact<const W: usize>(
+        &self,
+        w: usize,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+    ) -> [i64; 3] {
+        if w != W {
+            let [o0, o1, o2] = out;
+            return [
+                self.weights(w, g[0], o0),
+                self.weights(w, g[1], o1),
+                self.weights(w, g[2], o2),
+            ];
+        }
+        let (start, s) = (
+            g.map(|x| Self::offset(W, x).0),
+            g.map(|x| Self::offset(W, x).1),
+        );
+        let degree = degree_for(W);
+        if W <= 4 {
+            self.horner3::<4, W>(degree, s, out);
+        } else if W <= 8 {
+            self.horner3::<8, W>(degree, s, out);
+        } else {
+            self.horner3::<MAX_WIDTH, W>(degree, s, out);
+        }
+        start.map(|x| x as i64)
+    }
+
+    /// Horner over `L` lanes for three variables at once, the first `W <= L` lanes to `out`.
+    #[inline(always)]
+    #[allow(clippy::cast_possible_truncation)]
+    fn horner3<const L: usize, const W: usize>(
+        &self,
+        degree: usize,
+        s: [f64; 3],
+        out: &mut [[f32; W]; 3],
+    ) {
+        let mut acc = [[0.0f64; L]; 3];
+        for row in &self.coef[..=degree] {
+            let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
+            for (acc, &s) in acc.iter_mut().zip(&s) {
+                for j in 0..L {
+                    // Not `mul_add`, as in `horner`.
+                    acc[j] = acc[j] * s + c[j];
+                }
+            }
+        }
+        for (o, a) in out.iter_mut().zip(&acc) {
+            for (o, &a) in o.iter_mut().zip(a) {
+                *o = a as f32;
+            }
+        }
+    }
+
+    /// The first tap of `x` and the polynomial variable `s = 2t - 1` of the type's docs.
+    #[inline(always)]
+    #[allow(clippy::cast_precision_loss)]
+    fn offset(w: usize, x: f64) -> (f64, f64) {
+        let start = first_tap(x, w);
+        (start, 2.0 * (x - start - (0.5 * w as f64 - 1.0)) - 1.0)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::cast_possible_truncation)]
+    fn horner<const L: usize>(&self, degree: usize, s: f64, out: &mut [f32]) {
         let mut acc = [0.0f64; L];
-        for row in &self.coef[..=self.degree] {
+        for row in &self.coef[..=degree] {
             let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
             for j in 0..L {
                 // Not `mul_add`: without a target FMA unit it is a slow libm call.

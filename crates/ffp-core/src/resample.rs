@@ -17,31 +17,62 @@ use std::ops::{Add, AddAssign, Mul};
 use num_complex::Complex;
 use rayon::prelude::*;
 
-use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel, first_tap};
+use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel};
 use crate::memory::prefetch;
 
 /// A value the resampler can interpolate: real voxels or complex spectrum samples.
 pub trait Sample:
     Copy + Send + Sync + Default + Add<Output = Self> + AddAssign + Mul<f32, Output = Self>
 {
+    /// The `f32` components of a sample (1 real, 2 complex): the interior path works on them
+    /// lane by lane so that a line of taps fills whole vector registers.
+    const LANES: usize;
+
     /// Complex conjugate (identity for real samples).
     #[must_use]
     fn conj(self) -> Self;
+
+    /// The samples' components, `LANES` per sample, in order.
+    fn lanes(samples: &[Self]) -> &[f32];
+
+    /// The sample of components `lanes[..LANES]`.
+    fn from_lanes(lanes: &[f32]) -> Self;
 }
 
 impl Sample for f32 {
+    const LANES: usize = 1;
     #[inline]
     fn conj(self) -> Self {
         self
     }
+    #[inline(always)]
+    fn lanes(samples: &[Self]) -> &[f32] {
+        samples
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: &[f32]) -> Self {
+        lanes[0]
+    }
 }
 
 impl Sample for Complex<f32> {
+    const LANES: usize = 2;
     #[inline]
     fn conj(self) -> Self {
         Complex::conj(&self)
     }
+    #[inline(always)]
+    fn lanes(samples: &[Self]) -> &[f32] {
+        bytemuck::cast_slice(samples)
+    }
+    #[inline(always)]
+    fn from_lanes(lanes: &[f32]) -> Self {
+        Complex::new(lanes[0], lanes[1])
+    }
 }
+
+/// The most `f32` lanes of one line of taps (complex samples, [`MAX_WIDTH`] taps).
+const MAX_LINE_LANES: usize = 2 * MAX_WIDTH;
 
 /// A borrowed 3D grid in the conventions' layout (first index fastest).
 #[derive(Debug, Clone, Copy)]
@@ -218,7 +249,9 @@ fn fill<T: Sample, K: Kernel, const W: usize>(
         });
 }
 
-/// Rows `b0..` of the lattice into `rows` (whole rows of `size[0]` points), in cache tiles.
+/// Rows `b0..` of the lattice into `rows` (whole rows of `size[0]` points), in cache tiles. Each
+/// point's [`Plan`] is made [`PREFETCH_AHEAD`] points early and its grid lines prefetched then, so
+/// that by its turn they are on their way; the plans wait in a small ring.
 #[inline(always)]
 fn fill_band<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
@@ -229,21 +262,23 @@ fn fill_band<T: Sample, K: Kernel, const W: usize>(
 ) {
     let m1 = plane.size[0];
     let nrows = rows.len() / m1;
+    let mut ring = [Plan::<W>::Fill; RING];
     for a0 in (0..m1).step_by(TILE_COLUMNS) {
         let a1 = (a0 + TILE_COLUMNS).min(m1);
         for r in 0..nrows {
+            let b = b0 + r;
             let row = &mut rows[r * m1..(r + 1) * m1];
+            for a in a0..(a0 + PREFETCH_AHEAD).min(a1) {
+                ring[a % RING] = plan::<T, K, W>(grid, kernel, plane, plane.point(a, b));
+            }
             for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
-                if a + PREFETCH_AHEAD < a1 {
-                    prefetch_stencil::<T, W>(
-                        grid,
-                        kernel.width(),
-                        plane,
-                        a + PREFETCH_AHEAD,
-                        b0 + r,
-                    );
+                let ahead = a + PREFETCH_AHEAD;
+                if ahead < a1 {
+                    let p = plan::<T, K, W>(grid, kernel, plane, plane.point(ahead, b));
+                    prefetch_plan(grid, &p);
+                    ring[ahead % RING] = p;
                 }
-                *px = sample_at_w::<T, K, W>(grid, kernel, plane, plane.point(a, b0 + r));
+                *px = execute::<T, K, W>(grid, kernel, plane, &ring[a % RING]);
             }
         }
     }
@@ -303,46 +338,23 @@ mod simd {
     }
 }
 
-/// How many points ahead [`fill_band`] asks the memory system for a point's grid lines.
+/// How many points ahead [`fill_band`] plans a point and asks the memory system for its grid lines.
 const PREFETCH_AHEAD: usize = 3;
+/// Plans waiting in [`fill_band`]'s ring: the point being computed and those ahead of it.
+const RING: usize = PREFETCH_AHEAD + 1;
 
-/// Prefetches the first cache line of each of the `w x w` grid lines that point `(a, b)` of
-/// `plane` will read, when its taps lie inside the grid (the interior fast path's case). A hint:
-/// it changes no value, and a wrong guess costs a wasted line.
+/// Prefetches the first cache line of each of the `W x W` grid lines an interior plan reads. A
+/// hint: it changes no value, and a wrong guess costs a wasted line.
 #[inline(always)]
-#[allow(clippy::cast_possible_truncation)]
-fn prefetch_stencil<T: Sample, const W: usize>(
-    grid: &Grid3<'_, T>,
-    width: usize,
-    plane: &PlaneSampling<T>,
-    a: usize,
-    b: usize,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if width != W {
-            return;
-        }
-        let (g, _) = plane.stored_point(plane.point(a, b));
-        let [n0, n1, n2] = grid.dims;
-        let start = |k: usize, n: usize| {
-            let first = first_tap(g[k], W);
-            if !first.is_finite() {
-                return None;
-            }
-            interior_start(first as i64, W, n, plane.edges[k])
-        };
-        let (Some(s0), Some(s1), Some(s2)) = (start(0, n0), start(1, n1), start(2, n2)) else {
-            return;
-        };
+fn prefetch_plan<T: Sample, const W: usize>(grid: &Grid3<'_, T>, plan: &Plan<W>) {
+    if let Plan::Interior { base, .. } = *plan {
+        let [n0, n1, _] = grid.dims;
         for j2 in 0..W {
             for j1 in 0..W {
-                prefetch(grid.data, s0 + n0 * (s1 + j1 + n1 * (s2 + j2)));
+                prefetch(grid.data, base + n0 * (j1 + n1 * j2));
             }
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (grid, width, plane, a, b);
 }
 
 /// Rows per parallel task of [`resample_plane_with`].
@@ -375,14 +387,72 @@ fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
     plane: &PlaneSampling<T>,
     g: [f64; 3],
 ) -> T {
+    execute::<T, K, W>(
+        grid,
+        kernel,
+        plane,
+        &plan::<T, K, W>(grid, kernel, plane, g),
+    )
+}
+
+/// What one lattice point needs, worked out ahead of its taps (symmetry, domain, weights, first
+/// tap), so that its grid lines can be prefetched a few points early without working it out twice.
+#[derive(Clone, Copy)]
+enum Plan<const W: usize> {
+    /// Outside the domain: the fill value.
+    Fill,
+    /// All `W` taps inside the grid on every axis (after wrapping) and none of zero weight at either
+    /// end: the index of the first tap and the weights per axis.
+    Interior {
+        base: usize,
+        w: [[f32; W]; 3],
+        conjugate: bool,
+    },
+    /// Every other case (edges, zero weights, narrower kernels), by tap lists at the stored point.
+    General { g: [f64; 3], conjugate: bool },
+}
+
+/// The [`Plan`] of the point at grid coordinates `g`.
+#[inline(always)]
+fn plan<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    plane: &PlaneSampling<T>,
+    g: [f64; 3],
+) -> Plan<W> {
     let (g, conjugate) = plane.stored_point(g);
     for (x, [lo, hi]) in g.iter().zip(plane.domain) {
         // `!(a && b)` rather than `||` so that NaN coordinates take the fill value too.
         if !(*x >= lo && *x <= hi) {
-            return plane.fill;
+            return Plan::Fill;
         }
     }
-    let v = interpolate::<T, K, W>(grid, kernel, plane.edges, g);
+    match interior_plan::<T, K, W>(grid, kernel, plane.edges, g) {
+        Some((base, w)) => Plan::Interior { base, w, conjugate },
+        None => Plan::General { g, conjugate },
+    }
+}
+
+/// The value of a point from its [`Plan`].
+#[inline(always)]
+fn execute<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    plane: &PlaneSampling<T>,
+    plan: &Plan<W>,
+) -> T {
+    let (v, conjugate) = match *plan {
+        Plan::Fill => return plane.fill,
+        Plan::Interior {
+            base,
+            ref w,
+            conjugate,
+        } => (interior_taps::<T, W>(grid, base, w), conjugate),
+        Plan::General { g, conjugate } => (
+            interpolate_general::<T, K, W>(grid, kernel, plane.edges, g),
+            conjugate,
+        ),
+    };
     if conjugate { v.conj() } else { v }
 }
 
@@ -488,66 +558,91 @@ fn interior_start(start: i64, w: usize, n: usize, edge: Edge) -> Option<usize> {
     (start >= 0 && start + w <= n).then_some(start as usize)
 }
 
-/// [`interpolate`] where the kernel has exactly `W` taps, all inside the grid on every axis (after
-/// wrapping) and none of zero weight at either end: weights straight into `W` slots and loops of
-/// constant length. The same products summed in the same order as the general path, so the same
-/// bits; `None` sends every other case to it.
+/// The first tap and the weights of `g` when the kernel has exactly `W` taps, all inside the grid
+/// on every axis (after wrapping) and none of zero weight at either end; `None` sends every other
+/// case to [`interpolate_general`]. The weights are the ones the general path computes.
 #[inline(always)]
-fn interpolate_interior<T: Sample, K: Kernel, const W: usize>(
+fn interior_plan<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     edges: [Edge; 3],
     g: [f64; 3],
-) -> Option<T> {
+) -> Option<(usize, [[f32; W]; 3])> {
     if kernel.width() != W {
         return None;
     }
     let [n0, n1, n2] = grid.dims;
-    let (mut w0, mut w1, mut w2) = ([0.0f32; W], [0.0f32; W], [0.0f32; W]);
-    let s0 = kernel.weights_exact::<W>(g[0], &mut w0);
-    let s1 = kernel.weights_exact::<W>(g[1], &mut w1);
-    let s2 = kernel.weights_exact::<W>(g[2], &mut w2);
-    if [w0[0], w0[W - 1], w1[0], w1[W - 1], w2[0], w2[W - 1]].contains(&0.0) {
+    let mut w = [[0.0f32; W]; 3];
+    let s = kernel.weights3_exact::<W>(g, &mut w);
+    if w.iter().any(|w| w[0] == 0.0 || w[W - 1] == 0.0) {
         return None;
     }
-    let s0 = interior_start(s0, W, n0, edges[0])?;
-    let s1 = interior_start(s1, W, n1, edges[1])?;
-    let s2 = interior_start(s2, W, n2, edges[2])?;
-    let data = grid.data;
-    let mut acc = T::default();
-    for (j2, &wz) in w2.iter().enumerate() {
-        let mut acc1 = T::default();
-        for (j1, &wy) in w1.iter().enumerate() {
-            let first = s0 + n0 * (s1 + j1 + n1 * (s2 + j2));
-            let taps: &[T; W] = data[first..first + W]
-                .try_into()
-                .unwrap_or_else(|_| unreachable!());
-            let mut acc0 = T::default();
-            for (&v, &wx) in taps.iter().zip(&w0) {
-                acc0 += v * wx;
-            }
-            acc1 += acc0 * wy;
-        }
-        acc += acc1 * wz;
-    }
-    Some(acc)
+    let s0 = interior_start(s[0], W, n0, edges[0])?;
+    let s1 = interior_start(s[1], W, n1, edges[1])?;
+    let s2 = interior_start(s[2], W, n2, edges[2])?;
+    let base = s0 + n0 * (s1 + n1 * s2);
+    // The last line's vector chunks may read up to one chunk past its end (see `interior_taps`).
+    let last =
+        T::LANES * (base + n0 * ((W - 1) + n1 * (W - 1))) + line_chunks(T::LANES * W) * CHUNK;
+    (last <= T::LANES * grid.data.len()).then_some((base, w))
 }
 
-/// Separable interpolation of the grid at continuous index `g`.
+/// `f32` lanes per vector chunk of [`interior_taps`]: one AVX2 register (two SSE registers).
+const CHUNK: usize = 8;
+
+/// Vector chunks covering `lanes` lanes of a line of taps.
 #[inline(always)]
-fn interpolate<T: Sample, K: Kernel, const W: usize>(
-    grid: &Grid3<'_, T>,
-    kernel: &K,
-    edges: [Edge; 3],
-    g: [f64; 3],
-) -> T {
-    if let Some(v) = interpolate_interior::<T, K, W>(grid, kernel, edges, g) {
-        return v;
-    }
-    interpolate_general::<T, K, W>(grid, kernel, edges, g)
+const fn line_chunks(lanes: usize) -> usize {
+    lanes.div_ceil(CHUNK)
 }
 
-/// [`interpolate`] by per-axis tap lists, for every case (edges, zero weights, narrower kernels).
+/// The taps of an interior point: axes 2 and 1 first, whole lines at a time, as partial sums per
+/// tap of the contiguous axis 0 updated [`CHUNK`] lanes at a time (a line of 4 complex taps is one
+/// AVX2 register; lanes past the line's end are computed and never used), then axis 0's weights
+/// once. Lane by lane these are the operations of complex arithmetic in the order of
+/// [`interpolate_general`], so the same bits.
+#[inline(always)]
+fn interior_taps<T: Sample, const W: usize>(
+    grid: &Grid3<'_, T>,
+    base: usize,
+    w: &[[f32; W]; 3],
+) -> T {
+    let [n0, n1, _] = grid.dims;
+    let lanes = T::LANES * W;
+    let chunks = line_chunks(lanes);
+    let data = T::lanes(grid.data);
+    let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+    for (j2, &wz) in w[2].iter().enumerate() {
+        let mut slab = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+        for (j1, &wy) in w[1].iter().enumerate() {
+            let first = T::LANES * (base + n0 * (j1 + n1 * j2));
+            for (c, p) in slab.iter_mut().enumerate().take(chunks) {
+                let at = first + c * CHUNK;
+                let v: &[f32; CHUNK] = data[at..at + CHUNK]
+                    .try_into()
+                    .unwrap_or_else(|_| unreachable!());
+                for (p, &v) in p.iter_mut().zip(v) {
+                    *p += v * wy;
+                }
+            }
+        }
+        for (c, p) in col.iter_mut().zip(&slab).take(chunks) {
+            for (c, &p) in c.iter_mut().zip(p) {
+                *c += p * wz;
+            }
+        }
+    }
+    let col = col.as_flattened();
+    let mut acc = [0.0f32; 2];
+    for (line, &wx) in col[..lanes].chunks_exact(T::LANES).zip(&w[0]) {
+        for (a, &c) in acc.iter_mut().zip(line) {
+            *a += c * wx;
+        }
+    }
+    T::from_lanes(&acc)
+}
+
+/// Separable interpolation at continuous index `g` by per-axis tap lists, for every case (edges, zero weights, narrower kernels).
 #[inline(always)]
 fn interpolate_general<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
@@ -560,37 +655,41 @@ fn interpolate_general<T: Sample, K: Kernel, const W: usize>(
     let t1 = axis_taps::<K, W>(kernel, g[1], n1, edges[1]);
     let t2 = axis_taps::<K, W>(kernel, g[2], n2, edges[2]);
     let data = grid.data;
-    // The innermost axis is contiguous in memory: one bounds check per line of taps, and with all W
-    // taps a loop of constant length that the compiler unrolls.
-    let line = |base: usize| -> T {
-        let mut acc0 = T::default();
-        if t0.full {
-            let first = base + t0.idx[0];
-            let taps: &[T; W] = data[first..first + W]
-                .try_into()
-                .unwrap_or_else(|_| unreachable!());
-            for (&v, &w) in taps.iter().zip(&t0.w) {
-                acc0 += v * w;
-            }
-        } else if t0.contiguous && t0.len > 0 {
-            let first = base + t0.idx[0];
-            for (&v, &w) in data[first..first + t0.len].iter().zip(&t0.w[..t0.len]) {
-                acc0 += v * w;
-            }
-        } else {
-            for (&i0, &w) in t0.idx[..t0.len].iter().zip(&t0.w[..t0.len]) {
-                acc0 += data[base + i0] * w;
-            }
-        }
-        acc0
-    };
-    let mut acc = T::default();
+    // Sums over axes 2 and 1 per tap of axis 0, then over axis 0 (see `interior_taps`). The
+    // innermost axis is contiguous in memory: with all W taps one bounds check per line and loops of
+    // constant length that the compiler unrolls.
+    let n_0 = t0.len;
+    let mut col = [T::default(); W];
     for (&i2, &w2) in t2.idx[..t2.len].iter().zip(&t2.w[..t2.len]) {
-        let mut acc1 = T::default();
+        let mut slab = [T::default(); W];
         for (&i1, &w1) in t1.idx[..t1.len].iter().zip(&t1.w[..t1.len]) {
-            acc1 += line(n0 * (i1 + n1 * i2)) * w1;
+            let base = n0 * (i1 + n1 * i2);
+            if t0.full {
+                let first = base + t0.idx[0];
+                let taps: &[T; W] = data[first..first + W]
+                    .try_into()
+                    .unwrap_or_else(|_| unreachable!());
+                for (p, &v) in slab.iter_mut().zip(taps) {
+                    *p += v * w1;
+                }
+            } else if t0.contiguous && n_0 > 0 {
+                let first = base + t0.idx[0];
+                for (p, &v) in slab[..n_0].iter_mut().zip(&data[first..first + n_0]) {
+                    *p += v * w1;
+                }
+            } else {
+                for (p, &i0) in slab[..n_0].iter_mut().zip(&t0.idx[..n_0]) {
+                    *p += data[base + i0] * w1;
+                }
+            }
         }
-        acc += acc1 * w2;
+        for (c, &p) in col[..n_0].iter_mut().zip(&slab[..n_0]) {
+            *c += p * w2;
+        }
+    }
+    let mut acc = T::default();
+    for (&c, &w0) in col[..n_0].iter().zip(&t0.w[..n_0]) {
+        acc += c * w0;
     }
     acc
 }
@@ -859,12 +958,14 @@ mod tests {
                 rng.random_range(-15.0..15.0),
             ];
             let general = interpolate_general::<_, _, 4>(&grid, &es, edges, g);
-            if let Some(v) = interpolate_interior::<_, _, 4>(&grid, &es, edges, g) {
+            if let Some((base, w)) = interior_plan::<_, _, 4>(&grid, &es, edges, g) {
+                let v = interior_taps(&grid, base, &w);
                 fast += 1;
                 assert_eq!(v, general, "at {g:?}");
             }
             let lin = interpolate_general::<_, _, 2>(&grid, &Linear, edges, g);
-            if let Some(v) = interpolate_interior::<_, _, 2>(&grid, &Linear, edges, g) {
+            if let Some((base, w)) = interior_plan::<_, _, 2>(&grid, &Linear, edges, g) {
+                let v = interior_taps(&grid, base, &w);
                 assert_eq!(v, lin, "linear at {g:?}");
             }
         }

@@ -35,6 +35,11 @@ fn main() {
         Some(m) => ImageLattice::new([m, m], [1.0, 1.0]).unwrap(),
         None => ImageLattice::covering(&v, &r, None).unwrap(),
     };
+    // FFP_SIGMA: the oversampling of the manual settings (default 2).
+    let sigma: f64 = std::env::var("FFP_SIGMA")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2.0);
     for (name, acc) in [
         ("paper", Accuracy::Paper),
         (
@@ -42,7 +47,7 @@ fn main() {
             Accuracy::Manual {
                 family: KernelFamily::Linear,
                 width: None,
-                sigma: 2.0,
+                sigma,
                 deapodize: true,
             },
         ),
@@ -52,7 +57,7 @@ fn main() {
             Accuracy::Manual {
                 family: KernelFamily::ExpSemicircle,
                 width: Some(3),
-                sigma: 2.0,
+                sigma,
                 deapodize: true,
             },
         ),
@@ -61,7 +66,7 @@ fn main() {
             Accuracy::Manual {
                 family: KernelFamily::ExpSemicircle,
                 width: Some(4),
-                sigma: 2.0,
+                sigma,
                 deapodize: true,
             },
         ),
@@ -70,7 +75,7 @@ fn main() {
             Accuracy::Manual {
                 family: KernelFamily::ExpSemicircle,
                 width: Some(5),
-                sigma: 2.0,
+                sigma,
                 deapodize: true,
             },
         ),
@@ -79,7 +84,7 @@ fn main() {
             Accuracy::Manual {
                 family: KernelFamily::ExpSemicircle,
                 width: Some(6),
-                sigma: 2.0,
+                sigma,
                 deapodize: true,
             },
         ),
@@ -113,17 +118,31 @@ fn main() {
             .nth(4)
             .and_then(|s| s.parse().ok())
             .unwrap_or(5);
-        for _ in 0..reps {
-            let (_, rep) = p.render_image(&r, &lattice);
+        // FFP_TURN set: a turntable instead (beta steps by 360/reps degrees, as `ffp cine`), whose
+        // views each read a new plane of the spectrum; the median is printed as well.
+        let turn = std::env::var_os("FFP_TURN").is_some();
+        let mut each = Vec::with_capacity(reps);
+        for k in 0..reps {
+            #[allow(clippy::cast_precision_loss)]
+            let rk = if turn {
+                let beta = view[1] + 360.0 * k as f64 / reps as f64;
+                Rotation::from_angles(Angles::new(view[0], beta, view[2]).unwrap())
+            } else {
+                r
+            };
+            let (_, rep) = p.render_image(&rk, &lattice);
+            each.push(rep.view_ms);
             if rep.view_ms < best {
                 best = rep.view_ms;
                 ex = rep.extract_ms;
                 computed = rep.computed_size;
             }
         }
+        each.sort_by(f64::total_cmp);
+        let median = each.get(each.len() / 2).copied().unwrap_or(f64::NAN);
         println!(
-            "{name:10} {} prep {prep:7.1} ms  view {best:6.2} ms (extract {ex:6.2})  image {:?} \
-             computed {computed:?}",
+            "{name:10} {} prep {prep:7.1} ms  view {best:6.2} ms (extract {ex:6.2}, median \
+             {median:6.2})  image {:?} computed {computed:?}",
             s.report().kernel,
             lattice.size()
         );
