@@ -1,14 +1,20 @@
 //! Accuracy control: from a requested tolerance to a kernel width and oversampling at least cost.
 //!
-//! Per view the cost is the gather, `w^3` taps per plane sample (the 2D FFT does not depend on the
-//! setting); preparation time and memory grow as `sigma^3`. So the rule picks the smallest width `w`
-//! whose predicted error at an oversampling that fits the memory budget meets the tolerance, and of
-//! those the smallest `sigma`.
+//! Per view the cost is the gather of the plane's stencils (the 2D FFT does not depend on the
+//! setting). It is bound by memory traffic, not by the `w^3` taps: a plane at a new angle reads
+//! lines of the spectrum no earlier view brought into cache, and how many grows with the
+//! oversampling as much as with the width. So the rule takes, of the settings whose predicted error
+//! meets the tolerance at an oversampling that fits the memory budget, the one of least measured
+//! view cost, [`VIEW_COST`]; within [`COST_TIE`] of it, the smaller `sigma` (preparation time and
+//! memory grow as `sigma^3`).
 //!
 //! The predictions, [`PREDICTED_ERROR`], are measured, not estimated: the worst relative L2 error
 //! against the direct DFT over hard-edged, textured test objects (all frequencies present) at oblique
-//! views, isotropic and anisotropic, odd, even and prime sizes, times a safety factor of 1.25
-//! (`cargo run --release -p ffp-fourier --example calibrate` regenerates the measurements). They follow
+//! views, isotropic and anisotropic, odd, even and prime sizes, and slabs that fill their short
+//! axis (whose mass sits on the transformed box's faces: they set the sigma = 1.25 row), times a
+//! safety factor of 1.25 (`cargo run --release -p ffp-fourier --example calibrate` regenerates the
+//! measurements); an entry is the larger of this and the previous calibration (before the guard
+//! voxels of `spectrum::GUARD`), so the table only ever grew. They follow
 //! the exponential-of-semicircle estimate of Barnett et al. (FINUFFT), error about
 //! `exp(-pi w sqrt(1 - 1/sigma))`, down to the float32 floor.
 
@@ -31,15 +37,30 @@ pub const MIN_WIDTH: usize = 2;
 /// `MIN_WIDTH..` (columns) at each of [`SIGMAS`] (rows); see the module docs.
 pub const PREDICTED_ERROR: [[f64; 9]; 3] = [
     [
-        1.1e-1, 2.1e-2, 5.1e-3, 5.3e-4, 1.6e-4, 5.8e-5, 1.5e-5, 2.1e-6, 4.6e-7,
+        1.4e-1, 2.4e-2, 5.1e-3, 9.2e-4, 2.3e-4, 5.8e-5, 1.5e-5, 2.2e-6, 7.2e-7,
     ],
     [
         1.1e-1, 1.5e-2, 3.3e-3, 4.6e-4, 5.6e-5, 5.8e-6, 8.4e-7, 3.3e-7, 2.4e-7,
     ],
     [
-        7.4e-2, 7.6e-3, 8.8e-4, 1.1e-4, 1.0e-5, 9.8e-7, 1.8e-7, 1.9e-7, 1.6e-7,
+        9.4e-2, 7.6e-3, 8.8e-4, 1.1e-4, 1.0e-5, 9.8e-7, 2.0e-7, 2.0e-7, 2.0e-7,
     ],
 ];
+
+/// Measured per-view cost of each setting of [`PREDICTED_ERROR`] (same rows and columns), relative
+/// to `w = 4, sigma = 2`: median views of turntables of a 256^3 ball on a 256^2 image on this 2-core
+/// machine, `cargo run --release -p ffp-fourier --example view_cost`, each entry the median of
+/// three runs (single runs moved entries by up to 25%). Smaller oversampling is cheaper at every
+/// width; widths past 8 cost a second vector chunk per line of taps.
+pub const VIEW_COST: [[f64; 9]; 3] = [
+    [0.52, 0.69, 0.75, 0.96, 1.26, 1.66, 2.25, 2.87, 3.40],
+    [0.53, 0.70, 0.80, 1.01, 1.56, 1.92, 2.32, 3.15, 3.93],
+    [0.64, 0.79, 1.00, 1.46, 1.59, 2.26, 2.36, 4.04, 3.79],
+];
+
+/// Settings whose [`VIEW_COST`] is within this factor of the cheapest count as tied (the table's
+/// run-to-run spread on this shared machine); of tied settings the one of smaller `sigma` wins.
+pub const COST_TIE: f64 = 1.05;
 
 /// A kernel family for a manual setting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -107,6 +128,28 @@ pub fn width_for(tol: f64, sigma: f64) -> Option<(usize, f64)> {
         .map(|(i, e)| (i + MIN_WIDTH, *e))
 }
 
+/// Of the settings whose predicted error is at most `tol` at an oversampling that `fits`, the one of
+/// least [`VIEW_COST`], preferring the smaller `sigma` within [`COST_TIE`]: `(w, sigma, predicted)`.
+fn cheapest(tol: f64, fits: &dyn Fn(f64) -> bool) -> Option<(usize, f64, f64)> {
+    let mut candidates: Vec<(usize, f64, f64, f64)> = Vec::new();
+    for (row, &sigma) in SIGMAS.iter().enumerate() {
+        if !fits(sigma) {
+            continue;
+        }
+        for (col, &e) in PREDICTED_ERROR[row].iter().enumerate() {
+            if e <= tol {
+                candidates.push((col + MIN_WIDTH, sigma, e, VIEW_COST[row][col]));
+            }
+        }
+    }
+    let least = candidates.iter().map(|c| c.3).fold(f64::INFINITY, f64::min);
+    candidates
+        .into_iter()
+        .filter(|c| c.3 <= least * COST_TIE)
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.3.total_cmp(&b.3)))
+        .map(|(w, sigma, e, _)| (w, sigma, e))
+}
+
 impl Accuracy {
     /// Resolves the request. `fits(sigma)` says whether the spectrum at that oversampling fits the
     /// memory budget; a tolerance picks only oversamplings that fit.
@@ -119,27 +162,15 @@ impl Accuracy {
                 if !(tol.is_finite() && (FLOAT32_FLOOR..=0.1 + 1e-12).contains(&tol)) {
                     return Err(FourierError::BadTolerance(tol));
                 }
-                let mut best: Option<(usize, f64, f64)> = None;
-                let mut any: Option<(usize, f64, f64)> = None;
-                for sigma in SIGMAS {
-                    let Some((w, predicted)) = width_for(tol, sigma) else {
-                        continue;
-                    };
-                    if any.is_none_or(|(bw, _, _)| w < bw) {
-                        any = Some((w, sigma, predicted));
-                    }
-                    if fits(sigma) && best.is_none_or(|(bw, _, _)| w < bw) {
-                        best = Some((w, sigma, predicted));
-                    }
-                }
-                // Nothing fits the budget: take the leanest oversampling that meets the tolerance;
-                // preparation then reports the memory it needs.
-                let lean = SIGMAS
-                    .iter()
-                    .find_map(|&sg| width_for(tol, sg).map(|(w, e)| (w, sg, e)));
-                let Some((w, sigma, predicted)) = best.or(lean).or(any) else {
-                    return Err(FourierError::BadTolerance(tol));
-                };
+                let (w, sigma, predicted) = cheapest(tol, fits)
+                    // Nothing fits the budget: take the leanest oversampling that meets the
+                    // tolerance; preparation then reports the memory it needs.
+                    .or_else(|| {
+                        SIGMAS
+                            .iter()
+                            .find_map(|&sg| width_for(tol, sg).map(|(w, e)| (w, sg, e)))
+                    })
+                    .ok_or(FourierError::BadTolerance(tol))?;
                 Ok(Setting {
                     kernel: KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(w, sigma)?),
                     sigma,
@@ -204,11 +235,31 @@ mod tests {
     }
 
     #[test]
-    fn picks_least_width_then_least_sigma() {
+    fn picks_the_cheapest_setting_that_meets_the_tolerance() {
+        for tol in [1e-1, 1.3e-2, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, FLOAT32_FLOOR] {
+            let s = Accuracy::Tolerance(tol).resolve(&|_| true).unwrap();
+            let (w, sigma) = (s.kernel.width(), s.sigma);
+            let row = SIGMAS.iter().position(|&x| x == sigma).unwrap();
+            let cost = VIEW_COST[row][w - MIN_WIDTH];
+            assert!(s.predicted_error.unwrap() <= tol);
+            // No setting that meets the tolerance is cheaper by more than the tie margin.
+            for (r, errors) in PREDICTED_ERROR.iter().enumerate() {
+                for (c, &e) in errors.iter().enumerate() {
+                    if e <= tol {
+                        assert!(
+                            cost <= VIEW_COST[r][c] * COST_TIE,
+                            "tol {tol}: w{w} s{sigma}"
+                        );
+                    }
+                }
+            }
+        }
         let s = Accuracy::Tolerance(1e-3).resolve(&|_| true).unwrap();
-        assert_eq!((s.kernel.width(), s.sigma), (4, 2.0));
+        assert_eq!((s.kernel.width(), s.sigma), (5, 1.25));
         let s = Accuracy::Tolerance(1e-2).resolve(&|_| true).unwrap();
-        assert_eq!((s.kernel.width(), s.sigma), (3, 2.0));
+        assert_eq!((s.kernel.width(), s.sigma), (4, 1.25));
+        let s = Accuracy::Tolerance(1e-4).resolve(&|_| true).unwrap();
+        assert_eq!((s.kernel.width(), s.sigma), (6, 1.5));
         // A budget that only fits the smallest oversampling.
         let lean = Accuracy::Tolerance(1e-3).resolve(&|sg| sg <= 1.25).unwrap();
         assert_eq!((lean.kernel.width(), lean.sigma), (5, 1.25));

@@ -16,7 +16,8 @@ use rayon::prelude::*;
 use crate::{FourierError, Result};
 
 /// The spectrum's memory budget when none is given (and the machine has at least this much free):
-/// 3 GiB keeps a 512^3 volume at `--tol 1e-3` (sigma 1.5, 1.85 GB) within a 4 GiB process.
+/// 3 GiB keeps a 512^3 volume at any tolerance whose cheapest setting has sigma = 2 within a 4 GiB
+/// process (`--tol 1e-3` itself takes sigma = 1.25: 1.2 GiB resident).
 pub const DEFAULT_SPECTRUM_BUDGET: u64 = 3 << 30;
 
 /// How to prepare a spectrum.

@@ -122,9 +122,9 @@ fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
 }
 
 /// Without the guard voxels around the support this object erred by up to 1.8e-3 at `--tol 1e-3`
-/// (and 6.9e-3 with the memory-lean w = 5, sigma = 1.25); with them `--tol 1e-3` and both settings
-/// a tight memory budget falls back to meet the tolerance (the sigma 1.25 prediction, 5.3e-4, is
-/// still exceeded here, by up to 1.4x: within the tolerance, not within the table).
+/// (and 6.9e-3 with the memory-lean w = 5, sigma = 1.25); with them `--tol 1e-3` and the settings
+/// a tight memory budget falls back to meet the tolerance (7.3e-4 at w = 5, sigma = 1.25: such
+/// slabs are among the calibration objects and set that row of the table).
 #[test]
 fn objects_filling_an_axis_meet_the_tolerance() {
     let v = axis_filling_slab([48, 48, 4]);
