@@ -280,17 +280,21 @@ fn render_full(
 
     // The shift of the transformed box's centre is a phase ramp, separable in a and b; the
     // normalization d1 d2 d3 / (M1 p1 M2 p2) of CONVENTIONS.md's inverse DFT rides on the row factor.
+    // So does the conventions' pixel order: pixel (u, v) is FFT index (u - f1, v - f2), and that
+    // circular shift of the output is the ramp exp(-2 pi i (a f1 / M1 + b f2 / M2)) on the input,
+    // which leaves the transforms' output in pixel order (a transpose away from the image).
     let c = s.centre_mm;
     let alpha = (r1[0] * c[0] + r1[1] * c[1] + r1[2] * c[2]) / (m1 as f64 * p1);
     let beta = (r2[0] * c[0] + r2[1] * c[1] + r2[2] * c[2]) / (m2 as f64 * p2);
+    let (shift_a, shift_b) = (f1 as f64 / m1 as f64, f2 as f64 / m2 as f64);
     let scale = s.spacing.voxel_volume_mm3() / (m1 as f64 * p1 * m2 as f64 * p2);
     let tau = -2.0 * std::f64::consts::PI;
     for (i, ph) in ws.col_phase.iter_mut().enumerate() {
-        let z = Complex::from_polar(1.0, tau * (i as f64 - f1 as f64) * alpha);
+        let z = Complex::from_polar(1.0, tau * (i as f64 - f1 as f64) * (alpha + shift_a));
         *ph = Complex::new(z.re as f32, z.im as f32);
     }
     for (b, ph) in ws.row_phase.iter_mut().enumerate() {
-        let z = Complex::from_polar(scale, tau * b as f64 * beta);
+        let z = Complex::from_polar(scale, tau * b as f64 * (beta + shift_b));
         *ph = Complex::new(z.re as f32, z.im as f32);
     }
 
@@ -357,14 +361,13 @@ fn render_full(
             }
         });
 
-    // Reorder to the conventions' pixel order: pixel (u, v) is FFT index (u - f1, v - f2).
+    // Transpose to rows of constant v: the phase ramps above already put pixel (u, v) at (u, v).
     let (real, nyquist) = (&ws.real, &ws.nyquist_real);
     #[allow(clippy::cast_possible_truncation)]
     let unscale = (1.0 / s.prescale) as f32;
     out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
-        let vb = (v + m2 - f2) % m2;
-        for (u, x) in row.iter_mut().enumerate() {
-            *x = real[((u + m1 - f1) % m1) * m2 + vb] * unscale;
+        for (x, column) in row.iter_mut().zip(real.chunks_exact(m2)) {
+            *x = column[v] * unscale;
         }
         if even_m1 {
             // exp(2 pi i (-M1/2) (u - f1) / M1) = (-1)^(u - f1), and f1 = M1/2.
