@@ -299,7 +299,12 @@ fn render_full(
     }
 
     if even_m1 {
-        let ph_a = ws.col_phase[0];
+        // The column's own phase, without the pixel shift of `col_phase`: its image is added below
+        // with the pixel-order sign (-1)^(u - f1) directly.
+        let ph_a = {
+            let z = Complex::from_polar(1.0, tau * -(f1 as f64) * alpha);
+            Complex::new(z.re as f32, z.im as f32)
+        };
         for (j, x) in ws.nyquist.iter_mut().enumerate() {
             let z = Complex::from_polar(scale, tau * (j as f64 - f2 as f64) * beta);
             *x *= ph_a * C32::new(z.re as f32, z.im as f32);

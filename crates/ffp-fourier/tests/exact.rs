@@ -254,6 +254,28 @@ fn a_sphere_looks_the_same_from_everywhere() {
     }
 }
 
+/// A single bright voxel has a flat spectrum: the unpaired column `a = -M1/2` of an even image
+/// carries as much as any, so a wrong phase there (it once took the pixel-order shift twice) shows
+/// at full weight, where smooth objects hide it.
+#[test]
+fn a_single_bright_voxel_meets_the_tolerance() {
+    let dims = Dims::new([16, 16, 16]).unwrap();
+    let v = Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
+        if i == [9, 7, 8] { 1.0 } else { 0.0 }
+    })
+    .unwrap();
+    for angles in [[30.0, 20.0, 10.0], [45.0, 45.0, 0.0]] {
+        for pixel in [None, Some([0.9, 1.1])] {
+            let (img, exact) = render(&v, Accuracy::Tolerance(1e-3), angles, pixel);
+            let (err, worst) = rel_l2(&img, &exact);
+            assert!(
+                err <= 1e-3,
+                "{angles:?} {pixel:?}: error {err:.3e} at pixel {worst}"
+            );
+        }
+    }
+}
+
 #[test]
 fn thin_and_prime_volumes() {
     for (n, angles) in [
