@@ -47,6 +47,29 @@ fn slab(n: [usize; 3]) -> Volume<f32> {
     .unwrap()
 }
 
+/// The exact answer of an axial view of 1 mm voxels on the voxel grid (pixel = voxel column), which
+/// CONVENTIONS.md's exact discrete answer equals there: the plain f64 sum along axis 3. Large thin
+/// volumes are calibrated this way, where the direct DFT would take hours.
+#[allow(clippy::cast_possible_wrap, clippy::cast_sign_loss)]
+fn axis_sum(v: &Volume<f32>, lattice: &ImageLattice) -> Vec<f64> {
+    let n = v.dims().get();
+    let c = v.dims().centre();
+    let [m1, m2] = lattice.size();
+    let f = lattice.centre();
+    let mut out = vec![0.0f64; m1 * m2];
+    for (k, o) in out.iter_mut().enumerate() {
+        let i0 = (k % m1) as i64 - f[0] as i64 + c[0] as i64;
+        let i1 = (k / m1) as i64 - f[1] as i64 + c[1] as i64;
+        if (0..n[0] as i64).contains(&i0) && (0..n[1] as i64).contains(&i1) {
+            let (i0, i1) = (i0 as usize, i1 as usize);
+            *o = (0..n[2])
+                .map(|i2| f64::from(v.data()[i0 + n[0] * (i1 + n[1] * i2)]))
+                .sum();
+        }
+    }
+    out
+}
+
 fn main() {
     let cases = [
         ([24, 24, 24], [1.0, 1.0, 1.0], [30.0, 20.0, 10.0], false),
@@ -55,12 +78,20 @@ fn main() {
         ([48, 48, 4], [1.0, 1.0, 1.0], [30.0, 20.0, 10.0], true),
         ([48, 48, 4], [1.0, 1.0, 1.0], [0.0, 90.0, 0.0], true),
         ([48, 48, 4], [1.0, 1.0, 1.0], [-47.0, 88.0, 133.0], true),
+        ([48, 48, 4], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], true),
+        ([64, 64, 4], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], false),
+        ([64, 64, 4], [1.0, 1.0, 1.0], [30.0, 20.0, 10.0], false),
+        ([512, 512, 4], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], true),
     ];
     for (n, d, a, is_slab) in cases {
         let v = if is_slab { slab(n) } else { object(n, d) };
         let r = Rotation::from_angles(Angles::new(a[0], a[1], a[2]).unwrap());
         let lattice = ImageLattice::covering(&v, &r, None).unwrap();
-        let exact = exact_projection(&v, &r, &lattice);
+        let exact = if a == [0.0; 3] && d == [1.0; 3] {
+            axis_sum(&v, &lattice)
+        } else {
+            exact_projection(&v, &r, &lattice)
+        };
         let den: f64 = exact.iter().map(|x| x * x).sum::<f64>().sqrt();
         println!("case {n:?} {d:?} {a:?} image {:?}", lattice.size());
         for sigma in [1.25, 1.5, 2.0] {

@@ -11,7 +11,8 @@
 //! The predictions, [`PREDICTED_ERROR`], are measured, not estimated: the worst relative L2 error
 //! against the direct DFT over hard-edged, textured test objects (all frequencies present) at oblique
 //! views, isotropic and anisotropic, odd, even and prime sizes, and slabs that fill their short
-//! axis (whose mass sits on the transformed box's faces: they set the sigma = 1.25 row), times a
+//! axis (whose mass sits on the transformed box's faces; a 512x512x4 one seen along that axis, its
+//! exact answer the plain sum, sets most of the sigma = 1.25 row), times a
 //! safety factor of 1.25 (`cargo run --release -p ffp-fourier --example calibrate` regenerates the
 //! measurements); an entry is the larger of this and the previous calibration (before the guard
 //! voxels of `spectrum::GUARD`), so the table only ever grew. They follow
@@ -37,13 +38,13 @@ pub const MIN_WIDTH: usize = 2;
 /// `MIN_WIDTH..` (columns) at each of [`SIGMAS`] (rows); see the module docs.
 pub const PREDICTED_ERROR: [[f64; 9]; 3] = [
     [
-        1.4e-1, 2.4e-2, 5.1e-3, 9.2e-4, 2.3e-4, 5.8e-5, 1.5e-5, 2.2e-6, 7.2e-7,
+        1.7e-1, 3.4e-2, 6.3e-3, 1.4e-3, 3.5e-4, 7.2e-5, 1.9e-5, 5.3e-6, 1.5e-6,
     ],
     [
-        1.1e-1, 1.5e-2, 3.3e-3, 4.6e-4, 5.6e-5, 5.8e-6, 8.4e-7, 3.3e-7, 2.4e-7,
+        1.4e-1, 1.5e-2, 3.3e-3, 4.6e-4, 5.6e-5, 9.9e-6, 1.5e-6, 4.0e-7, 2.8e-7,
     ],
     [
-        9.4e-2, 7.6e-3, 8.8e-4, 1.1e-4, 1.0e-5, 9.8e-7, 2.0e-7, 2.0e-7, 2.0e-7,
+        9.4e-2, 8.9e-3, 8.8e-4, 1.1e-4, 1.0e-5, 1.1e-6, 2.7e-7, 2.2e-7, 2.2e-7,
     ],
 ];
 
@@ -255,14 +256,14 @@ mod tests {
             }
         }
         let s = Accuracy::Tolerance(1e-3).resolve(&|_| true).unwrap();
-        assert_eq!((s.kernel.width(), s.sigma), (5, 1.25));
+        assert_eq!((s.kernel.width(), s.sigma), (5, 1.5));
         let s = Accuracy::Tolerance(1e-2).resolve(&|_| true).unwrap();
         assert_eq!((s.kernel.width(), s.sigma), (4, 1.25));
         let s = Accuracy::Tolerance(1e-4).resolve(&|_| true).unwrap();
         assert_eq!((s.kernel.width(), s.sigma), (6, 1.5));
         // A budget that only fits the smallest oversampling.
         let lean = Accuracy::Tolerance(1e-3).resolve(&|sg| sg <= 1.25).unwrap();
-        assert_eq!((lean.kernel.width(), lean.sigma), (5, 1.25));
+        assert_eq!((lean.kernel.width(), lean.sigma), (6, 1.25));
         let at_floor = Accuracy::Tolerance(FLOAT32_FLOOR)
             .resolve(&|_| true)
             .unwrap();
