@@ -5,7 +5,7 @@
 use std::sync::atomic::AtomicBool;
 
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
-use ffp_fourier::reference::exact_projection;
+use ffp_fourier::reference::{axis_filling_slab, exact_projection};
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
 #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
@@ -23,26 +23,6 @@ fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
         } else {
             0.0
         }) as f32
-    })
-    .unwrap()
-}
-
-/// A textured elliptic slab filling its short third axis: cropped to its support, half its mass lies
-/// on the transformed box's faces, where deapodization is largest (the objects above never touch
-/// their box; this one sets the sigma = 1.25 row).
-#[allow(clippy::cast_precision_loss)]
-fn slab(n: [usize; 3]) -> Volume<f32> {
-    let dims = Dims::new(n).unwrap();
-    let c = dims.centre();
-    Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
-        let x = (i[0] as f64 - c[0] as f64) / (n[0] as f64 * 0.5);
-        let y = (i[1] as f64 - c[1] as f64) / (n[1] as f64 * 0.5);
-        let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
-        if x * x / 0.7 + y * y / 0.5 < 1.0 {
-            1.0 + 0.1 * hash as f32 / 1000.0
-        } else {
-            0.0
-        }
     })
     .unwrap()
 }
@@ -84,7 +64,11 @@ fn main() {
         ([512, 512, 4], [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], true),
     ];
     for (n, d, a, is_slab) in cases {
-        let v = if is_slab { slab(n) } else { object(n, d) };
+        let v = if is_slab {
+            axis_filling_slab(n)
+        } else {
+            object(n, d)
+        };
         let r = Rotation::from_angles(Angles::new(a[0], a[1], a[2]).unwrap());
         let lattice = ImageLattice::covering(&v, &r, None).unwrap();
         let exact = if a == [0.0; 3] && d == [1.0; 3] {

@@ -6,7 +6,7 @@
 use num_complex::Complex;
 use rayon::prelude::*;
 
-use ffp_core::{ImageLattice, Rotation, Volume};
+use ffp_core::{Dims, ImageLattice, Rotation, Spacing, Volume};
 
 /// The plane frequencies of index `a` for an axis of `m` pixels of spacing `p`: `a / (m p)`, `a` in
 /// `[-floor(m/2), m - floor(m/2))`.
@@ -94,4 +94,28 @@ pub fn exact_projection(
             })
         })
         .collect()
+}
+
+/// A textured elliptic slab that fills its short third axis, 1 mm voxels: cropped to its support,
+/// half its mass lies on the transformed box's faces, where deapodization is largest. The
+/// calibration's and the tests' hardest object for a small oversampling.
+///
+/// # Panics
+/// If a dimension is zero.
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
+    let dims = Dims::new(n).unwrap_or_else(|e| panic!("slab dimensions {n:?}: {e}"));
+    let c = dims.centre();
+    Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
+        let x = (i[0] as f64 - c[0] as f64) / (n[0] as f64 * 0.5);
+        let y = (i[1] as f64 - c[1] as f64) / (n[1] as f64 * 0.5);
+        let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
+        if x * x / 0.7 + y * y / 0.5 < 1.0 {
+            1.0 + 0.1 * hash as f32 / 1000.0
+        } else {
+            0.0
+        }
+    })
+    .unwrap_or_else(|e| panic!("slab {n:?}: {e}"))
 }

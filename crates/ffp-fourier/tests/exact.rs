@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 use ffp_fourier::accuracy::width_for;
-use ffp_fourier::reference::exact_projection;
+use ffp_fourier::reference::{axis_filling_slab, exact_projection};
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
 fn rel_l2(got: &[f32], want: &[f64]) -> (f64, usize) {
@@ -100,25 +100,6 @@ fn meets_requested_tolerance_against_direct_dft() {
             );
         }
     }
-}
-
-/// A textured elliptic slab that fills its short third axis: cropped to its support, half of its
-/// mass lies on the faces of the transformed box, the worst place for deapodization.
-#[allow(clippy::cast_precision_loss)]
-fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
-    let dims = Dims::new(n).unwrap();
-    let c = dims.centre();
-    Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
-        let x = (i[0] as f64 - c[0] as f64) / (n[0] as f64 * 0.5);
-        let y = (i[1] as f64 - c[1] as f64) / (n[1] as f64 * 0.5);
-        let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
-        if x * x / 0.7 + y * y / 0.5 < 1.0 {
-            1.0 + 0.1 * hash as f32 / 1000.0
-        } else {
-            0.0
-        }
-    })
-    .unwrap()
 }
 
 /// Without the guard voxels around the support this object erred by up to 1.8e-3 at `--tol 1e-3`
