@@ -242,10 +242,6 @@ impl Kernel for ExpSemicircle {
         self.taps.weights(self.width, x, &mut out[..self.width])
     }
     #[inline(always)]
-    fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
-        self.taps.weights_exact(self.width, x, out)
-    }
-    #[inline(always)]
     fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
         self.taps.weights3_exact(self.width, g, out)
     }
@@ -313,10 +309,6 @@ impl Kernel for KaiserBessel {
     #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         self.taps.weights(self.width, x, &mut out[..self.width])
-    }
-    #[inline(always)]
-    fn weights_exact<const W: usize>(&self, x: f64, out: &mut [f32; W]) -> i64 {
-        self.taps.weights_exact(self.width, x, out)
     }
     #[inline(always)]
     fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
@@ -421,38 +413,18 @@ impl TapPolynomials {
         // a constant length (the resampler's fast path) the choice is made at compile time.
         let lanes = out.len();
         if lanes <= 4 {
-            self.horner::<4>(self.degree, s, out);
+            self.horner::<4>(s, out);
         } else if lanes <= 8 {
-            self.horner::<8>(self.degree, s, out);
+            self.horner::<8>(s, out);
         } else {
-            self.horner::<MAX_WIDTH>(self.degree, s, out);
+            self.horner::<MAX_WIDTH>(s, out);
         }
         start as i64
     }
 
-    /// [`TapPolynomials::weights`] into exactly `W` slots: when `W` is the kernel's width `w`, the
-    /// degree is known at compile time too, so Horner's loop has a constant trip count and unrolls.
-    /// The same operations in the same order, so the same bits.
-    #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
-    fn weights_exact<const W: usize>(&self, w: usize, x: f64, out: &mut [f32; W]) -> i64 {
-        if w != W {
-            return self.weights(w, x, out);
-        }
-        let (start, s) = Self::offset(W, x);
-        let degree = degree_for(W);
-        if W <= 4 {
-            self.horner::<4>(degree, s, out);
-        } else if W <= 8 {
-            self.horner::<8>(degree, s, out);
-        } else {
-            self.horner::<MAX_WIDTH>(degree, s, out);
-        }
-        start as i64
-    }
-
-    /// [`TapPolynomials::weights_exact`] of three coordinates side by side: one pass over the
-    /// coefficient rows feeds three independent Horner chains (the resampler's interior path, where
+    /// [`TapPolynomials::weights`] of three coordinates into exactly `W` slots each. When `W` is the
+    /// kernel's width `w` the degree is known at compile time too, so Horner's loop has a constant
+    /// trip count and unrolls, and one pass over the coefficient rows feeds three independent chains (the resampler's interior path, where
     /// the weights are most of a point's arithmetic). Lane by lane the operations of three separate
     /// evaluations, so the same bits.
     #[inline(always)]
@@ -471,10 +443,8 @@ impl TapPolynomials {
                 self.weights(w, g[2], o2),
             ];
         }
-        let (start, s) = (
-            g.map(|x| Self::offset(W, x).0),
-            g.map(|x| Self::offset(W, x).1),
-        );
+        let offsets = g.map(|x| Self::offset(W, x));
+        let (start, s) = (offsets.map(|o| o.0), offsets.map(|o| o.1));
         let degree = degree_for(W);
         if W <= 4 {
             self.horner3::<4, W>(degree, s, out);
@@ -522,9 +492,9 @@ impl TapPolynomials {
 
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
-    fn horner<const L: usize>(&self, degree: usize, s: f64, out: &mut [f32]) {
+    fn horner<const L: usize>(&self, s: f64, out: &mut [f32]) {
         let mut acc = [0.0f64; L];
-        for row in &self.coef[..=degree] {
+        for row in &self.coef[..=self.degree] {
             let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
             for j in 0..L {
                 // Not `mul_add`: without a target FMA unit it is a slow libm call.

@@ -642,7 +642,8 @@ fn interior_taps<T: Sample, const W: usize>(
     T::from_lanes(&acc)
 }
 
-/// Separable interpolation at continuous index `g` by per-axis tap lists, for every case (edges, zero weights, narrower kernels).
+/// Separable interpolation at continuous index `g` by per-axis tap lists, for every case (edges,
+/// zero weights, narrower kernels).
 #[inline(always)]
 fn interpolate_general<T: Sample, K: Kernel, const W: usize>(
     grid: &Grid3<'_, T>,
