@@ -4,7 +4,8 @@
 #![allow(clippy::unwrap_used)] // a developer tool
 use std::sync::atomic::AtomicBool;
 
-use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_core::{Angles, ImageLattice, Rotation};
+use ffp_fourier::reference::timing_ball;
 use ffp_fourier::{Accuracy, PrepareOptions, Projector, Spectrum};
 
 fn main() {
@@ -16,16 +17,7 @@ fn main() {
         .nth(2)
         .and_then(|s| s.parse().ok())
         .unwrap_or(1e-3);
-    #[allow(clippy::cast_precision_loss)]
-    let v = Volume::from_fn(
-        Dims::new([n; 3]).unwrap(),
-        Spacing::isotropic_mm(1.0),
-        |i| {
-            let r2: f64 = i.iter().map(|&x| (x as f64 / n as f64 - 0.5).powi(2)).sum();
-            if r2 < 0.2 { 1.0 } else { 0.0 }
-        },
-    )
-    .unwrap();
+    let v = timing_ball(n, false);
     let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
     let lattice = ImageLattice::covering(&v, &r, None).unwrap();
     let opts = PrepareOptions {

@@ -10,8 +10,9 @@
 #![allow(clippy::unwrap_used)] // a developer tool
 use std::sync::atomic::AtomicBool;
 
-use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_core::{Angles, ImageLattice, Rotation};
 use ffp_fourier::accuracy::{MIN_WIDTH, SIGMAS};
+use ffp_fourier::reference::timing_ball;
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
 const FRAMES: usize = 25;
@@ -28,21 +29,7 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(256);
-    #[allow(clippy::cast_precision_loss)]
-    let v = Volume::from_fn(
-        Dims::new([n; 3]).unwrap(),
-        Spacing::isotropic_mm(1.0),
-        |i| {
-            let r2: f64 = i.iter().map(|&x| (x as f64 / n as f64 - 0.5).powi(2)).sum();
-            // Textured, so that no frequency is special.
-            if r2 < 0.2 {
-                1.0 + 0.5 * ((i[0] * 7 + i[1] * 3 + i[2]) % 5) as f32
-            } else {
-                0.0
-            }
-        },
-    )
-    .unwrap();
+    let v = timing_ball(n, true);
     let lattice = ImageLattice::new([n, n], [1.0, 1.0]).unwrap();
     let mut times = vec![vec![Vec::new(); WIDTHS]; SIGMAS.len()];
     for round in 0..ROUNDS {

@@ -3,7 +3,8 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_core::{Angles, ImageLattice, Rotation};
+use ffp_fourier::reference::timing_ball;
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
 fn main() {
@@ -11,16 +12,7 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(256);
-    #[allow(clippy::cast_precision_loss)]
-    let v = Volume::from_fn(
-        Dims::new([n; 3]).unwrap(),
-        Spacing::isotropic_mm(1.0),
-        |i| {
-            let r2: f64 = i.iter().map(|&x| (x as f64 / n as f64 - 0.5).powi(2)).sum();
-            if r2 < 0.2 { 1.0 } else { 0.0 }
-        },
-    )
-    .unwrap();
+    let v = timing_ball(n, false);
     // FFP_VIEW="a,b,c" (degrees) picks another view.
     let view: Vec<f64> = std::env::var("FFP_VIEW")
         .ok()

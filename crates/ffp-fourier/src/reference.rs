@@ -119,3 +119,23 @@ pub fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
     })
     .unwrap_or_else(|e| panic!("slab {n:?}: {e}"))
 }
+
+/// The ball of radius `sqrt(0.2) n` voxels centred in an `n^3` volume of 1 mm voxels, of value 1, or
+/// with `textured` a hash texture of 1 to 3 (no frequency special): the timing examples' object.
+///
+/// # Panics
+/// If `n` is zero.
+#[must_use]
+#[allow(clippy::cast_precision_loss)]
+pub fn timing_ball(n: usize, textured: bool) -> Volume<f32> {
+    let dims = Dims::new([n; 3]).unwrap_or_else(|e| panic!("ball of {n}^3: {e}"));
+    Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
+        let r2: f64 = i.iter().map(|&x| (x as f64 / n as f64 - 0.5).powi(2)).sum();
+        match (r2 < 0.2, textured) {
+            (false, _) => 0.0,
+            (true, false) => 1.0,
+            (true, true) => 1.0 + 0.5 * ((i[0] * 7 + i[1] * 3 + i[2]) % 5) as f32,
+        }
+    })
+    .unwrap_or_else(|e| panic!("ball of {n}^3: {e}"))
+}

@@ -17,7 +17,7 @@ use crate::{FourierError, Result};
 
 /// The spectrum's memory budget when none is given (and the machine has at least this much free):
 /// 3 GiB keeps a 512^3 volume at any tolerance whose cheapest setting has sigma = 2 within a 4 GiB
-/// process (`--tol 1e-3` itself takes sigma = 1.25: 1.2 GiB resident).
+/// process (`--tol 1e-3` itself takes sigma = 1.5: 1.7 GiB resident).
 pub const DEFAULT_SPECTRUM_BUDGET: u64 = 3 << 30;
 
 /// How to prepare a spectrum.
@@ -103,7 +103,7 @@ pub struct Spectrum {
 /// (a slab, a CT body filling the field of view) then has much of its mass there, and its views
 /// erred by up to twice the calibrated prediction (1.8e-3 at `--tol 1e-3` on a textured
 /// 48x48x4 slab; the calibration objects do not touch their box). One zero voxel on each side
-/// brings that slab to 5-6e-4 at `--tol 1e-3` (7.3e-4 with the memory-lean w = 5, sigma = 1.25),
+/// brings that slab to 5-6e-4 at `--tol 1e-3` (7.3e-4 with w = 5, sigma = 1.25),
 /// at the cost of two voxels per axis (none for the paper's method, which is reproduced as
 /// published). Tested in `tests/exact.rs`.
 pub const GUARD: usize = 1;
