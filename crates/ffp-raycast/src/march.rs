@@ -259,6 +259,34 @@ impl SweepRay {
         cell
     }
 
+    /// Node `k`'s lookup where a tap is NaN, with NaN voxels treated by `rule`: `ZeroPadded` reads
+    /// them as 0, `ClampedMissing` makes the sample missing (NaN) if one has nonzero weight and
+    /// drops it otherwise. On the node's own cell and f32 fractions, those of the sweep: a position
+    /// recomputed in f64 can land a rounding error across a voxel plane, into a cell whose brick
+    /// the node was not judged by (a skipped sample would then not be 0) and where a NaN
+    /// neighbour has weight 1e-16 instead of 0.
+    #[inline(never)]
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
+    fn masked(&self, d: &[f32], k: i64, rule: TapRule) -> f32 {
+        let (ib, fb) = fixed_cell(self.qb0 + k * self.dqb, self.lb);
+        let (ic, fc) = fixed_cell(self.qc0 + k * self.dqc, self.lc);
+        let base = k as usize * self.sa + ib * self.sb + ic * self.sc;
+        let (gb, gc) = (1.0 - fb, 1.0 - fc);
+        let (tb, tc) = (self.tb, self.tc);
+        let index = [base, base + tb, base + tc, base + tb + tc];
+        let weight = [gb * gc, fb * gc, gb * fc, fb * fc];
+        let mut taps = [0.0; 4];
+        for j in 0..4 {
+            let v = d[index[j]];
+            if !v.is_nan() {
+                taps[j] = v;
+            } else if rule == TapRule::ClampedMissing && weight[j] != 0.0 {
+                return f32::NAN;
+            }
+        }
+        bilerp(taps, fb, fc)
+    }
+
     /// Nodes `k0..=k1` (none if `k1 < k0`) until a NaN, as [`SliceRay::sweep`]. `CLAMP`:
     /// the cells may leave the array (else the caller checked they do not); `PAIR`: the first
     /// in-plane axis has tap stride 1, so a row's two taps are adjacent.
@@ -472,7 +500,7 @@ impl NodeSampler for SliceNodes {
     fn sweep_ray<A: Acc>(
         &self,
         vol: &VolView<'_>,
-        p: &Prog,
+        _: &Prog,
         ray: &SliceRay,
         k0: i64,
         k1: i64,
@@ -483,7 +511,7 @@ impl NodeSampler for SliceNodes {
             match ray.sweep(vol.data, k, k1, acc) {
                 None => return,
                 Some(nan) => {
-                    acc.add(vol.careful(Linear, p.pos(nan), A::RULE));
+                    acc.add(ray.r.masked(vol.data, nan, A::RULE));
                     k = nan + 1;
                 }
             }

@@ -43,23 +43,28 @@ fn sparse_volume(dims: [usize; 3], d: [f64; 3], seed: u64, nan: bool) -> Volume<
 }
 
 /// Textbook trilinear interpolation at continuous index g, clamped into the centre box; `None` if a
-/// nonzero-weight tap is NaN.
+/// NaN voxel's tap has nonzero weight, or would have within `NAN_BAND` of `g`.
+///
+/// The band: the caster computes a node's position from the rotation in its own order of f64
+/// operations, so on a voxel plane it may land ~1e-15 to either side of the position computed
+/// here, and a NaN neighbour then has weight ~1e-16 there (the sample is missing) and 0 here. Such
+/// a sample is ambiguous, not wrong either way; 1e-9 is far above that rounding and far below
+/// any weight that moves a sample by the test's 1e-4 tolerance.
 fn textbook(vol: &Volume<f32>, g: [f64; 3]) -> Option<f64> {
+    const NAN_BAND: f64 = 1e-9;
     let n = vol.dims().get();
     let mut acc = 0.0;
     for i2 in 0..n[2] {
         for i1 in 0..n[1] {
             for i0 in 0..n[0] {
-                let w: f64 = [i0, i1, i2]
-                    .iter()
-                    .zip(g)
-                    .map(|(&i, x)| (1.0 - (x - i as f64).abs()).max(0.0))
-                    .product();
+                let offsets = [i0, i1, i2].map(|i| i as f64);
+                let offsets = [0, 1, 2].map(|q| (g[q] - offsets[q]).abs());
+                let v = vol.at([i0, i1, i2]);
+                if v.is_nan() && offsets.iter().all(|&o| o < 1.0 + NAN_BAND) {
+                    return None;
+                }
+                let w: f64 = offsets.iter().map(|o| (1.0 - o).max(0.0)).product();
                 if w > 0.0 {
-                    let v = vol.at([i0, i1, i2]);
-                    if v.is_nan() {
-                        return None;
-                    }
                     acc += w * f64::from(v);
                 }
             }
@@ -74,6 +79,76 @@ fn angles() -> impl Strategy<Value = [f64; 3]> {
         // Axis-aligned and 45-degree views, where rays run along faces and edges.
         (0..8i32, 0..8i32, 0..8i32).prop_map(|(a, b, c)| [a, b, c].map(|x| f64::from(x) * 45.0)),
     ]
+}
+
+/// The body of `mip_bounds_every_sample` (documented there) for one input.
+fn mip_bounds(seed: u64, a: [f64; 3], nan: bool, dims: [usize; 3]) -> Result<(), TestCaseError> {
+    let d = [1.0, 0.8, 1.3];
+    let vol = sparse_volume(dims, d, seed, nan);
+    let stats = vol.stats();
+    let caster = RayCaster::new(&vol).unwrap();
+    let r = rotation(a);
+    let lattice = ImageLattice::covering(&vol, &r, None).unwrap();
+    let mip = caster
+        .render(&r, &lattice, &RayOptions::new(RayMethod::Mip))
+        .unwrap()
+        .data;
+    let minip = caster
+        .render(&r, &lattice, &RayOptions::new(RayMethod::Minip))
+        .unwrap()
+        .data;
+    let c = vol.dims().centre();
+    let dir = [0, 1, 2].map(|x| r.view_dir()[x] / d[x]);
+    let ax = (0..3)
+        .max_by(|&x, &y| dir[x].abs().total_cmp(&dir[y].abs()))
+        .unwrap();
+    let [m1, m2] = lattice.size();
+    for v in 0..m2 {
+        for u in 0..m1 {
+            let i = u + m1 * v;
+            prop_assert!(
+                mip[i] >= stats.min && mip[i] <= stats.max,
+                "mip {} {stats:?}",
+                mip[i]
+            );
+            prop_assert!(
+                minip[i] >= stats.min && minip[i] <= stats.max,
+                "minip {} {stats:?}",
+                minip[i]
+            );
+            let s = lattice.position_mm(u, v);
+            let x = r.world_from_view(s[0], s[1], 0.0);
+            let g0 = [0, 1, 2].map(|k| c[k] as f64 + x[k] / d[k]);
+            for k in 0..dims[ax] {
+                let t = (k as f64 - g0[ax]) / dir[ax];
+                let g = [0, 1, 2].map(|q| g0[q] + t * dir[q]);
+                if (0..3).any(|q| g[q] < -1e-9 || g[q] > (dims[q] - 1) as f64 + 1e-9) {
+                    continue;
+                }
+                let g = [0, 1, 2].map(|q| g[q].clamp(0.0, (dims[q] - 1) as f64));
+                if let Some(f) = textbook(&vol, g) {
+                    prop_assert!(
+                        f64::from(mip[i]) >= f - 1e-4,
+                        "({u},{v}) k={k}: mip {} < {f}",
+                        mip[i]
+                    );
+                    prop_assert!(
+                        f64::from(minip[i]) <= f + 1e-4,
+                        "({u},{v}) k={k}: minip {} > {f}",
+                        minip[i]
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A NaN voxel beside a node that lies on a voxel plane (rotation by 45 degrees): the caster's
+/// position rounds to the NaN's side, the reference's to the plane (first drawn by proptest in CI).
+#[test]
+fn mip_bounds_beside_a_nan_on_a_voxel_plane() {
+    mip_bounds(232, [90.0, 45.0, 135.0], true, [10, 6, 8]).unwrap();
 }
 
 proptest! {
@@ -117,40 +192,7 @@ proptest! {
     #[test]
     fn mip_bounds_every_sample(seed in 0u64..1000, a in angles(), nan in any::<bool>(),
                                dims in [2usize..12, 2usize..12, 1usize..10]) {
-        let d = [1.0, 0.8, 1.3];
-        let vol = sparse_volume(dims, d, seed, nan);
-        let stats = vol.stats();
-        let caster = RayCaster::new(&vol).unwrap();
-        let r = rotation(a);
-        let lattice = ImageLattice::covering(&vol, &r, None).unwrap();
-        let mip = caster.render(&r, &lattice, &RayOptions::new(RayMethod::Mip)).unwrap().data;
-        let minip = caster.render(&r, &lattice, &RayOptions::new(RayMethod::Minip)).unwrap().data;
-        let c = vol.dims().centre();
-        let dir = [0, 1, 2].map(|x| r.view_dir()[x] / d[x]);
-        let ax = (0..3).max_by(|&x, &y| dir[x].abs().total_cmp(&dir[y].abs())).unwrap();
-        let [m1, m2] = lattice.size();
-        for v in 0..m2 {
-            for u in 0..m1 {
-                let i = u + m1 * v;
-                prop_assert!(mip[i] >= stats.min && mip[i] <= stats.max, "mip {} {stats:?}", mip[i]);
-                prop_assert!(minip[i] >= stats.min && minip[i] <= stats.max, "minip {} {stats:?}", minip[i]);
-                let s = lattice.position_mm(u, v);
-                let x = r.world_from_view(s[0], s[1], 0.0);
-                let g0 = [0, 1, 2].map(|k| c[k] as f64 + x[k] / d[k]);
-                for k in 0..dims[ax] {
-                    let t = (k as f64 - g0[ax]) / dir[ax];
-                    let g = [0, 1, 2].map(|q| g0[q] + t * dir[q]);
-                    if (0..3).any(|q| g[q] < -1e-9 || g[q] > (dims[q] - 1) as f64 + 1e-9) {
-                        continue;
-                    }
-                    let g = [0, 1, 2].map(|q| g[q].clamp(0.0, (dims[q] - 1) as f64));
-                    if let Some(f) = textbook(&vol, g) {
-                        prop_assert!(f64::from(mip[i]) >= f - 1e-4, "({u},{v}) k={k}: mip {} < {f}", mip[i]);
-                        prop_assert!(f64::from(minip[i]) <= f + 1e-4, "({u},{v}) k={k}: minip {} > {f}", minip[i]);
-                    }
-                }
-            }
-        }
+        mip_bounds(seed, a, nan, dims)?;
     }
 
     /// 360-degree turns and full slabs: a slab thicker than the volume's support is the whole ray,
