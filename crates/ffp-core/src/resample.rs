@@ -8,8 +8,9 @@
 //!
 //! Rows run in parallel (rayon); each sample computes its separable weights once per axis on the stack
 //! and allocates nothing. Points whose taps lie inside the grid on every axis (after wrapping a
-//! periodic one) take a constant-width path; the band loop is compiled twice, portable and AVX2,
-//! picked at run time with identical results; and the grid lines of the point a few ahead are
+//! periodic one) take a constant-width path; the band loop is compiled twice, portable and AVX2
+//! (whose interior taps are summed with AVX2 intrinsics, a line chunk per register), picked at run
+//! time with identical results; and the grid lines of the point a few ahead are
 //! prefetched, since a plane through a large spectrum is bound by cache misses, not arithmetic.
 
 use std::ops::{Add, AddAssign, Mul};
@@ -244,7 +245,7 @@ fn fill<T: Sample, K: Kernel, const W: usize>(
             if wide {
                 simd::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
             } else {
-                fill_band::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
+                fill_band::<T, K, W, _>(grid, kernel, plane, band * BAND_ROWS, rows, Portable);
             }
         });
 }
@@ -253,12 +254,13 @@ fn fill<T: Sample, K: Kernel, const W: usize>(
 /// point's [`Plan`] is made [`PREFETCH_AHEAD`] points early and its grid lines prefetched then, so
 /// that by its turn they are on their way; the plans wait in a small ring.
 #[inline(always)]
-fn fill_band<T: Sample, K: Kernel, const W: usize>(
+fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
     b0: usize,
     rows: &mut [T],
+    engine: E,
 ) {
     let m1 = plane.size[0];
     let nrows = rows.len() / m1;
@@ -278,7 +280,7 @@ fn fill_band<T: Sample, K: Kernel, const W: usize>(
                     prefetch_plan(grid, &p);
                     ring[ahead % RING] = p;
                 }
-                *px = execute::<T, K, W>(grid, kernel, plane, &ring[a % RING]);
+                *px = execute::<T, K, W, E>(grid, kernel, plane, &ring[a % RING], engine);
             }
         }
     }
@@ -288,7 +290,7 @@ fn fill_band<T: Sample, K: Kernel, const W: usize>(
 /// chosen at run time. Only the instruction set differs: no fused multiply-add, no reassociation,
 /// so both compilations produce bit-identical samples (tested).
 mod simd {
-    use super::{Grid3, Kernel, PlaneSampling, Sample, fill_band};
+    use super::{Grid3, Kernel, PlaneSampling, Sample, TapEngine, fill_band};
 
     /// Whether [`band_wide`] may use AVX2 on this CPU (`FFP_NO_AVX2` set turns it off, for
     /// comparisons).
@@ -327,14 +329,105 @@ mod simd {
                 b0: usize,
                 rows: &mut [T],
             ) {
-                fill_band::<T, K, W>(grid, kernel, plane, b0, rows);
+                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, Avx2 { _detected: () });
             }
             assert!(wide_vectors(), "band_wide called without AVX2");
             // SAFETY: the CPU supports AVX2: `wide_vectors` detected it at run time (asserted).
             unsafe { band_avx2::<T, K, W>(grid, kernel, plane, b0, rows) }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        fill_band::<T, K, W>(grid, kernel, plane, b0, rows);
+        fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, super::Portable);
+    }
+
+    /// The interior taps in AVX2 registers. Only [`band_wide`] makes one, after detecting AVX2:
+    /// the private field keeps it so.
+    #[cfg(target_arch = "x86_64")]
+    #[derive(Clone, Copy)]
+    pub(super) struct Avx2 {
+        _detected: (),
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    impl TapEngine for Avx2 {
+        /// [`super::interior_taps`] with each chunk of a line in one AVX2 register: the same
+        /// multiplies and adds lane by lane in the same order (no fused multiply-add), so the same
+        /// bits. Written with intrinsics because the compiler, left to itself, splits the portable
+        /// loop into 2-lane pieces (one complex tap each). Not a `#[target_feature]` function, which
+        /// could not be inlined here: it is inlined into `band_avx2`, whose AVX2 the intrinsics
+        /// then share.
+        #[inline(always)]
+        #[allow(unsafe_code)]
+        fn interior<T: Sample, const W: usize>(
+            self,
+            grid: &Grid3<'_, T>,
+            base: usize,
+            w: &[[f32; W]; 3],
+        ) -> T {
+            use super::{CHUNK, MAX_LINE_LANES, line_chunks, sum_axis0};
+            use std::arch::x86_64::{
+                _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
+            };
+            let [n0, n1, _] = grid.dims;
+            let (row, slab_stride) = (T::LANES * n0, T::LANES * n0 * n1);
+            let chunks = line_chunks(T::LANES * W);
+            let data = T::lanes(grid.data);
+            // One bounds check for the whole stencil (the one `interior_plan` made) instead of
+            // one per line, which cost more than the line's arithmetic.
+            let end = T::LANES * base + (W - 1) * (slab_stride + row) + chunks * CHUNK;
+            assert!(end <= data.len(), "interior stencil past the grid");
+            let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+            for (c, out) in col.iter_mut().enumerate().take(chunks) {
+                let mut at_slab = T::LANES * base + c * CHUNK;
+                // SAFETY (the intrinsics below): an `Avx2` exists only where `band_wide` detected
+                // AVX2 on this CPU.
+                let mut acc = unsafe { _mm256_setzero_ps() };
+                for &wz in &w[2] {
+                    let mut slab = unsafe { _mm256_setzero_ps() };
+                    let mut at = at_slab;
+                    for &wy in &w[1] {
+                        // SAFETY: AVX2 as above; `at + CHUNK <= end <= data.len()` (asserted), so
+                        // the unaligned load reads only `data`.
+                        slab = unsafe {
+                            let v = _mm256_loadu_ps(data.as_ptr().add(at));
+                            _mm256_add_ps(slab, _mm256_mul_ps(v, _mm256_set1_ps(wy)))
+                        };
+                        at += row;
+                    }
+                    acc = unsafe { _mm256_add_ps(acc, _mm256_mul_ps(slab, _mm256_set1_ps(wz))) };
+                    at_slab += slab_stride;
+                }
+                *out = bytemuck::cast(acc);
+            }
+            sum_axis0::<T, W>(&col, &w[0])
+        }
+    }
+}
+
+/// How a band sums an interior point's taps: [`Portable`], or in AVX2 registers (`simd::Avx2`).
+/// Both give the same bits.
+trait TapEngine: Copy {
+    /// The value of the interior point whose first tap is `base`, with weights `w` per axis.
+    fn interior<T: Sample, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &[[f32; W]; 3],
+    ) -> T;
+}
+
+/// [`interior_taps`] as the compiler vectorizes it.
+#[derive(Clone, Copy)]
+struct Portable;
+
+impl TapEngine for Portable {
+    #[inline(always)]
+    fn interior<T: Sample, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &[[f32; W]; 3],
+    ) -> T {
+        interior_taps::<T, W>(grid, base, w)
     }
 }
 
@@ -387,11 +480,12 @@ fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
     plane: &PlaneSampling<T>,
     g: [f64; 3],
 ) -> T {
-    execute::<T, K, W>(
+    execute::<T, K, W, _>(
         grid,
         kernel,
         plane,
         &plan::<T, K, W>(grid, kernel, plane, g),
+        Portable,
     )
 }
 
@@ -435,11 +529,12 @@ fn plan<T: Sample, K: Kernel, const W: usize>(
 
 /// The value of a point from its [`Plan`].
 #[inline(always)]
-fn execute<T: Sample, K: Kernel, const W: usize>(
+fn execute<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
     plan: &Plan<W>,
+    engine: E,
 ) -> T {
     let (v, conjugate) = match *plan {
         Plan::Fill => return plane.fill,
@@ -447,7 +542,7 @@ fn execute<T: Sample, K: Kernel, const W: usize>(
             base,
             ref w,
             conjugate,
-        } => (interior_taps::<T, W>(grid, base, w), conjugate),
+        } => (engine.interior::<T, W>(grid, base, w), conjugate),
         Plan::General { g, conjugate } => (
             interpolate_general::<T, K, W>(grid, kernel, plane.edges, g),
             conjugate,
@@ -608,33 +703,42 @@ fn interior_taps<T: Sample, const W: usize>(
     w: &[[f32; W]; 3],
 ) -> T {
     let [n0, n1, _] = grid.dims;
-    let lanes = T::LANES * W;
-    let chunks = line_chunks(lanes);
+    let chunks = line_chunks(T::LANES * W);
     let data = T::lanes(grid.data);
     let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
-    for (j2, &wz) in w[2].iter().enumerate() {
-        let mut slab = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
-        for (j1, &wy) in w[1].iter().enumerate() {
-            let first = T::LANES * (base + n0 * (j1 + n1 * j2));
-            for (c, p) in slab.iter_mut().enumerate().take(chunks) {
-                let at = first + c * CHUNK;
+    // Chunk by chunk, so that only one chunk's partial sums are live in the tap loops (one vector
+    // register each); every lane still sums its taps in the same order.
+    for (c, col) in col.iter_mut().enumerate().take(chunks) {
+        let start = T::LANES * base + c * CHUNK;
+        for (j2, &wz) in w[2].iter().enumerate() {
+            let mut slab = [0.0f32; CHUNK];
+            for (j1, &wy) in w[1].iter().enumerate() {
+                let at = start + T::LANES * n0 * (j1 + n1 * j2);
                 let v: &[f32; CHUNK] = data[at..at + CHUNK]
                     .try_into()
                     .unwrap_or_else(|_| unreachable!());
-                for (p, &v) in p.iter_mut().zip(v) {
+                for (p, &v) in slab.iter_mut().zip(v) {
                     *p += v * wy;
                 }
             }
-        }
-        for (c, p) in col.iter_mut().zip(&slab).take(chunks) {
-            for (c, &p) in c.iter_mut().zip(p) {
+            for (c, &p) in col.iter_mut().zip(&slab) {
                 *c += p * wz;
             }
         }
     }
+    sum_axis0::<T, W>(&col, &w[0])
+}
+
+/// The last step of [`interior_taps`]: the partial sums per tap of axis 0 (as lanes) times that
+/// axis's weights.
+#[inline(always)]
+fn sum_axis0<T: Sample, const W: usize>(
+    col: &[[f32; CHUNK]; MAX_LINE_LANES / CHUNK],
+    w0: &[f32; W],
+) -> T {
     let col = col.as_flattened();
     let mut acc = [0.0f32; 2];
-    for (line, &wx) in col[..lanes].chunks_exact(T::LANES).zip(&w[0]) {
+    for (line, &wx) in col[..T::LANES * W].chunks_exact(T::LANES).zip(w0) {
         for (a, &c) in acc.iter_mut().zip(line) {
             *a += c * wx;
         }
@@ -899,7 +1003,14 @@ mod tests {
                 fn run<K: Kernel>(self, kernel: K) {
                     let n = self.1.size[0] * self.1.size[1];
                     let (mut narrow, mut wide) = (vec![T::default(); n], vec![T::default(); n]);
-                    fill_band::<T, K, MAX_WIDTH>(self.0, &kernel, self.1, 0, &mut narrow);
+                    fill_band::<T, K, MAX_WIDTH, _>(
+                        self.0,
+                        &kernel,
+                        self.1,
+                        0,
+                        &mut narrow,
+                        Portable,
+                    );
                     simd::band_wide::<T, K, MAX_WIDTH>(self.0, &kernel, self.1, 0, &mut wide);
                     assert_eq!(narrow, wide);
                     // And the constant-width fast path of the kernels' own widths.
@@ -910,7 +1021,7 @@ mod tests {
                         out: [&mut [T]; 2],
                     ) {
                         let [narrow, wide] = out;
-                        fill_band::<T, K, W>(g, k, p, 0, narrow);
+                        fill_band::<T, K, W, _>(g, k, p, 0, narrow, Portable);
                         simd::band_wide::<T, K, W>(g, k, p, 0, wide);
                     }
                     let out = [&mut narrow[..], &mut wide[..]];
