@@ -51,12 +51,13 @@ pub const PREDICTED_ERROR: [[f64; 9]; 3] = [
 /// Measured per-view cost of each setting of [`PREDICTED_ERROR`] (same rows and columns), relative
 /// to `w = 4, sigma = 2`: median views of turntables of a 256^3 ball on a 256^2 image on this 2-core
 /// machine, `cargo run --release -p ffp-fourier --example view_cost`, each entry the median of
-/// three runs (single runs moved entries by up to 25%). Smaller oversampling is cheaper at every
-/// width; widths past 8 cost a second vector chunk per line of taps.
+/// three runs (single runs moved entries by up to 20%), remeasured once the interior taps were
+/// summed in AVX2 registers. Smaller oversampling is cheaper at every width but `w = 2`; each
+/// further 4 taps per line take another 8-lane chunk (the steps at `w = 5` and `w = 9`).
 pub const VIEW_COST: [[f64; 9]; 3] = [
-    [0.52, 0.69, 0.75, 0.96, 1.26, 1.66, 2.25, 2.87, 3.40],
-    [0.53, 0.70, 0.80, 1.01, 1.56, 1.92, 2.32, 3.15, 3.93],
-    [0.64, 0.79, 1.00, 1.46, 1.59, 2.26, 2.36, 4.04, 3.79],
+    [0.60, 0.76, 0.82, 1.10, 1.20, 1.37, 1.55, 2.28, 2.67],
+    [0.61, 0.82, 0.85, 1.19, 1.33, 1.50, 1.76, 2.32, 2.64],
+    [0.70, 0.86, 1.00, 1.41, 1.71, 1.89, 2.24, 4.08, 4.39],
 ];
 
 /// Settings whose [`VIEW_COST`] is within this factor of the cheapest count as tied (the table's
@@ -256,11 +257,14 @@ mod tests {
             }
         }
         let s = Accuracy::Tolerance(1e-3).resolve(&|_| true).unwrap();
-        assert_eq!((s.kernel.width(), s.sigma), (5, 1.5));
+        assert_eq!((s.kernel.width(), s.sigma), (4, 2.0));
         let s = Accuracy::Tolerance(1e-2).resolve(&|_| true).unwrap();
         assert_eq!((s.kernel.width(), s.sigma), (4, 1.25));
         let s = Accuracy::Tolerance(1e-4).resolve(&|_| true).unwrap();
-        assert_eq!((s.kernel.width(), s.sigma), (6, 1.5));
+        assert_eq!((s.kernel.width(), s.sigma), (7, 1.25));
+        // Without room for sigma = 2 (a 512^3 volume in the default budget).
+        let s = Accuracy::Tolerance(1e-3).resolve(&|sg| sg < 2.0).unwrap();
+        assert_eq!((s.kernel.width(), s.sigma), (6, 1.25));
         // A budget that only fits the smallest oversampling.
         let lean = Accuracy::Tolerance(1e-3).resolve(&|sg| sg <= 1.25).unwrap();
         assert_eq!((lean.kernel.width(), lean.sigma), (6, 1.25));

@@ -16,8 +16,8 @@ use rayon::prelude::*;
 use crate::{FourierError, Result};
 
 /// The spectrum's memory budget when none is given (and the machine has at least this much free):
-/// 3 GiB keeps a 512^3 volume at any tolerance whose cheapest setting has sigma = 2 within a 4 GiB
-/// process (`--tol 1e-3` itself takes sigma = 1.5: 1.7 GiB resident).
+/// 3 GiB keeps a 512^3 volume within a 4 GiB process at any tolerance: a tolerance whose cheapest
+/// setting has sigma = 2 (`--tol 1e-3`) takes the cheapest that fits instead (w = 6, sigma = 1.25).
 pub const DEFAULT_SPECTRUM_BUDGET: u64 = 3 << 30;
 
 /// How to prepare a spectrum.

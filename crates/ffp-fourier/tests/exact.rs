@@ -305,11 +305,17 @@ fn plane_points_on_the_nyquist_box_boundary_are_kept() {
     // not decide whether the column is kept (the report's stability case found 2.7e-2 error here).
     let v = object([14, 14, 14], [1.0; 3]);
     let r = Rotation::identity();
-    // At --tol 1e-4 the 14 voxels and their two guard voxels are padded to 24 (sigma 1.5), and the
-    // column sits at -10 * 24/20, which is -12.000000000000002 in floating point.
+    // At sigma 1.5 the 14 voxels and their two guard voxels are padded to 24, and the column sits
+    // at -10 * 24/20, which is -12.000000000000002 in floating point. Width 6 there: predicted
+    // error 5.6e-5.
     let lattice = ImageLattice::new([20, 20], [1.0, 1.0]).unwrap();
     let opts = PrepareOptions {
-        accuracy: Accuracy::Tolerance(1e-4),
+        accuracy: Accuracy::Manual {
+            family: KernelFamily::ExpSemicircle,
+            width: Some(6),
+            sigma: 1.5,
+            deapodize: true,
+        },
         ..PrepareOptions::default()
     };
     let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
