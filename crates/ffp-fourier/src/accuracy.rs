@@ -1,9 +1,10 @@
 //! Accuracy control: from a requested tolerance to a kernel width and oversampling at least cost.
 //!
 //! Per view the cost is the gather of the plane's stencils (the 2D FFT does not depend on the
-//! setting). It is bound by memory traffic, not by the `w^3` taps: a plane at a new angle reads
-//! lines of the spectrum no earlier view brought into cache, and how many grows with the
-//! oversampling as much as with the width. So the rule takes, of the settings whose predicted error
+//! setting). It is bound by memory traffic as much as by the `w^3` taps: a plane at a new angle
+//! reads lines of the spectrum no earlier view brought into cache, and how many grows with the
+//! oversampling as much as with the width, while the taps cost one 8-lane vector chunk per 4 of a
+//! line. Neither alone predicts the cost, so the rule takes, of the settings whose predicted error
 //! meets the tolerance at an oversampling that fits the memory budget, the one of least measured
 //! view cost, [`VIEW_COST`]; within [`COST_TIE`] of it, the smaller `sigma` (preparation time and
 //! memory grow as `sigma^3`).
@@ -52,8 +53,8 @@ pub const PREDICTED_ERROR: [[f64; 9]; 3] = [
 /// to `w = 4, sigma = 2`: median views of turntables of a 256^3 ball on a 256^2 image on this 2-core
 /// machine, `cargo run --release -p ffp-fourier --example view_cost`, each entry the median of
 /// three runs (single runs moved entries by up to 20%), remeasured once the interior taps were
-/// summed in AVX2 registers. Smaller oversampling is cheaper at every width but `w = 2`; each
-/// further 4 taps per line take another 8-lane chunk (the steps at `w = 5` and `w = 9`).
+/// summed in AVX2 registers. Smaller oversampling is cheaper at every width up to 9; each further
+/// 4 taps per line take another 8-lane chunk (the steps at `w = 5` and `w = 9`).
 pub const VIEW_COST: [[f64; 9]; 3] = [
     [0.60, 0.76, 0.82, 1.10, 1.20, 1.37, 1.55, 2.28, 2.67],
     [0.61, 0.82, 0.85, 1.19, 1.33, 1.50, 1.76, 2.32, 2.64],
