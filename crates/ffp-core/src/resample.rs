@@ -236,19 +236,29 @@ fn fill<T: Sample, K: Kernel, const W: usize>(
 ) {
     let m1 = plane.size[0];
     let wide = simd::wide_vectors();
+    let band = |(band, rows): (usize, &mut [T])| {
+        if wide {
+            simd::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
+        } else {
+            fill_band::<T, K, W, _>(grid, kernel, plane, band * BAND_ROWS, rows, Portable);
+        }
+    };
     // Bands of rows in parallel, each walked in tiles of columns: neighbouring lattice points read
     // overlapping kernel stencils, and a tile keeps the grid lines they share in cache (and their
-    // pages in the TLB) where whole rows of a large lattice would evict them.
-    out.par_chunks_mut(m1 * BAND_ROWS)
-        .enumerate()
-        .for_each(|(band, rows)| {
-            if wide {
-                simd::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
-            } else {
-                fill_band::<T, K, W, _>(grid, kernel, plane, band * BAND_ROWS, rows, Portable);
-            }
-        });
+    // pages in the TLB) where whole rows of a large lattice would evict them. A small lattice (the
+    // unpaired Nyquist column of an FFP view) stays on this thread: waking the pool costs more.
+    if out.len() <= SERIAL_POINTS {
+        out.chunks_mut(m1 * BAND_ROWS).enumerate().for_each(band);
+    } else {
+        out.par_chunks_mut(m1 * BAND_ROWS)
+            .enumerate()
+            .for_each(band);
+    }
 }
+
+/// Lattices of at most this many points are resampled on the calling thread (a few tens of
+/// microseconds of work, the order of a thread pool's wake-up).
+const SERIAL_POINTS: usize = 2048;
 
 /// Rows `b0..` of the lattice into `rows` (whole rows of `size[0]` points), in cache tiles. Each
 /// point's [`Plan`] is made [`PREFETCH_AHEAD`] points early and its grid lines prefetched then, so

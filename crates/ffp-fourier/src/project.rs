@@ -336,31 +336,30 @@ fn render_full(
             ifft.process_with_scratch(rows, &mut scratch[..ifft.get_inplace_scratch_len()]);
         });
 
-    // Transpose to rows of constant a, then complex-to-real along b.
+    // Transpose to rows of constant a, then complex-to-real along b, in one parallel pass (each
+    // pass wakes the pool: a few tens of microseconds of a view of about two milliseconds).
     let half = &ws.half;
-    ws.trans
-        .par_chunks_mut(m2h)
-        .enumerate()
-        .for_each(|(a, row)| {
-            for (b, x) in row.iter_mut().enumerate() {
-                *x = half[b * m1 + a];
-            }
-            // The DC and (even M2) Nyquist entries of a real signal's half spectrum are real; what
-            // imaginary part they have comes from the unpaired Nyquist row of an even M1, and dropping it
-            // is taking the real part of the full inverse, as the exact answer does.
-            row[0].im = 0.0;
-            if m2 % 2 == 0 {
-                row[m2h - 1].im = 0.0;
-            }
-        });
     let rows_per_chunk = m1.div_ceil(chunks);
     let c2r = &ws.c2r;
     ws.trans
         .par_chunks_mut(rows_per_chunk * m2h)
         .zip(ws.real.par_chunks_mut(rows_per_chunk * m2))
         .zip(ws.chunk_scratch.par_iter_mut())
-        .for_each(|((tin, rout), scratch)| {
-            for (tr, rr) in tin.chunks_mut(m2h).zip(rout.chunks_mut(m2)) {
+        .enumerate()
+        .for_each(|(ci, ((tin, rout), scratch))| {
+            for (ra, (tr, rr)) in tin.chunks_mut(m2h).zip(rout.chunks_mut(m2)).enumerate() {
+                let a = ci * rows_per_chunk + ra;
+                for (b, x) in tr.iter_mut().enumerate() {
+                    *x = half[b * m1 + a];
+                }
+                // The DC and (even M2) Nyquist entries of a real signal's half spectrum are real;
+                // what imaginary part they have comes from the unpaired Nyquist row of an even M1,
+                // and dropping it is taking the real part of the full inverse, as the exact answer
+                // does.
+                tr[0].im = 0.0;
+                if m2 % 2 == 0 {
+                    tr[m2h - 1].im = 0.0;
+                }
                 // Lengths match the plan and the DC/Nyquist entries are real, so realfft cannot fail.
                 let _ = c2r.process_with_scratch(tr, rr, &mut scratch[..c2r.get_scratch_len()]);
             }
