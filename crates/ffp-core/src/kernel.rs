@@ -20,6 +20,21 @@ use crate::{CoreError, Result};
 /// The widest kernel supported, in taps per axis.
 pub const MAX_WIDTH: usize = 16;
 
+/// Proof that this CPU has AVX2, for [`Kernel::weights3_exact_avx2`]. Only ffp-core makes one,
+/// after detecting AVX2 at run time.
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy)]
+pub struct Avx2Proof {
+    _detected: (),
+}
+
+impl Avx2Proof {
+    /// The proof; callers must have detected AVX2 on this CPU.
+    pub(crate) const fn detected() -> Self {
+        Self { _detected: () }
+    }
+}
+
 /// The first tap `ceil(x - width / 2)` of a kernel of `width` taps at coordinate `x`, as a float
 /// (exact): the one rule of every kernel's weights and of the resampler's prefetch.
 #[inline(always)]
@@ -73,6 +88,21 @@ pub trait Kernel: Copy + Send + Sync {
             self.weights_exact::<W>(g[1], o1),
             self.weights_exact::<W>(g[2], o2),
         ]
+    }
+
+    /// [`Kernel::weights3_exact`] in AVX2 registers where the kernel has a vector path (the
+    /// polynomial kernels): the same operations lane by lane, so the same values. `avx2` proves
+    /// that this CPU has AVX2; only ffp-core's resampler can make one.
+    #[doc(hidden)]
+    #[inline(always)]
+    fn weights3_exact_avx2<const W: usize>(
+        &self,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Avx2Proof,
+    ) -> [i64; 3] {
+        let _ = avx2;
+        self.weights3_exact(g, out)
     }
 
     /// Fourier transform `int phi(z) exp(-2 pi i xi z) dz` at `xi` cycles per sample (real: the
@@ -245,6 +275,15 @@ impl Kernel for ExpSemicircle {
     fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
         self.taps.weights3_exact(self.width, g, out)
     }
+    #[inline(always)]
+    fn weights3_exact_avx2<const W: usize>(
+        &self,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Avx2Proof,
+    ) -> [i64; 3] {
+        self.taps.weights3_exact_avx2(self.width, g, out, avx2)
+    }
 }
 
 /// The Kaiser-Bessel kernel `I0(beta sqrt(1 - (2z/w)^2)) / I0(beta)` on `|z| < w/2`.
@@ -313,6 +352,15 @@ impl Kernel for KaiserBessel {
     #[inline(always)]
     fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
         self.taps.weights3_exact(self.width, g, out)
+    }
+    #[inline(always)]
+    fn weights3_exact_avx2<const W: usize>(
+        &self,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Avx2Proof,
+    ) -> [i64; 3] {
+        self.taps.weights3_exact_avx2(self.width, g, out, avx2)
     }
 }
 
@@ -454,6 +502,80 @@ impl TapPolynomials {
             self.horner3::<MAX_WIDTH, W>(degree, s, out);
         }
         start.map(|x| x as i64)
+    }
+
+    /// [`TapPolynomials::weights3_exact`] with Horner's rule in AVX2 registers.
+    #[inline(always)]
+    #[allow(clippy::cast_possible_truncation)]
+    fn weights3_exact_avx2<const W: usize>(
+        &self,
+        w: usize,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Avx2Proof,
+    ) -> [i64; 3] {
+        if w != W {
+            return self.weights3_exact(w, g, out);
+        }
+        let offsets = g.map(|x| Self::offset(W, x));
+        let (start, s) = (offsets.map(|o| o.0), offsets.map(|o| o.1));
+        let degree = degree_for(W);
+        if W <= 4 {
+            self.horner3_avx2::<4, W>(degree, s, out, avx2);
+        } else if W <= 8 {
+            self.horner3_avx2::<8, W>(degree, s, out, avx2);
+        } else {
+            self.horner3_avx2::<MAX_WIDTH, W>(degree, s, out, avx2);
+        }
+        start.map(|x| x as i64)
+    }
+
+    /// [`TapPolynomials::horner3`] with 4 lanes per AVX register: per lane the same multiply, then
+    /// add, in f64, and the same rounding to f32 (round to nearest), so the same bits. The compiler
+    /// left to itself evaluates the portable loop 2 lanes at a time.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn horner3_avx2<const L: usize, const W: usize>(
+        &self,
+        degree: usize,
+        s: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Avx2Proof,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{
+                __m128, _mm256_add_pd, _mm256_cvtpd_ps, _mm256_loadu_pd, _mm256_mul_pd,
+                _mm256_set1_pd, _mm256_setzero_pd,
+            };
+            let _ = avx2;
+            let quads = L / 4;
+            // SAFETY (every block here): an `Avx2Proof` exists only where AVX2 was detected on
+            // this CPU; the loads read `row[4 q .. 4 q + 4]`, bounds-checked slices.
+            let mut acc = [[unsafe { _mm256_setzero_pd() }; MAX_WIDTH / 4]; 3];
+            let sv = s.map(|x| unsafe { _mm256_set1_pd(x) });
+            for row in &self.coef[..=degree] {
+                for q in 0..quads {
+                    let c = unsafe { _mm256_loadu_pd(row[4 * q..4 * q + 4].as_ptr()) };
+                    for (acc, &sv) in acc.iter_mut().zip(&sv) {
+                        acc[q] = unsafe { _mm256_add_pd(_mm256_mul_pd(acc[q], sv), c) };
+                    }
+                }
+            }
+            for (o, acc) in out.iter_mut().zip(&acc) {
+                let mut lanes = [0.0f32; MAX_WIDTH];
+                for (q, &a) in acc.iter().enumerate().take(quads) {
+                    let v: __m128 = unsafe { _mm256_cvtpd_ps(a) };
+                    lanes[4 * q..4 * q + 4].copy_from_slice(&bytemuck::cast::<__m128, [f32; 4]>(v));
+                }
+                o.copy_from_slice(&lanes[..W]);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = avx2;
+            self.horner3::<L, W>(degree, s, out);
+        }
     }
 
     /// Horner over `L` lanes for three variables at once, the first `W <= L` lanes to `out`.
@@ -817,6 +939,42 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The AVX2 Horner path gives the portable path's bits at every width (4, 8 and 16 lanes).
+    #[test]
+    fn avx2_weights_are_the_portable_bits() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                eprintln!("no AVX2 on this CPU: only the portable path exists here");
+                return;
+            }
+            fn same<K: Kernel, const W: usize>(k: &K) {
+                let proof = Avx2Proof::detected();
+                for i in 0..=300 {
+                    let x = -7.0 + f64::from(i) * 0.0737;
+                    let g = [x, 2.5 - x, 0.3 * x + 1.0 / 3.0];
+                    let (mut a, mut b) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+                    let sa = k.weights3_exact::<W>(g, &mut a);
+                    let sb = k.weights3_exact_avx2::<W>(g, &mut b, proof);
+                    assert_eq!(sa, sb);
+                    assert_eq!(
+                        a.map(|r| r.map(f32::to_bits)),
+                        b.map(|r| r.map(f32::to_bits))
+                    );
+                }
+            }
+            macro_rules! widths {
+                ($($w:literal)*) => {$(
+                    for sigma in [1.25, 2.0] {
+                        same::<_, $w>(&ExpSemicircle::for_oversampling($w, sigma).unwrap());
+                        same::<_, $w>(&KaiserBessel::for_oversampling($w, sigma).unwrap());
+                    }
+                )*};
+            }
+            widths!(2 3 4 5 8 9 13 16);
         }
     }
 

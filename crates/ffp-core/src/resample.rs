@@ -281,12 +281,12 @@ fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
             let b = b0 + r;
             let row = &mut rows[r * m1..(r + 1) * m1];
             for a in a0..(a0 + PREFETCH_AHEAD).min(a1) {
-                ring[a % RING] = plan::<T, K, W>(grid, kernel, plane, plane.point(a, b));
+                ring[a % RING] = plan::<T, K, W, E>(grid, kernel, plane, plane.point(a, b), engine);
             }
             for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
                 let ahead = a + PREFETCH_AHEAD;
                 if ahead < a1 {
-                    let p = plan::<T, K, W>(grid, kernel, plane, plane.point(ahead, b));
+                    let p = plan::<T, K, W, E>(grid, kernel, plane, plane.point(ahead, b), engine);
                     prefetch_plan(grid, &p);
                     ring[ahead % RING] = p;
                 }
@@ -301,6 +301,7 @@ fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
 /// so both compilations produce bit-identical samples (tested).
 mod simd {
     use super::{Grid3, Kernel, PlaneSampling, Sample, TapEngine, fill_band};
+    use crate::kernel::Avx2Proof;
 
     /// Whether [`band_wide`] may use AVX2 on this CPU (`FFP_NO_AVX2` set turns it off, for
     /// comparisons).
@@ -339,7 +340,10 @@ mod simd {
                 b0: usize,
                 rows: &mut [T],
             ) {
-                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, Avx2 { _detected: () });
+                let avx2 = Avx2 {
+                    proof: Avx2Proof::detected(),
+                };
+                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, avx2);
             }
             assert!(wide_vectors(), "band_wide called without AVX2");
             // SAFETY: the CPU supports AVX2: `wide_vectors` detected it at run time (asserted).
@@ -354,7 +358,7 @@ mod simd {
     #[cfg(target_arch = "x86_64")]
     #[derive(Clone, Copy)]
     pub(super) struct Avx2 {
-        _detected: (),
+        proof: Avx2Proof,
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -410,6 +414,16 @@ mod simd {
             }
             sum_axis0::<T, W>(&col, &w[0])
         }
+
+        #[inline(always)]
+        fn weights3<K: Kernel, const W: usize>(
+            self,
+            kernel: &K,
+            g: [f64; 3],
+            out: &mut [[f32; W]; 3],
+        ) -> [i64; 3] {
+            kernel.weights3_exact_avx2::<W>(g, out, self.proof)
+        }
     }
 }
 
@@ -423,6 +437,14 @@ trait TapEngine: Copy {
         base: usize,
         w: &[[f32; W]; 3],
     ) -> T;
+
+    /// [`Kernel::weights3_exact`], in this engine's registers.
+    fn weights3<K: Kernel, const W: usize>(
+        self,
+        kernel: &K,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+    ) -> [i64; 3];
 }
 
 /// [`interior_taps`] as the compiler vectorizes it.
@@ -438,6 +460,16 @@ impl TapEngine for Portable {
         w: &[[f32; W]; 3],
     ) -> T {
         interior_taps::<T, W>(grid, base, w)
+    }
+
+    #[inline(always)]
+    fn weights3<K: Kernel, const W: usize>(
+        self,
+        kernel: &K,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+    ) -> [i64; 3] {
+        kernel.weights3_exact::<W>(g, out)
     }
 }
 
@@ -494,7 +526,7 @@ fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
         grid,
         kernel,
         plane,
-        &plan::<T, K, W>(grid, kernel, plane, g),
+        &plan::<T, K, W, _>(grid, kernel, plane, g, Portable),
         Portable,
     )
 }
@@ -518,11 +550,12 @@ enum Plan<const W: usize> {
 
 /// The [`Plan`] of the point at grid coordinates `g`.
 #[inline(always)]
-fn plan<T: Sample, K: Kernel, const W: usize>(
+fn plan<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
     g: [f64; 3],
+    engine: E,
 ) -> Plan<W> {
     let (g, conjugate) = plane.stored_point(g);
     for (x, [lo, hi]) in g.iter().zip(plane.domain) {
@@ -531,7 +564,7 @@ fn plan<T: Sample, K: Kernel, const W: usize>(
             return Plan::Fill;
         }
     }
-    match interior_plan::<T, K, W>(grid, kernel, plane.edges, g) {
+    match interior_plan::<T, K, W, E>(grid, kernel, plane.edges, g, engine) {
         Some((base, w)) => Plan::Interior { base, w, conjugate },
         None => Plan::General { g, conjugate },
     }
@@ -667,18 +700,19 @@ fn interior_start(start: i64, w: usize, n: usize, edge: Edge) -> Option<usize> {
 /// on every axis (after wrapping) and none of zero weight at either end; `None` sends every other
 /// case to [`interpolate_general`]. The weights are the ones the general path computes.
 #[inline(always)]
-fn interior_plan<T: Sample, K: Kernel, const W: usize>(
+fn interior_plan<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     edges: [Edge; 3],
     g: [f64; 3],
+    engine: E,
 ) -> Option<(usize, [[f32; W]; 3])> {
     if kernel.width() != W {
         return None;
     }
     let [n0, n1, n2] = grid.dims;
     let mut w = [[0.0f32; W]; 3];
-    let s = kernel.weights3_exact::<W>(g, &mut w);
+    let s = engine.weights3::<K, W>(kernel, g, &mut w);
     if w.iter().any(|w| w[0] == 0.0 || w[W - 1] == 0.0) {
         return None;
     }
@@ -1080,13 +1114,14 @@ mod tests {
                 rng.random_range(-15.0..15.0),
             ];
             let general = interpolate_general::<_, _, 4>(&grid, &es, edges, g);
-            if let Some((base, w)) = interior_plan::<_, _, 4>(&grid, &es, edges, g) {
+            if let Some((base, w)) = interior_plan::<_, _, 4, _>(&grid, &es, edges, g, Portable) {
                 let v = interior_taps(&grid, base, &w);
                 fast += 1;
                 assert_eq!(v, general, "at {g:?}");
             }
             let lin = interpolate_general::<_, _, 2>(&grid, &Linear, edges, g);
-            if let Some((base, w)) = interior_plan::<_, _, 2>(&grid, &Linear, edges, g) {
+            if let Some((base, w)) = interior_plan::<_, _, 2, _>(&grid, &Linear, edges, g, Portable)
+            {
                 let v = interior_taps(&grid, base, &w);
                 assert_eq!(v, lin, "linear at {g:?}");
             }
