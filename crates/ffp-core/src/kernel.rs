@@ -198,6 +198,30 @@ impl Kernel for Cubic {
     }
 }
 
+/// The weight methods of a [`Kernel`] whose weights come from its `taps: TapPolynomials` of
+/// `width` taps (exponential of semicircle, Kaiser-Bessel).
+macro_rules! tap_polynomial_weights {
+    () => {
+        #[inline(always)]
+        fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
+            self.taps.weights(self.width, x, &mut out[..self.width])
+        }
+        #[inline(always)]
+        fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
+            self.taps.weights3_exact(self.width, g, out)
+        }
+        #[inline(always)]
+        fn weights3_exact_avx2<const W: usize>(
+            &self,
+            g: [f64; 3],
+            out: &mut [[f32; W]; 3],
+            avx2: Avx2Proof,
+        ) -> [i64; 3] {
+            self.taps.weights3_exact_avx2(self.width, g, out, avx2)
+        }
+    };
+}
+
 /// The exponential of semicircle kernel `exp(beta (sqrt(1 - (2z/w)^2) - 1))` on `|z| < w/2`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExpSemicircle {
@@ -267,23 +291,7 @@ impl Kernel for ExpSemicircle {
             0.0
         }
     }
-    #[inline(always)]
-    fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
-        self.taps.weights(self.width, x, &mut out[..self.width])
-    }
-    #[inline(always)]
-    fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
-        self.taps.weights3_exact(self.width, g, out)
-    }
-    #[inline(always)]
-    fn weights3_exact_avx2<const W: usize>(
-        &self,
-        g: [f64; 3],
-        out: &mut [[f32; W]; 3],
-        avx2: Avx2Proof,
-    ) -> [i64; 3] {
-        self.taps.weights3_exact_avx2(self.width, g, out, avx2)
-    }
+    tap_polynomial_weights!();
 }
 
 /// The Kaiser-Bessel kernel `I0(beta sqrt(1 - (2z/w)^2)) / I0(beta)` on `|z| < w/2`.
@@ -345,23 +353,7 @@ impl Kernel for KaiserBessel {
             0.0
         }
     }
-    #[inline(always)]
-    fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
-        self.taps.weights(self.width, x, &mut out[..self.width])
-    }
-    #[inline(always)]
-    fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
-        self.taps.weights3_exact(self.width, g, out)
-    }
-    #[inline(always)]
-    fn weights3_exact_avx2<const W: usize>(
-        &self,
-        g: [f64; 3],
-        out: &mut [[f32; W]; 3],
-        avx2: Avx2Proof,
-    ) -> [i64; 3] {
-        self.taps.weights3_exact_avx2(self.width, g, out, avx2)
-    }
+    tap_polynomial_weights!();
 }
 
 /// Highest polynomial degree of the tap approximations.
