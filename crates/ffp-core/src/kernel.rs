@@ -208,7 +208,7 @@ macro_rules! tap_polynomial_weights {
         }
         #[inline(always)]
         fn weights3_exact<const W: usize>(&self, g: [f64; 3], out: &mut [[f32; W]; 3]) -> [i64; 3] {
-            self.taps.weights3_exact(self.width, g, out)
+            self.taps.weights3_exact(self.width, g, out, None)
         }
         #[inline(always)]
         fn weights3_exact_avx2<const W: usize>(
@@ -217,7 +217,7 @@ macro_rules! tap_polynomial_weights {
             out: &mut [[f32; W]; 3],
             avx2: Avx2Proof,
         ) -> [i64; 3] {
-            self.taps.weights3_exact_avx2(self.width, g, out, avx2)
+            self.taps.weights3_exact(self.width, g, out, Some(avx2))
         }
     };
 }
@@ -464,9 +464,10 @@ impl TapPolynomials {
 
     /// [`TapPolynomials::weights`] of three coordinates into exactly `W` slots each. When `W` is the
     /// kernel's width `w` the degree is known at compile time too, so Horner's loop has a constant
-    /// trip count and unrolls, and one pass over the coefficient rows feeds three independent chains (the resampler's interior path, where
-    /// the weights are most of a point's arithmetic). Lane by lane the operations of three separate
-    /// evaluations, so the same bits.
+    /// trip count and unrolls, and one pass over the coefficient rows feeds three independent
+    /// chains (the resampler's interior path, where the weights are most of a point's arithmetic),
+    /// in AVX2 registers when `avx2` is given. Lane by lane the operations of three separate
+    /// evaluations, so the same bits either way.
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
     fn weights3_exact<const W: usize>(
@@ -474,6 +475,7 @@ impl TapPolynomials {
         w: usize,
         g: [f64; 3],
         out: &mut [[f32; W]; 3],
+        avx2: Option<Avx2Proof>,
     ) -> [i64; 3] {
         if w != W {
             let [o0, o1, o2] = out;
@@ -487,39 +489,28 @@ impl TapPolynomials {
         let (start, s) = (offsets.map(|o| o.0), offsets.map(|o| o.1));
         let degree = degree_for(W);
         if W <= 4 {
-            self.horner3::<4, W>(degree, s, out);
+            self.horner3_on::<4, W>(degree, s, out, avx2);
         } else if W <= 8 {
-            self.horner3::<8, W>(degree, s, out);
+            self.horner3_on::<8, W>(degree, s, out, avx2);
         } else {
-            self.horner3::<MAX_WIDTH, W>(degree, s, out);
+            self.horner3_on::<MAX_WIDTH, W>(degree, s, out, avx2);
         }
         start.map(|x| x as i64)
     }
 
-    /// [`TapPolynomials::weights3_exact`] with Horner's rule in AVX2 registers.
+    /// [`TapPolynomials::horner3`], or its AVX2 twin when `avx2` is given.
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
-    fn weights3_exact_avx2<const W: usize>(
+    fn horner3_on<const L: usize, const W: usize>(
         &self,
-        w: usize,
-        g: [f64; 3],
+        degree: usize,
+        s: [f64; 3],
         out: &mut [[f32; W]; 3],
-        avx2: Avx2Proof,
-    ) -> [i64; 3] {
-        if w != W {
-            return self.weights3_exact(w, g, out);
+        avx2: Option<Avx2Proof>,
+    ) {
+        match avx2 {
+            Some(proof) => self.horner3_avx2::<L, W>(degree, s, out, proof),
+            None => self.horner3::<L, W>(degree, s, out),
         }
-        let offsets = g.map(|x| Self::offset(W, x));
-        let (start, s) = (offsets.map(|o| o.0), offsets.map(|o| o.1));
-        let degree = degree_for(W);
-        if W <= 4 {
-            self.horner3_avx2::<4, W>(degree, s, out, avx2);
-        } else if W <= 8 {
-            self.horner3_avx2::<8, W>(degree, s, out, avx2);
-        } else {
-            self.horner3_avx2::<MAX_WIDTH, W>(degree, s, out, avx2);
-        }
-        start.map(|x| x as i64)
     }
 
     /// [`TapPolynomials::horner3`] with 4 lanes per AVX register: per lane the same multiply, then

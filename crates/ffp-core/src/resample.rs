@@ -11,7 +11,8 @@
 //! periodic one) take a constant-width path; the band loop is compiled twice, portable and AVX2
 //! (whose interior taps are summed with AVX2 intrinsics, a line chunk per register), picked at run
 //! time with identical results; and the grid lines of the point a few ahead are
-//! prefetched, since a plane through a large spectrum is bound by cache misses, not arithmetic.
+//! prefetched, since a plane through a large spectrum is bound by cache misses as much as by
+//! arithmetic.
 
 use std::ops::{Add, AddAssign, Mul};
 
@@ -301,6 +302,7 @@ fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
 /// so both compilations produce bit-identical samples (tested).
 mod simd {
     use super::{Grid3, Kernel, PlaneSampling, Sample, TapEngine, fill_band};
+    #[cfg(target_arch = "x86_64")]
     use crate::kernel::Avx2Proof;
 
     /// Whether [`band_wide`] may use AVX2 on this CPU (`FFP_NO_AVX2` set turns it off, for
@@ -340,10 +342,7 @@ mod simd {
                 b0: usize,
                 rows: &mut [T],
             ) {
-                let avx2 = Avx2 {
-                    proof: Avx2Proof::detected(),
-                };
-                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, avx2);
+                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, Avx2Proof::detected());
             }
             assert!(wide_vectors(), "band_wide called without AVX2");
             // SAFETY: the CPU supports AVX2: `wide_vectors` detected it at run time (asserted).
@@ -353,16 +352,10 @@ mod simd {
         fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, super::Portable);
     }
 
-    /// The interior taps in AVX2 registers. Only [`band_wide`] makes one, after detecting AVX2:
-    /// the private field keeps it so.
+    /// The AVX2 engine: an [`Avx2Proof`], which only ffp-core makes, here in [`band_wide`] after
+    /// detecting AVX2.
     #[cfg(target_arch = "x86_64")]
-    #[derive(Clone, Copy)]
-    pub(super) struct Avx2 {
-        proof: Avx2Proof,
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    impl TapEngine for Avx2 {
+    impl TapEngine for Avx2Proof {
         /// [`super::interior_taps`] with each chunk of a line in one AVX2 register: the same
         /// multiplies and adds lane by lane in the same order (no fused multiply-add), so the same
         /// bits. Written with intrinsics because the compiler, left to itself, splits the portable
@@ -392,8 +385,8 @@ mod simd {
             let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
             for (c, out) in col.iter_mut().enumerate().take(chunks) {
                 let mut at_slab = T::LANES * base + c * CHUNK;
-                // SAFETY (the intrinsics below): an `Avx2` exists only where `band_wide` detected
-                // AVX2 on this CPU.
+                // SAFETY (the intrinsics below): an `Avx2Proof` exists only where AVX2 was
+                // detected on this CPU.
                 let mut acc = unsafe { _mm256_setzero_ps() };
                 for &wz in &w[2] {
                     let mut slab = unsafe { _mm256_setzero_ps() };
@@ -422,13 +415,13 @@ mod simd {
             g: [f64; 3],
             out: &mut [[f32; W]; 3],
         ) -> [i64; 3] {
-            kernel.weights3_exact_avx2::<W>(g, out, self.proof)
+            kernel.weights3_exact_avx2::<W>(g, out, self)
         }
     }
 }
 
-/// How a band sums an interior point's taps: [`Portable`], or in AVX2 registers (`simd::Avx2`).
-/// Both give the same bits.
+/// How a band computes an interior point's weights and sums its taps: [`Portable`], or in AVX2
+/// registers (a [`crate::kernel::Avx2Proof`]). Both give the same bits.
 trait TapEngine: Copy {
     /// The value of the interior point whose first tap is `base`, with weights `w` per axis.
     fn interior<T: Sample, const W: usize>(
@@ -447,7 +440,7 @@ trait TapEngine: Copy {
     ) -> [i64; 3];
 }
 
-/// [`interior_taps`] as the compiler vectorizes it.
+/// [`interior_taps`] and [`Kernel::weights3_exact`] as the compiler vectorizes them.
 #[derive(Clone, Copy)]
 struct Portable;
 
@@ -750,8 +743,7 @@ fn interior_taps<T: Sample, const W: usize>(
     let chunks = line_chunks(T::LANES * W);
     let data = T::lanes(grid.data);
     let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
-    // Chunk by chunk, so that only one chunk's partial sums are live in the tap loops (one vector
-    // register each); every lane still sums its taps in the same order.
+    // Chunk by chunk, as the AVX2 engine does; every lane sums its taps in the same order.
     for (c, col) in col.iter_mut().enumerate().take(chunks) {
         let start = T::LANES * base + c * CHUNK;
         for (j2, &wz) in w[2].iter().enumerate() {
