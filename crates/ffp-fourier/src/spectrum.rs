@@ -16,8 +16,10 @@ use rayon::prelude::*;
 use crate::{FourierError, Result};
 
 /// The spectrum's memory budget when none is given (and the machine has at least this much free):
-/// 3 GiB keeps a 512^3 volume within a 4 GiB process at any tolerance: a tolerance whose cheapest
-/// setting has sigma = 2 (`--tol 1e-3`) takes the cheapest that fits instead (w = 6, sigma = 1.25).
+/// 3 GiB keeps a 512^3 volume within a 4 GiB process at any tolerance: where the cheapest
+/// setting's spectrum does not fit, the cheapest that fits is taken. At `--tol 1e-3`, shepp-logan
+/// 512^3's cropped support fits w = 4, sigma = 2 (3.1 GiB resident); ct-head 512^3 in raw HU fills
+/// its box and takes w = 6, sigma = 1.25 (1.6 GiB resident).
 pub const DEFAULT_SPECTRUM_BUDGET: u64 = 3 << 30;
 
 /// How to prepare a spectrum.
@@ -103,9 +105,9 @@ pub struct Spectrum {
 /// (a slab, a CT body filling the field of view) then has much of its mass there, and its views
 /// erred by up to twice the calibrated prediction (1.8e-3 at `--tol 1e-3` on a textured
 /// 48x48x4 slab; the calibration objects do not touch their box). One zero voxel on each side
-/// brings that slab to 5-6e-4 at `--tol 1e-3` (7.3e-4 with w = 5, sigma = 1.25),
-/// at the cost of two voxels per axis (none for the paper's method, which is reproduced as
-/// published). Tested in `tests/exact.rs`.
+/// brought that slab to 5-6e-4 at w = 5, sigma = 1.5 (then `--tol 1e-3`) and 7.3e-4 at w = 5,
+/// sigma = 1.25, at the cost of two voxels per axis (none for the paper's method, which is
+/// reproduced as published). Tested in `tests/exact.rs`.
 pub const GUARD: usize = 1;
 
 /// The zero voxels on each side of the support at oversampling `sigma`: [`GUARD`], or none for
