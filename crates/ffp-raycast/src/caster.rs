@@ -7,10 +7,11 @@ use crate::bricks::Bricks;
 use crate::clip::Direction;
 use crate::control::{RenderControl, RowCounter};
 use crate::march::{
-    Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SkipHint,
-    SliceNodes, StepNodes, SumAcc, snap,
+    Acc, Ctx, CubicNodes, Extent, Extremum, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler,
+    SkipHint, SliceNodes, StepNodes, SumAcc, snap,
 };
 use crate::sampler::{TapRule, VolView};
+use crate::tile::{Engine, TILE};
 use crate::{
     Interpolation, RayImage, RayMethod, RayOptions, RayStats, RaycastError, Result, Sampling,
     SamplingOptions, Skipping, SlabOptions,
@@ -125,6 +126,7 @@ impl<'v> RayCaster<'v> {
             &options.sampling,
             out,
             control,
+            Order::Fastest,
         )
     }
 
@@ -194,7 +196,16 @@ impl<'v> RayCaster<'v> {
             lo: depth_mm - 0.5 * thickness_mm,
             hi: depth_mm + 0.5 * thickness_mm,
         };
-        self.render_impl(rotation, lattice, slab.mode, extent, sampling, out, control)
+        self.render_impl(
+            rotation,
+            lattice,
+            slab.mode,
+            extent,
+            sampling,
+            out,
+            control,
+            Order::Fastest,
+        )
     }
 
     #[allow(clippy::cast_precision_loss, clippy::too_many_arguments)]
@@ -207,6 +218,7 @@ impl<'v> RayCaster<'v> {
         sampling: &SamplingOptions,
         out: &mut [f32],
         control: &RenderControl<'_>,
+        order: Order,
     ) -> Result<RayStats> {
         if out.len() != lattice.len() {
             return Err(RaycastError::OutputLength {
@@ -280,7 +292,21 @@ impl<'v> RayCaster<'v> {
         let stats = match (cubic, node_lattice) {
             (true, _) => dispatch(&ctx, &geometry, &CubicNodes { rule }, method, out, control),
             (false, NodeLattice::Slices { axes }) => {
-                dispatch(&ctx, &geometry, &SliceNodes { axes }, method, out, control)
+                let s = SliceNodes { axes };
+                let engine = match order {
+                    Order::Fastest => Some(Engine::detect(self.volume.data().len())),
+                    Order::PortableTiles => Some(Engine::Portable),
+                    Order::RayMajor => None,
+                };
+                match (extent, method, engine) {
+                    (Extent::Slab { lo, hi }, RayMethod::Mip, Some(e)) => {
+                        tile_rows::<MaxAcc>(e, &ctx, &geometry, &s, [lo, hi], out, control)
+                    }
+                    (Extent::Slab { lo, hi }, RayMethod::Minip, Some(e)) => {
+                        tile_rows::<MinAcc>(e, &ctx, &geometry, &s, [lo, hi], out, control)
+                    }
+                    _ => dispatch(&ctx, &geometry, &s, method, out, control),
+                }
             }
             (false, NodeLattice::Step { .. }) => {
                 dispatch(&ctx, &geometry, &StepNodes, method, out, control)
@@ -293,6 +319,20 @@ impl<'v> RayCaster<'v> {
         }
         Ok(stats)
     }
+}
+
+/// Which loop order a render may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Order {
+    /// The fastest for the view: tiles of rays a slice at a time for slab MIP and MinIP on
+    /// slices ([`Ctx::cast_tile`]), else ray by ray.
+    Fastest,
+    /// Tiles where `Fastest` takes them, with the portable engine.
+    #[cfg_attr(not(test), allow(dead_code))]
+    PortableTiles,
+    /// Ray by ray ([`Ctx::cast`]) always: the twin the tiles are tested against.
+    #[cfg_attr(not(test), allow(dead_code))]
+    RayMajor,
 }
 
 /// Where the ray of pixel `(u, v)` starts: continuous index `c + (s1 r1 + s2 r2) / d`.
@@ -372,4 +412,172 @@ fn rows<S: NodeSampler, A: Acc>(
             st
         })
         .reduce(RayStats::default, RayStats::merged)
+}
+
+/// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), with
+/// the chord ends of the next tile prefetched while this one runs (as [`rows`] does for single
+/// rays; `slab` is the extent's `[lo, hi]`).
+fn tile_rows<A: Extremum>(
+    engine: Engine,
+    ctx: &Ctx<'_>,
+    geometry: &RayGeometry,
+    s: &SliceNodes,
+    slab: [f64; 2],
+    out: &mut [f32],
+    control: &RenderControl<'_>,
+) -> RayStats {
+    let [m1, m2] = geometry.lattice.size();
+    let counter = RowCounter::new(control, m2);
+    out.par_chunks_mut(m1)
+        .enumerate()
+        .map(|(v, row)| {
+            let mut st = RayStats::default();
+            if control.cancelled() {
+                return st;
+            }
+            let mut hint = SkipHint::default();
+            let tile_rays = |u0: usize| {
+                let mut rays = [[0.0; 3]; TILE];
+                let len = TILE.min(m1 - u0);
+                for (j, ray) in rays[..len].iter_mut().enumerate() {
+                    *ray = geometry.ray(u0 + j, v);
+                }
+                (rays, len)
+            };
+            let (mut rays, mut len) = tile_rays(0);
+            for (t, px) in row.chunks_mut(TILE).enumerate() {
+                let next = (t + 1) * TILE;
+                let ahead = (next < m1).then(|| {
+                    let (rays, len) = tile_rays(next);
+                    for ray in &rays[..len] {
+                        for t in slab {
+                            ctx.vol.prefetch_trilinear(ctx.point_at(*ray, t));
+                        }
+                    }
+                    (rays, len)
+                });
+                ctx.cast_tile::<A>(s, &rays[..len], px, &mut st, &mut hint, engine);
+                if let Some(a) = ahead {
+                    (rays, len) = a;
+                }
+            }
+            counter.row_done();
+            st
+        })
+        .reduce(RayStats::default, RayStats::merged)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ffp_core::{Angles, Dims, Spacing};
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    /// Bright boxes on an empty background, one noisy box, and NaN voxels scattered in, so that
+    /// tiles meet every case: misses, empty node ranges, NaN fallbacks, bricks that skip and bricks
+    /// that do not.
+    fn volume(dims: [usize; 3], d: [f64; 3], rng: &mut StdRng) -> Volume<f32> {
+        let n = dims.iter().product();
+        let mut data = vec![0.0f32; n];
+        for b in 0..5 {
+            let lo = dims.map(|m| rng.random_range(0..m));
+            let len = dims.map(|m| rng.random_range(1..=m.div_ceil(2)));
+            let value = rng.random_range(-3.0f32..9.0);
+            for i2 in lo[2]..(lo[2] + len[2]).min(dims[2]) {
+                for i1 in lo[1]..(lo[1] + len[1]).min(dims[1]) {
+                    for i0 in lo[0]..(lo[0] + len[0]).min(dims[0]) {
+                        let noise = if b == 0 {
+                            rng.random_range(-4.0..4.0)
+                        } else {
+                            0.0
+                        };
+                        data[i0 + dims[0] * (i1 + dims[1] * i2)] = value + noise;
+                    }
+                }
+            }
+        }
+        for _ in 0..n / 200 {
+            data[rng.random_range(0..n)] = f32::NAN;
+        }
+        Volume::from_vec(Dims::new(dims).unwrap(), Spacing::new(d).unwrap(), data).unwrap()
+    }
+
+    /// Tiles of rays a slice at a time give the ray-by-ray image bit for bit, and the same counts
+    /// of rays and of samples due, for slab MIP and MinIP, with and without skipping: on thin,
+    /// odd, anisotropic volumes, axis-aligned and oblique views, rows not a multiple of the tile.
+    #[test]
+    fn tiles_are_ray_by_ray_bit_for_bit() {
+        let mut rng = StdRng::seed_from_u64(41);
+        let dims = [
+            [17, 12, 9],
+            [1, 20, 13],
+            [24, 1, 24],
+            [9, 30, 2],
+            [33, 33, 33],
+        ];
+        for case in 0..60 {
+            let n = dims[case % dims.len()];
+            let d = [0, 1, 2].map(|_| rng.random_range(0.5..2.0));
+            let vol = volume(n, d, &mut rng);
+            let caster = RayCaster::new(&vol).unwrap();
+            let angles = if case % 4 == 0 {
+                Angles::new(90.0 * f64::from(rng.random_range(0..4)), 0.0, 0.0)
+            } else {
+                Angles::new(
+                    rng.random_range(-180.0..180.0),
+                    rng.random_range(-90.0..90.0),
+                    rng.random_range(-180.0..180.0),
+                )
+            };
+            let rotation = Rotation::from_angles(angles.unwrap());
+            // The default lattice, at pixel sizes that make rows of every length mod TILE.
+            let pixel = [rng.random_range(0.4..1.5), rng.random_range(0.4..1.5)];
+            let lattice = ImageLattice::covering(&vol, &rotation, Some(pixel)).unwrap();
+            let lo = rng.random_range(-12.0..6.0);
+            let extent = Extent::Slab {
+                lo,
+                hi: lo + rng.random_range(0.0..20.0),
+            };
+            for method in [RayMethod::Mip, RayMethod::Minip] {
+                for skipping in [Skipping::Bricks, Skipping::Off] {
+                    let sampling = SamplingOptions {
+                        skipping,
+                        ..Default::default()
+                    };
+                    let render = |order| {
+                        let mut out = vec![0.0f32; lattice.len()];
+                        let st = caster
+                            .render_impl(
+                                &rotation,
+                                &lattice,
+                                method,
+                                extent,
+                                &sampling,
+                                &mut out,
+                                &RenderControl::none(),
+                                order,
+                            )
+                            .unwrap();
+                        (out, st)
+                    };
+                    let (rays, rs) = render(Order::RayMajor);
+                    for order in [Order::Fastest, Order::PortableTiles] {
+                        let (tiles, ts) = render(order);
+                        for (i, (a, b)) in tiles.iter().zip(&rays).enumerate() {
+                            assert_eq!(
+                                a.to_bits(),
+                                b.to_bits(),
+                                "case {case} {order:?} {method:?} {skipping:?} pixel {i}: {a} vs {b}"
+                            );
+                        }
+                        assert_eq!((ts.rays, ts.rays_missed), (rs.rays, rs.rays_missed));
+                        assert_eq!(ts.samples_due(), rs.samples_due(), "case {case}");
+                        if skipping == Skipping::Off {
+                            assert_eq!(ts, rs);
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -100,6 +100,7 @@ mod march;
 pub mod options;
 mod sampler;
 pub mod stats;
+mod tile;
 
 pub use caster::{MAX_SAMPLES_PER_RAY, RayCaster};
 pub use control::RenderControl;

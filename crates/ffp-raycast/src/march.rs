@@ -109,10 +109,62 @@ impl Prog {
 
     /// Node indices whose depth may lie in `[ta, tb]`: a superset by one node on each side.
     fn range(&self, ta: f64, tb: f64) -> (i64, i64) {
-        let (ka, kb) = ((ta - self.t0) / self.dt, (tb - self.t0) / self.dt);
-        let lo = floor_i64(ka.min(kb)).saturating_sub(1).max(self.kmin);
-        let hi = ceil_i64(ka.max(kb)).saturating_add(1).min(self.kmax);
+        let (lo, hi, _) = self.range_and_guess(ta, tb);
         (lo, hi)
+    }
+
+    /// [`Prog::range`] and the nodes it was widened from: the first and last node whose depth,
+    /// by the quotient, lies in `[ta, tb]` (a guess: rounding can put either one node off).
+    #[inline(always)]
+    fn range_and_guess(&self, ta: f64, tb: f64) -> (i64, i64, (i64, i64)) {
+        let (ka, kb) = ((ta - self.t0) / self.dt, (tb - self.t0) / self.dt);
+        let (ka, kb) = (ka.min(kb), ka.max(kb));
+        let lo = floor_i64(ka).saturating_sub(1).max(self.kmin);
+        let hi = ceil_i64(kb).saturating_add(1).min(self.kmax);
+        (lo, hi, (ceil_i64(ka), floor_i64(kb)))
+    }
+}
+
+/// [`shrink`] started from a guess of the interval's ends, with the same answer for a predicate
+/// that holds on an interval: an end is settled by two tests when the guess is right or one node
+/// off (the usual case), and by [`shrink`] when not.
+#[inline(always)]
+fn shrink_from(lo: i64, hi: i64, (glo, ghi): (i64, i64), keep: impl Fn(i64) -> bool) -> (i64, i64) {
+    if lo > hi {
+        return shrink(lo, hi, keep);
+    }
+    // The first kept node: `g` kept and `g - 1` not (or out of range), or `g` not and `g + 1` kept.
+    let g = glo.clamp(lo, hi);
+    let first = if keep(g) {
+        if g == lo || !keep(g - 1) {
+            Some(g)
+        } else {
+            None
+        }
+    } else if g < hi && keep(g + 1) {
+        Some(g + 1)
+    } else {
+        None
+    };
+    let Some(first) = first else {
+        return shrink(lo, hi, keep);
+    };
+    // The last kept node likewise, at or after `first`.
+    let g = ghi.clamp(first, hi);
+    let last = if keep(g) {
+        if g == hi || !keep(g + 1) {
+            Some(g)
+        } else {
+            None
+        }
+    } else if g > first && keep(g - 1) {
+        Some(g - 1)
+    } else {
+        None
+    };
+    match last {
+        Some(last) => (first, last),
+        None => shrink(first, hi, keep),
     }
 }
 
@@ -201,26 +253,26 @@ pub(crate) struct SliceNodes {
 
 /// One ray's constants for the Joseph loop, hoisted out of it.
 #[derive(Clone, Copy)]
-struct SweepRay {
-    qb0: i64,
-    dqb: i64,
-    qc0: i64,
-    dqc: i64,
+pub(crate) struct SweepRay {
+    pub qb0: i64,
+    pub dqb: i64,
+    pub qc0: i64,
+    pub dqc: i64,
     /// Index strides of the in-plane axes and of the slice axis.
-    sb: usize,
-    sc: usize,
-    sa: usize,
+    pub sb: usize,
+    pub sc: usize,
+    pub sa: usize,
     /// Tap strides (0 on an axis of one voxel).
-    tb: usize,
-    tc: usize,
-    lb: i64,
-    lc: i64,
-    la: i64,
+    pub tb: usize,
+    pub tc: usize,
+    pub lb: i64,
+    pub lc: i64,
+    pub la: i64,
 }
 
 impl SweepRay {
     #[inline(always)]
-    fn new([ax, b, c]: [usize; 3], vol: &VolView<'_>, p: &Prog) -> Self {
+    pub fn new([ax, b, c]: [usize; 3], vol: &VolView<'_>, p: &Prog) -> Self {
         Self {
             qb0: fixed(p.a[b]),
             dqb: fixed(p.c[b]),
@@ -251,7 +303,7 @@ impl SweepRay {
     /// The cells node `k`'s lookup reads, on axes `[ax, b, c]`.
     #[inline(always)]
     #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
-    fn cells(&self, [ax, b, c]: [usize; 3], k: i64) -> [usize; 3] {
+    pub fn cells(&self, [ax, b, c]: [usize; 3], k: i64) -> [usize; 3] {
         let mut cell = [0; 3];
         cell[ax] = k.clamp(0, self.la) as usize;
         cell[b] = fixed_cell(self.qb0 + k * self.dqb, self.lb).0;
@@ -267,7 +319,7 @@ impl SweepRay {
     /// neighbour has weight 1e-16 instead of 0.
     #[inline(never)]
     #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
-    fn masked(&self, d: &[f32], k: i64, rule: TapRule) -> f32 {
+    pub fn masked(&self, d: &[f32], k: i64, rule: TapRule) -> f32 {
         let (ib, fb) = fixed_cell(self.qb0 + k * self.dqb, self.lb);
         let (ic, fc) = fixed_cell(self.qc0 + k * self.dqc, self.lc);
         let base = k as usize * self.sa + ib * self.sb + ic * self.sc;
@@ -405,17 +457,17 @@ impl SliceRay {
 /// early in every ray instead of relearning it ray by ray.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct SkipHint {
-    backoff: u32,
+    pub backoff: u32,
 }
 
 /// The most groups of [`BRICK`] slices swept untested after a failed brick test.
-const MAX_BACKOFF: u32 = 32;
+pub(crate) const MAX_BACKOFF: u32 = 32;
 
 /// Fraction bits of the sweep's fixed-point in-plane coordinates: 2^-32 voxel, so a ray of
 /// 10^5 nodes drifts from its f64 line by at most about 2^-32 10^5 = 2e-5 voxel (the step is
 /// rounded once), far below any interpolation error, while integer steps cost one add and make the
 /// cell and fraction one shift and one conversion instead of a saturating float-to-int cast.
-const FIXED_BITS: u32 = 32;
+pub(crate) const FIXED_BITS: u32 = 32;
 
 /// `x` in fixed point (truncated; only consistency matters, and every user goes through here).
 #[inline]
@@ -428,7 +480,7 @@ fn fixed(x: f64) -> i64 {
 /// within it clamped to `[0, 1]` (a node a rounding error outside the centre box reads its face).
 #[inline(always)]
 #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
-fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
+pub(crate) fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
     let i = (q >> FIXED_BITS).max(0).min(last);
     (i as usize, fixed_fraction(q, i).clamp(0.0, 1.0))
 }
@@ -573,7 +625,7 @@ impl NodeSampler for SliceNodes {
 /// The bilinear interpolant of taps `[v00, v10, v01, v11]` at fractions `fb` (first index) and
 /// `fc`, as `(1 - f) a + f b` per axis like [`VolView::bilinear`] (exact at both ends).
 #[inline(always)]
-fn bilerp(t: [f32; 4], fb: f32, fc: f32) -> f32 {
+pub(crate) fn bilerp(t: [f32; 4], fb: f32, fc: f32) -> f32 {
     let (gb, gc) = (1.0 - fb, 1.0 - fc);
     (t[0] * gb + t[1] * fb) * gc + (t[2] * gb + t[3] * fb) * fc
 }
@@ -634,6 +686,9 @@ pub(crate) trait Acc: Copy {
     }
     /// `(sum or extremum, count of samples)`.
     fn parts(&self) -> (f64, f64);
+    /// A value that skips a brick only where both `self` and `other` would: the test of a tile of
+    /// rays ([`Ctx::cast_tile`]) by one value.
+    fn weaker(self, other: Self) -> Self;
 }
 
 #[derive(Clone, Copy)]
@@ -654,6 +709,10 @@ impl Acc for SumAcc {
     }
     fn parts(&self) -> (f64, f64) {
         (self.0, 0.0)
+    }
+    /// The skip test of `sum` does not depend on the value.
+    fn weaker(self, _: Self) -> Self {
+        self
     }
 }
 
@@ -678,6 +737,10 @@ impl Acc for MaxAcc {
     fn parts(&self) -> (f64, f64) {
         (f64::from(self.0), 0.0)
     }
+    #[inline(always)]
+    fn weaker(self, other: Self) -> Self {
+        Self(self.0.min(other.0))
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -700,6 +763,43 @@ impl Acc for MinAcc {
     }
     fn parts(&self) -> (f64, f64) {
         (f64::from(self.0), 0.0)
+    }
+    #[inline(always)]
+    fn weaker(self, other: Self) -> Self {
+        Self(self.0.max(other.0))
+    }
+}
+
+/// Mip and minip: a running extremum that is a plain f32 (the vector kernel of
+/// [`crate::tile`] keeps eight in a register).
+pub(crate) trait Extremum: Acc {
+    /// Maximum (else minimum).
+    const MAX: bool;
+    fn get(self) -> f32;
+    fn of(v: f32) -> Self;
+}
+
+impl Extremum for MaxAcc {
+    const MAX: bool = true;
+    #[inline(always)]
+    fn get(self) -> f32 {
+        self.0
+    }
+    #[inline(always)]
+    fn of(v: f32) -> Self {
+        Self(v)
+    }
+}
+
+impl Extremum for MinAcc {
+    const MAX: bool = false;
+    #[inline(always)]
+    fn get(self) -> f32 {
+        self.0
+    }
+    #[inline(always)]
+    fn of(v: f32) -> Self {
+        Self(v)
     }
 }
 
@@ -733,6 +833,10 @@ impl Acc for MeanAcc {
     fn parts(&self) -> (f64, f64) {
         (self.sum, self.count as f64)
     }
+    /// Mean never skips.
+    fn weaker(self, _: Self) -> Self {
+        self
+    }
 }
 
 /// Everything a ray needs that is the same for the whole view.
@@ -749,6 +853,16 @@ pub(crate) struct Ctx<'a> {
     pub centre_hi: [f64; 3],
     /// The support of the zero-padded interpolant (`[-1, n]` trilinear, `[-2, n + 1]` cubic).
     pub support: ([f64; 3], [f64; 3]),
+}
+
+/// A ray's part in its box and extent ([`Ctx::chord`]).
+#[derive(Clone, Copy)]
+pub(crate) struct Chord {
+    pub p: Prog,
+    pub ta: f64,
+    pub tb: f64,
+    /// A `sum` over the whole support, where every node weighs the same.
+    pub uniform: bool,
 }
 
 impl Ctx<'_> {
@@ -1001,15 +1115,11 @@ impl Ctx<'_> {
         s.careful(&self.vol, g, A::RULE)
     }
 
-    /// One ray through continuous index `ray` at `t = 0`.
-    #[allow(clippy::too_many_lines)]
-    pub fn cast<S: NodeSampler, A: Acc>(
-        &self,
-        s: &S,
-        ray: [f64; 3],
-        st: &mut RayStats,
-        hint: &mut SkipHint,
-    ) -> f32 {
+    /// The chord of the ray through continuous index `ray`: the depths `[ta, tb]` it spends in the
+    /// box its method reads (the support for `sum`, else the centre box) and in the extent, and its
+    /// node progression; `None` if it misses either (counted in `st`, which also counts the ray).
+    #[inline(always)]
+    pub(crate) fn chord<A: Acc>(&self, ray: [f64; 3], st: &mut RayStats) -> Option<Chord> {
         st.rays += 1;
         let is_sum = A::METHOD == RayMethod::Sum;
         let (lo, hi) = if is_sum {
@@ -1019,7 +1129,7 @@ impl Ctx<'_> {
         };
         let Some((c0, c1)) = clip(ray, &self.direction, lo, hi) else {
             st.rays_missed += 1;
-            return self.miss;
+            return None;
         };
         let (ta, tb, uniform) = match self.extent {
             Extent::Full => (c0, c1, is_sum),
@@ -1027,31 +1137,33 @@ impl Ctx<'_> {
                 let (ta, tb) = (c0.max(lo), c1.min(hi));
                 if ta > tb {
                     st.rays_missed += 1;
-                    return self.miss;
+                    return None;
                 }
                 (ta, tb, is_sum && lo <= c0 && hi >= c1)
             }
         };
-        let p = self.prog(ray);
-        let (klo, khi) = p.range(ta, tb);
-        let step = p.dt.abs();
+        Some(Chord {
+            p: self.prog(ray),
+            ta,
+            tb,
+            uniform,
+        })
+    }
 
-        if uniform {
-            // Whole-line sum: f vanishes at the support's faces, so every node weighs `|dt|`.
-            #[allow(clippy::cast_possible_truncation)]
-            return (self.run_sum(s, &p, ray, klo, khi, st, hint) * step) as f32;
-        }
-
-        // Interval methods: the nodes in [ta, tb] (for mip/minip/mean, the nodes in the centre box
-        // and the slab, classified by their own positions so that nodes on the box's faces count
-        // exactly), plus the two ends.
-        let (k0, k1) = if is_sum {
-            shrink(klo, khi, |k| {
+    /// The nodes `k0..=k1` of an interval method on `chord`: for `sum` those with depths in
+    /// `[ta, tb]`, for mip, minip and mean those in the centre box and the slab, classified by their
+    /// own positions so that nodes on the box's faces count exactly. Empty if `k0 > k1`.
+    #[inline(always)]
+    pub(crate) fn interval_nodes<A: Acc>(&self, chord: &Chord) -> (i64, i64) {
+        let Chord { p, ta, tb, .. } = *chord;
+        let (klo, khi, guess) = p.range_and_guess(ta, tb);
+        if A::METHOD == RayMethod::Sum {
+            shrink_from(klo, khi, guess, |k| {
                 let t = p.t(k);
                 t >= ta && t <= tb
             })
         } else {
-            shrink(klo, khi, |k| {
+            shrink_from(klo, khi, guess, |k| {
                 let t = p.t(k);
                 self.inside_centre(p.pos(k))
                     && match self.extent {
@@ -1059,16 +1171,55 @@ impl Ctx<'_> {
                         Extent::Slab { lo, hi } => t >= lo && t <= hi,
                     }
             })
-        };
-        let ga = self.point_at(ray, ta);
-        let gb = self.point_at(ray, tb);
-        let fa = self.point::<S, A>(s, ga);
+        }
+    }
+
+    /// The values at the chord's two ends (the same one twice for a chord of length 0), counted in
+    /// `st`.
+    #[inline(always)]
+    pub(crate) fn ends<S: NodeSampler, A: Acc>(
+        &self,
+        s: &S,
+        ray: [f64; 3],
+        chord: &Chord,
+        st: &mut RayStats,
+    ) -> (f32, f32) {
+        let (ta, tb) = (chord.ta, chord.tb);
+        let fa = self.point::<S, A>(s, self.point_at(ray, ta));
         let fb = if tb > ta {
-            self.point::<S, A>(s, gb)
+            self.point::<S, A>(s, self.point_at(ray, tb))
         } else {
             fa
         };
         st.samples += if tb > ta { 2 } else { 1 };
+        (fa, fb)
+    }
+
+    /// One ray through continuous index `ray` at `t = 0`.
+    pub fn cast<S: NodeSampler, A: Acc>(
+        &self,
+        s: &S,
+        ray: [f64; 3],
+        st: &mut RayStats,
+        hint: &mut SkipHint,
+    ) -> f32 {
+        let is_sum = A::METHOD == RayMethod::Sum;
+        let Some(chord) = self.chord::<A>(ray, st) else {
+            return self.miss;
+        };
+        let Chord { p, ta, tb, uniform } = chord;
+        let step = p.dt.abs();
+
+        if uniform {
+            // Whole-line sum: f vanishes at the support's faces, so every node weighs `|dt|`.
+            let (klo, khi) = p.range(ta, tb);
+            #[allow(clippy::cast_possible_truncation)]
+            return (self.run_sum(s, &p, ray, klo, khi, st, hint) * step) as f32;
+        }
+
+        // Interval methods: the nodes in [ta, tb], plus the two ends.
+        let (k0, k1) = self.interval_nodes::<A>(&chord);
+        let (fa, fb) = self.ends::<S, A>(s, ray, &chord, st);
 
         let mut acc = A::new();
         if matches!(A::METHOD, RayMethod::Mip | RayMethod::Minip) {
@@ -1152,6 +1303,28 @@ mod tests {
     fn snap_by_round(x: f64) -> f64 {
         let r = x.round();
         if (x - r).abs() < SNAP { r } else { x }
+    }
+
+    /// `shrink_from` is `shrink` for every interval predicate and every guess, right or wrong.
+    #[test]
+    fn shrink_from_is_shrink() {
+        let mut rng = StdRng::seed_from_u64(3);
+        for _ in 0..20_000 {
+            let lo = rng.random_range(-5i64..5);
+            let hi = lo + rng.random_range(-2i64..12);
+            let a = rng.random_range(lo - 3..hi + 3);
+            let b = a + rng.random_range(-2i64..8);
+            let keep = |k: i64| k >= a && k <= b;
+            let guess = (
+                rng.random_range(lo - 4..hi + 4),
+                rng.random_range(lo - 4..hi + 4),
+            );
+            assert_eq!(
+                shrink_from(lo, hi, guess, keep),
+                shrink(lo, hi, keep),
+                "[{lo}, {hi}] keep [{a}, {b}] guess {guess:?}"
+            );
+        }
     }
 
     #[test]

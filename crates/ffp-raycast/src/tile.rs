@@ -1,0 +1,565 @@
+//! Slab MIP and MinIP a tile of rays at a time: the rays of [`Ctx::cast`], their nodes taken a
+//! slice at a time across the tile.
+
+use crate::RayStats;
+use crate::bricks::{BRICK, BRICK_SHIFT};
+use crate::march::{
+    Ctx, Extremum, FIXED_BITS, MAX_BACKOFF, SkipHint, SliceNodes, SweepRay, bilerp, fixed_cell,
+};
+
+/// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
+/// each slice.
+pub(crate) const TILE: usize = 8;
+
+/// How a tile's nodes are computed; both give the same bits.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Engine {
+    /// Lane by lane, in scalar code.
+    Portable,
+    /// Eight lanes at once in AVX2 registers.
+    #[cfg(target_arch = "x86_64")]
+    Avx2(avx2::Avx2),
+}
+
+impl Engine {
+    /// The fastest engine this CPU runs for a volume of `len` voxels (the vector engine indexes
+    /// voxels in 32 bits).
+    pub fn detect(len: usize) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(proof) = avx2::Avx2::detect()
+            && i32::try_from(len).is_ok()
+        {
+            return Self::Avx2(proof);
+        }
+        let _ = len;
+        Self::Portable
+    }
+}
+
+/// The rays of one [`Ctx::cast_tile`]: for lane `j`, its sweep's fixed-point start on the two
+/// in-plane axes, its node range (empty if `k0 > k1`) and its running value.
+struct Tile<A> {
+    q0: [[i64; 2]; TILE],
+    range: [(i64, i64); TILE],
+    acc: [A; TILE],
+    lanes: usize,
+}
+
+impl Ctx<'_> {
+    /// A slab MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
+    /// pixels), their nodes taken a slice at a time: each ray's chord, node range and end values
+    /// exactly as [`Ctx::cast`] finds them, then slice `k` of every ray of the tile whose range
+    /// holds it, then slice `k + 1`. The values are those of `cast` bit for bit: each ray still
+    /// takes its nodes in increasing `k` by the same arithmetic (the clamped cell lookup, which is
+    /// the identity where `cast` leaves the clamps out), and a maximum does not depend on the
+    /// order of its samples anyway.
+    ///
+    /// What this saves is the per-ray part of a ray-major sweep, which dominates a slab's rays of a
+    /// dozen or two nodes: one brick test for each group of [`BRICK`] slices of the whole tile
+    /// instead of one per ray, and no split of every short run of nodes into clamped and unclamped
+    /// stretches.
+    pub fn cast_tile<A: Extremum>(
+        &self,
+        s: &SliceNodes,
+        rays: &[[f64; 3]],
+        out: &mut [f32],
+        st: &mut RayStats,
+        hint: &mut SkipHint,
+        engine: Engine,
+    ) {
+        debug_assert!(rays.len() <= TILE && out.len() == rays.len());
+        let mut tile = Tile {
+            q0: [[0; 2]; TILE],
+            range: [(i64::MAX, i64::MIN); TILE],
+            acc: [A::new(); TILE],
+            lanes: rays.len(),
+        };
+        // Each step for every ray before the next step, so that the independent chains of
+        // neighbouring rays (divisions, branches, loads) stand side by side.
+        let mut chords = [None; TILE];
+        for (chord, &ray) in chords.iter_mut().zip(rays) {
+            *chord = self.chord::<A>(ray, st);
+        }
+        let mut constants = None;
+        for (j, chord) in chords.iter().enumerate() {
+            if let Some(chord) = chord {
+                let (k0, k1) = self.interval_nodes::<A>(chord);
+                if k0 <= k1 {
+                    tile.range[j] = (k0, k1);
+                }
+                let r = SweepRay::new(s.axes, &self.vol, &chord.p);
+                tile.q0[j] = [r.qb0, r.qc0];
+                constants = Some(r);
+            }
+        }
+        for ((chord, &ray), acc) in chords.iter().zip(rays).zip(&mut tile.acc) {
+            if let Some(chord) = chord {
+                let (fa, fb) = self.ends::<SliceNodes, A>(s, ray, chord, st);
+                acc.add(fa);
+                acc.add(fb);
+            }
+        }
+        if let Some(r) = constants {
+            if r.tb == 1 {
+                self.tile_nodes::<A, true>(s.axes, &r, &mut tile, st, hint, engine);
+            } else {
+                self.tile_nodes::<A, false>(s.axes, &r, &mut tile, st, hint, engine);
+            }
+        }
+        for (j, px) in out.iter_mut().enumerate() {
+            #[allow(clippy::cast_possible_truncation)]
+            let v = tile.acc[j].parts().0 as f32;
+            *px = if chords[j].is_some() && v.is_finite() {
+                v
+            } else {
+                self.miss
+            };
+        }
+    }
+
+    /// The nodes of a [`Tile`], a group of [`BRICK`] slices at a time, each group skipped if no
+    /// brick its nodes read can change the weakest running value among its rays, with the backoff
+    /// of [`Ctx::run_slabs`]. `r` holds the constants every ray of the tile shares (all but its
+    /// start); `PAIR` as in [`SweepRay::sweep`].
+    #[allow(
+        clippy::cast_sign_loss,
+        clippy::cast_possible_truncation,
+        clippy::cast_possible_wrap
+    )]
+    #[allow(clippy::too_many_arguments, clippy::too_many_lines)]
+    fn tile_nodes<A: Extremum, const PAIR: bool>(
+        &self,
+        axes: [usize; 3],
+        r: &SweepRay,
+        tile: &mut Tile<A>,
+        st: &mut RayStats,
+        hint: &mut SkipHint,
+        engine: Engine,
+    ) {
+        const GROUP: i64 = BRICK as i64;
+        let lanes = tile.lanes;
+        let ranges = &tile.range[..lanes];
+        let kmin = ranges.iter().map(|x| x.0).min().unwrap_or(i64::MAX);
+        let kmax = ranges.iter().map(|x| x.1).max().unwrap_or(i64::MIN);
+        let SweepRay {
+            dqb,
+            dqc,
+            sb,
+            sc,
+            sa,
+            tb,
+            tc,
+            lb,
+            lc,
+            ..
+        } = *r;
+        let d = self.vol.data;
+        let q0 = tile.q0;
+        let lane_ray = |j: usize| SweepRay {
+            qb0: q0[j][0],
+            qc0: q0[j][1],
+            ..*r
+        };
+        let (mut wait, mut backoff) = (0u32, hint.backoff);
+        let mut k = kmin;
+        while k <= kmax {
+            // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
+            let end = (k | (GROUP - 1)).min(kmax);
+            let overlap = |j: usize| {
+                let (a, b) = tile.range[j];
+                (a.max(k), b.min(end))
+            };
+            let due: i64 = (0..lanes)
+                .map(|j| {
+                    let (f, l) = overlap(j);
+                    if f > l { 0 } else { l - f + 1 }
+                })
+                .sum();
+            if due == 0 {
+                k = end + 1;
+                continue;
+            }
+            let skip = match self.bricks {
+                Some(_) if wait > 0 => {
+                    wait -= 1;
+                    false
+                }
+                Some(bricks) => {
+                    let (mut lo, mut hi) = ([usize::MAX; 3], [0; 3]);
+                    let mut weakest: Option<A> = None;
+                    for j in 0..lanes {
+                        let (f, l) = overlap(j);
+                        if f > l {
+                            continue;
+                        }
+                        let rj = lane_ray(j);
+                        for node in [f, l] {
+                            let cell = rj.cells(axes, node);
+                            for a in 0..3 {
+                                lo[a] = lo[a].min(cell[a] >> BRICK_SHIFT);
+                                hi[a] = hi[a].max(cell[a] >> BRICK_SHIFT);
+                            }
+                        }
+                        let acc = tile.acc[j];
+                        weakest = Some(weakest.map_or(acc, |w| w.weaker(acc)));
+                    }
+                    let skip = weakest.is_some_and(|w| w.skip_box(bricks, lo, hi));
+                    if skip {
+                        backoff = 0;
+                    } else {
+                        wait = backoff;
+                        backoff = (backoff * 2).clamp(1, MAX_BACKOFF);
+                    }
+                    skip
+                }
+                None => false,
+            };
+            if skip {
+                st.samples_skipped += due as u64;
+                k = end + 1;
+                continue;
+            }
+            st.samples += due as u64;
+            #[cfg(target_arch = "x86_64")]
+            if let Engine::Avx2(proof) = engine {
+                avx2::group(proof, d, r, tile, k, end, &|j, node| {
+                    lane_ray(j).masked(d, node, A::RULE)
+                });
+                k = end + 1;
+                continue;
+            }
+            // Lane by lane within the group: a lane's nodes in registers, stepped by adds (the
+            // exact integers `q0 + node dq` either way), and no range test per node.
+            for j in 0..lanes {
+                let (first, last) = overlap(j);
+                if first > last {
+                    continue;
+                }
+                let [qb0, qc0] = tile.q0[j];
+                let (mut qb, mut qc) = (qb0 + first * dqb, qc0 + first * dqc);
+                let mut acc = tile.acc[j];
+                for node in first..=last {
+                    let (ib, fb) = fixed_cell(qb, lb);
+                    let (ic, fc) = fixed_cell(qc, lc);
+                    let base = node as usize * sa + ib * sb + ic * sc;
+                    let taps = if PAIR {
+                        let r0: [f32; 2] = d[base..base + 2]
+                            .try_into()
+                            .unwrap_or_else(|_| unreachable!());
+                        let r1: [f32; 2] = d[base + tc..base + tc + 2]
+                            .try_into()
+                            .unwrap_or_else(|_| unreachable!());
+                        [r0[0], r0[1], r1[0], r1[1]]
+                    } else {
+                        [d[base], d[base + tb], d[base + tc], d[base + tb + tc]]
+                    };
+                    let v = bilerp(taps, fb, fc);
+                    acc.add(if v.is_nan() {
+                        lane_ray(j).masked(d, node, A::RULE)
+                    } else {
+                        v
+                    });
+                    qb += dqb;
+                    qc += dqc;
+                }
+                tile.acc[j] = acc;
+            }
+            k = end + 1;
+        }
+        hint.backoff = backoff;
+    }
+}
+
+/// The vector engine: one group of slices of a [`Tile`], eight lanes per AVX2 register.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    #![allow(unsafe_code)]
+
+    use std::arch::x86_64::{
+        __m256, __m256i, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_UNORD_Q, _mm256_add_epi32, _mm256_add_ps,
+        _mm256_and_ps, _mm256_and_si256, _mm256_andnot_si256, _mm256_blendv_ps,
+        _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cmpgt_epi32,
+        _mm256_cvtepi32_ps, _mm256_loadu_ps, _mm256_loadu_si256, _mm256_mask_i32gather_ps,
+        _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32,
+        _mm256_or_si256, _mm256_set_epi64x, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps,
+        _mm256_setzero_si256, _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_ps,
+        _mm256_storeu_si256, _mm256_sub_epi32, _mm256_sub_ps, _mm256_xor_si256,
+    };
+
+    use super::{FIXED_BITS, TILE, Tile};
+    use crate::march::{Extremum, SweepRay};
+
+    /// The two adjacent taps at `at[pos] + offset` of every position, as two registers of first
+    /// and second taps in [`LANE`] order: lanes 0-3 and 4-7 as 64-bit words, split by one in-lane
+    /// shuffle each (the first tap in the low half of each word, as x86 is little-endian). A macro, so that it is inlined into the kernel (a
+    /// function with a target feature is inlined only where the compiler's size rules allow).
+    macro_rules! pair_taps {
+        ($d:expr, $at:expr, $offset:expr) => {{
+            let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
+            let word = |pos: usize| -> i64 {
+                #[allow(clippy::cast_sign_loss)]
+                let i = at[pos] as usize + offset;
+                debug_assert!(i + 1 < d.len());
+                // SAFETY: `i + 1` is at most the largest tap index of the group, which `group`
+                // checked against `d.len()` (the cells are clamped, the node a slice of it).
+                unsafe { d.as_ptr().add(i).cast::<i64>().read_unaligned() }
+            };
+            // Register position 4 holds lane 2 and position 2 lane 4 (LANE), and so on.
+            let (w0, w1, w2, w3) = (word(0), word(1), word(2), word(3));
+            let (w4, w5, w6, w7) = (word(4), word(5), word(6), word(7));
+            let low = _mm256_castsi256_ps(_mm256_set_epi64x(w5, w4, w1, w0));
+            let high = _mm256_castsi256_ps(_mm256_set_epi64x(w7, w6, w3, w2));
+            (
+                _mm256_shuffle_ps::<0b10_00_10_00>(low, high),
+                _mm256_shuffle_ps::<0b11_01_11_01>(low, high),
+            )
+        }};
+    }
+
+    /// Proof that this CPU has AVX2: made only by [`Avx2::detect`].
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Avx2(());
+
+    impl Avx2 {
+        pub fn detect() -> Option<Self> {
+            std::arch::is_x86_feature_detected!("avx2").then_some(Self(()))
+        }
+    }
+
+    /// Slices `first..=last` of every lane of `tile` whose range holds them, as the portable loop
+    /// of [`super::Ctx::cast_tile`] takes them, bit for bit: the fixed-point coordinates as a
+    /// 32-bit cell and a 32-bit fraction stepped with carry (the same integers), the cell and
+    /// fraction clamped as `fixed_cell` does (the fraction converted with one rounding, as the
+    /// scalar `i64 as f32`), the four taps gathered, the bilinear interpolant with the same
+    /// products and sums in the same order (no fused multiply-add), and the extremum updated by
+    /// the same strict comparison. A lane whose sample is NaN gets `masked(lane, node)`, as in the
+    /// scalar loop. `Engine::detect` checked that voxel indices fit in 32 bits.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
+    pub(super) fn group<A: Extremum>(
+        _: Avx2,
+        d: &[f32],
+        r: &SweepRay,
+        tile: &mut Tile<A>,
+        first: i64,
+        last: i64,
+        masked: &dyn Fn(usize, i64) -> f32,
+    ) {
+        let mut hi = [[0i32; TILE]; 2];
+        let mut lo = [[0u32; TILE]; 2];
+        let mut k0 = [i32::MAX; TILE];
+        let mut k1 = [i32::MIN; TILE];
+        let mut acc = [0f32; TILE];
+        for (pos, &j) in LANE.iter().enumerate() {
+            if j >= tile.lanes {
+                continue;
+            }
+            let (a, b) = tile.range[j];
+            if a <= b {
+                // Ranges are slices of the array, whose count `Engine::detect` bounded.
+                (k0[pos], k1[pos]) = (a as i32, b as i32);
+            }
+            for (axis, (q0, dq)) in [(tile.q0[j][0], r.dqb), (tile.q0[j][1], r.dqc)]
+                .into_iter()
+                .enumerate()
+            {
+                let q = q0 + first * dq;
+                hi[axis][pos] = (q >> FIXED_BITS) as i32;
+                lo[axis][pos] = q as u32;
+            }
+            acc[pos] = tile.acc[j].get();
+        }
+        // Every lane's taps, active or not, lie in the array: the cells are clamped to the last
+        // ones and the nodes of the group are slices of it. The kernel's unchecked reads rely on
+        // this one check.
+        assert!(
+            0 <= first && first <= last,
+            "the nodes of a group are slices"
+        );
+        let last_slice = last as usize;
+        let largest = last_slice * r.sa
+            + r.lb.max(0) as usize * r.sb
+            + r.lc.max(0) as usize * r.sc
+            + r.tb
+            + r.tc;
+        assert!(largest < d.len(), "tap {largest} beyond {} voxels", d.len());
+        let masked = |pos: usize, node: i64| masked(LANE[pos], node);
+        // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
+        unsafe { group_avx2::<A>(d, r, &hi, &lo, &k0, &k1, &mut acc, first, last, &masked) };
+        for (pos, &j) in LANE.iter().enumerate() {
+            if j < tile.lanes {
+                tile.acc[j] = A::of(acc[pos]);
+            }
+        }
+    }
+
+    /// The tile lane in each position of a register: tap pairs of lanes 0-3 and 4-7 loaded as
+    /// 64-bit words and split into first and second taps by one in-lane shuffle land in this
+    /// order, so every register of the kernel keeps its lanes in it (it is its own inverse).
+    const LANE: [usize; TILE] = [0, 1, 4, 5, 2, 3, 6, 7];
+
+    /// Eight i32.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn load(x: &[i32; TILE]) -> __m256i {
+        // SAFETY: eight i32 in bounds; an unaligned load.
+        unsafe { _mm256_loadu_si256(x.as_ptr().cast()) }
+    }
+
+    /// A fixed-point step split into its high (cell) and low (fraction) words, in every lane.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::cast_possible_truncation)]
+    fn split(dq: i64) -> (__m256i, __m256i) {
+        (
+            _mm256_set1_epi32((dq >> FIXED_BITS) as i32),
+            _mm256_set1_epi32(dq as i32),
+        )
+    }
+
+    /// The taps at `index` of the active lanes (0 in the others).
+    ///
+    /// # Safety
+    /// Every active lane's index must be below `d.len()`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gather(d: &[f32], index: __m256i, active: __m256) -> __m256 {
+        // SAFETY: the caller's.
+        unsafe { _mm256_mask_i32gather_ps::<4>(_mm256_setzero_ps(), d.as_ptr(), index, active) }
+    }
+
+    /// `q` as cell and fraction on one axis: `fixed_cell(q, last)`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn cell(hi: __m256i, lo: __m256i, last: __m256i) -> (__m256i, __m256) {
+        let cell = _mm256_min_epi32(_mm256_max_epi32(hi, _mm256_setzero_si256()), last);
+        // The fraction bits as an unsigned 32-bit integer, rounded once to f32: both 16-bit
+        // halves convert exactly and the product by 2^16 is exact, so the sum is the one rounding.
+        let top = _mm256_cvtepi32_ps(_mm256_srli_epi32::<16>(lo));
+        let bottom = _mm256_cvtepi32_ps(_mm256_and_si256(lo, _mm256_set1_epi32(0xFFFF)));
+        let f = _mm256_add_ps(_mm256_mul_ps(top, _mm256_set1_ps(65_536.0)), bottom);
+        let f = _mm256_mul_ps(f, _mm256_set1_ps(1.0 / 4_294_967_296.0));
+        // Below cell 0 the fraction clamps to 0, beyond the last cell to 1.
+        let below = _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_setzero_si256(), hi));
+        let above = _mm256_castsi256_ps(_mm256_cmpgt_epi32(hi, last));
+        let f = _mm256_blendv_ps(f, _mm256_setzero_ps(), below);
+        let f = _mm256_blendv_ps(f, _mm256_set1_ps(1.0), above);
+        (cell, f)
+    }
+
+    /// `(hi, lo) + (dhi, dlo)` as one 64-bit fixed-point number per lane.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn step(hi: __m256i, lo: __m256i, dhi: __m256i, dlo: __m256i) -> (__m256i, __m256i) {
+        let sum = _mm256_add_epi32(lo, dlo);
+        // A carry out of the low word: the sum wrapped below the old value (unsigned), which
+        // flipping the sign bits turns into a signed comparison. The mask is -1 for a carry.
+        let sign = _mm256_set1_epi32(i32::MIN);
+        let carry = _mm256_cmpgt_epi32(_mm256_xor_si256(lo, sign), _mm256_xor_si256(sum, sign));
+        (_mm256_sub_epi32(_mm256_add_epi32(hi, dhi), carry), sum)
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[allow(
+        clippy::too_many_arguments,
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
+    unsafe fn group_avx2<A: Extremum>(
+        d: &[f32],
+        r: &SweepRay,
+        hi: &[[i32; TILE]; 2],
+        lo: &[[u32; TILE]; 2],
+        k0: &[i32; TILE],
+        k1: &[i32; TILE],
+        acc: &mut [f32; TILE],
+        first: i64,
+        last: i64,
+        masked: &dyn Fn(usize, i64) -> f32,
+    ) {
+        let (dhb, dlb) = split(r.dqb);
+        let (dhc, dlc) = split(r.dqc);
+        let (mut hb, mut lb) = (load(&hi[0]), load(&lo[0].map(|x| x as i32)));
+        let (mut hc, mut lc) = (load(&hi[1]), load(&lo[1].map(|x| x as i32)));
+        let (k0, k1) = (load(k0), load(k1));
+        let (last_b, last_c) = (
+            _mm256_set1_epi32(r.lb as i32),
+            _mm256_set1_epi32(r.lc as i32),
+        );
+        let (sa, sb, sc) = (r.sa as i32, r.sb as i32, r.sc as i32);
+        let (vsb, vsc) = (_mm256_set1_epi32(sb), _mm256_set1_epi32(sc));
+        let (tb, tc) = (
+            _mm256_set1_epi32(r.tb as i32),
+            _mm256_set1_epi32(r.tc as i32),
+        );
+        let ones = _mm256_cmpeq_epi32(k0, k0);
+        let one = _mm256_set1_ps(1.0);
+        let pair = r.tb == 1;
+        // SAFETY: eight f32 in bounds.
+        let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
+        for node in first..=last {
+            let k = node as i32;
+            let kv = _mm256_set1_epi32(k);
+            let outside = _mm256_or_si256(_mm256_cmpgt_epi32(k0, kv), _mm256_cmpgt_epi32(kv, k1));
+            let active = _mm256_castsi256_ps(_mm256_andnot_si256(outside, ones));
+            let (ib, fb) = cell(hb, lb, last_b);
+            let (ic, fc) = cell(hc, lc, last_c);
+            let base = _mm256_add_epi32(
+                _mm256_set1_epi32(k * sa),
+                _mm256_add_epi32(_mm256_mullo_epi32(ib, vsb), _mm256_mullo_epi32(ic, vsc)),
+            );
+            let [t00, t10, t01, t11] = if pair {
+                let mut at = [0i32; TILE];
+                // SAFETY: eight i32 in bounds.
+                unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+                let (t00, t10) = pair_taps!(d, &at, 0);
+                let (t01, t11) = pair_taps!(d, &at, r.tc);
+                [t00, t10, t01, t11]
+            } else {
+                // SAFETY: every lane's tap indices are below `d.len()` (checked in `group`),
+                // which fits in i32 (`Engine::detect`).
+                unsafe {
+                    [
+                        gather(d, base, active),
+                        gather(d, _mm256_add_epi32(base, tb), active),
+                        gather(d, _mm256_add_epi32(base, tc), active),
+                        gather(d, _mm256_add_epi32(base, _mm256_add_epi32(tb, tc)), active),
+                    ]
+                }
+            };
+            let (gb, gc) = (_mm256_sub_ps(one, fb), _mm256_sub_ps(one, fc));
+            let near = _mm256_add_ps(_mm256_mul_ps(t00, gb), _mm256_mul_ps(t10, fb));
+            let far = _mm256_add_ps(_mm256_mul_ps(t01, gb), _mm256_mul_ps(t11, fb));
+            let v = _mm256_add_ps(_mm256_mul_ps(near, gc), _mm256_mul_ps(far, fc));
+            let better = if A::MAX {
+                _mm256_cmp_ps::<_CMP_GT_OQ>(v, vacc)
+            } else {
+                _mm256_cmp_ps::<_CMP_LT_OQ>(v, vacc)
+            };
+            vacc = _mm256_blendv_ps(vacc, v, _mm256_and_ps(better, active));
+            let nan =
+                _mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps::<_CMP_UNORD_Q>(v, v), active));
+            if nan != 0 {
+                // SAFETY: eight f32 in bounds.
+                unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
+                for (j, a) in acc.iter_mut().enumerate() {
+                    if nan & (1 << j) != 0 {
+                        let mut e = A::of(*a);
+                        e.add(masked(j, node));
+                        *a = e.get();
+                    }
+                }
+                // SAFETY: as above.
+                vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
+            }
+            (hb, lb) = step(hb, lb, dhb, dlb);
+            (hc, lc) = step(hc, lc, dhc, dlc);
+        }
+        // SAFETY: as above.
+        unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
+    }
+}
