@@ -2,9 +2,11 @@
 //! (wall clock here, or instruction counts under `valgrind --tool=callgrind
 //! --toggle-collect='*render_impl*'`).
 //!
-//! `cargo run --release -p ffp-raycast --example raycast_timing -- PHANTOM N METHOD SKIP IMAGE REPS`
-//! with METHOD `sum|mip|minip|mean|slab20`, SKIP `skip|noskip`, IMAGE `default|NxN|512`. REPS = 0
-//! stops before rendering, so that the instructions of one render are the difference of two runs.
+//! `cargo run --release -p ffp-raycast --example raycast_timing -- PHANTOM N METHOD SKIP IMAGE REPS
+//! [ANGLES]` with METHOD `sum|mip|minip|mean|slab20`, SKIP `skip|noskip`, IMAGE `default|NxN|512`,
+//! ANGLES `alpha,beta,gamma` in degrees (default `30,20,10`, whose rays run mostly along the third
+//! array axis; `0,70,0` along the first, `70,0,0` along the second). REPS = 0 stops before
+//! rendering, so that the instructions of one render are the difference of two runs.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // example code
 
 use std::time::Instant;
@@ -31,7 +33,11 @@ fn main() {
         .generate(Dims::new([n; 3]).unwrap(), Spacing::isotropic_mm(1.0))
         .unwrap();
     let caster = RayCaster::new(&vol).unwrap();
-    let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    let angles: Vec<f64> = arg(6, "30,20,10")
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let rotation = Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
     let lattice = match image.as_str() {
         "default" => ImageLattice::covering(&vol, &rotation, None).unwrap(),
         "512" => ImageLattice::new([512, 512], [n as f64 / 512.0; 2]).unwrap(),

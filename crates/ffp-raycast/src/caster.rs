@@ -294,7 +294,10 @@ impl<'v> RayCaster<'v> {
             (false, NodeLattice::Slices { axes }) => {
                 let s = SliceNodes { axes };
                 let engine = match order {
-                    Order::Fastest => Some(Engine::detect(self.volume.data().len())),
+                    Order::Fastest => Engine::vector(
+                        self.volume.data().len(),
+                        [ctx.vol.tap_stride[axes[1]], ctx.vol.tap_stride[axes[2]]],
+                    ),
                     Order::PortableTiles => Some(Engine::Portable),
                     Order::RayMajor => None,
                 };
@@ -324,8 +327,9 @@ impl<'v> RayCaster<'v> {
 /// Which loop order a render may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Order {
-    /// The fastest for the view: tiles of rays a slice at a time for slab MIP and MinIP on
-    /// slices ([`Ctx::cast_tile`]), else ray by ray.
+    /// The fastest for the view: for slab MIP and MinIP on slices, tiles of rays a slice at a
+    /// time ([`Ctx::cast_tile`]) where the vector engine serves ([`Engine::vector`]), else ray
+    /// by ray.
     Fastest,
     /// Tiles where `Fastest` takes them, with the portable engine.
     #[cfg_attr(not(test), allow(dead_code))]

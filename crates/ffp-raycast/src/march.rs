@@ -109,62 +109,10 @@ impl Prog {
 
     /// Node indices whose depth may lie in `[ta, tb]`: a superset by one node on each side.
     fn range(&self, ta: f64, tb: f64) -> (i64, i64) {
-        let (lo, hi, _) = self.range_and_guess(ta, tb);
-        (lo, hi)
-    }
-
-    /// [`Prog::range`] and the nodes it was widened from: the first and last node whose depth,
-    /// by the quotient, lies in `[ta, tb]` (a guess: rounding can put either one node off).
-    #[inline(always)]
-    fn range_and_guess(&self, ta: f64, tb: f64) -> (i64, i64, (i64, i64)) {
         let (ka, kb) = ((ta - self.t0) / self.dt, (tb - self.t0) / self.dt);
-        let (ka, kb) = (ka.min(kb), ka.max(kb));
-        let lo = floor_i64(ka).saturating_sub(1).max(self.kmin);
-        let hi = ceil_i64(kb).saturating_add(1).min(self.kmax);
-        (lo, hi, (ceil_i64(ka), floor_i64(kb)))
-    }
-}
-
-/// [`shrink`] started from a guess of the interval's ends, with the same answer for a predicate
-/// that holds on an interval: an end is settled by two tests when the guess is right or one node
-/// off (the usual case), and by [`shrink`] when not.
-#[inline(always)]
-fn shrink_from(lo: i64, hi: i64, (glo, ghi): (i64, i64), keep: impl Fn(i64) -> bool) -> (i64, i64) {
-    if lo > hi {
-        return shrink(lo, hi, keep);
-    }
-    // The first kept node: `g` kept and `g - 1` not (or out of range), or `g` not and `g + 1` kept.
-    let g = glo.clamp(lo, hi);
-    let first = if keep(g) {
-        if g == lo || !keep(g - 1) {
-            Some(g)
-        } else {
-            None
-        }
-    } else if g < hi && keep(g + 1) {
-        Some(g + 1)
-    } else {
-        None
-    };
-    let Some(first) = first else {
-        return shrink(lo, hi, keep);
-    };
-    // The last kept node likewise, at or after `first`.
-    let g = ghi.clamp(first, hi);
-    let last = if keep(g) {
-        if g == hi || !keep(g + 1) {
-            Some(g)
-        } else {
-            None
-        }
-    } else if g > first && keep(g - 1) {
-        Some(g - 1)
-    } else {
-        None
-    };
-    match last {
-        Some(last) => (first, last),
-        None => shrink(first, hi, keep),
+        let lo = floor_i64(ka.min(kb)).saturating_sub(1).max(self.kmin);
+        let hi = ceil_i64(ka.max(kb)).saturating_add(1).min(self.kmax);
+        (lo, hi)
     }
 }
 
@@ -1156,14 +1104,14 @@ impl Ctx<'_> {
     #[inline(always)]
     pub(crate) fn interval_nodes<A: Acc>(&self, chord: &Chord) -> (i64, i64) {
         let Chord { p, ta, tb, .. } = *chord;
-        let (klo, khi, guess) = p.range_and_guess(ta, tb);
+        let (klo, khi) = p.range(ta, tb);
         if A::METHOD == RayMethod::Sum {
-            shrink_from(klo, khi, guess, |k| {
+            shrink(klo, khi, |k| {
                 let t = p.t(k);
                 t >= ta && t <= tb
             })
         } else {
-            shrink_from(klo, khi, guess, |k| {
+            shrink(klo, khi, |k| {
                 let t = p.t(k);
                 self.inside_centre(p.pos(k))
                     && match self.extent {
@@ -1303,28 +1251,6 @@ mod tests {
     fn snap_by_round(x: f64) -> f64 {
         let r = x.round();
         if (x - r).abs() < SNAP { r } else { x }
-    }
-
-    /// `shrink_from` is `shrink` for every interval predicate and every guess, right or wrong.
-    #[test]
-    fn shrink_from_is_shrink() {
-        let mut rng = StdRng::seed_from_u64(3);
-        for _ in 0..20_000 {
-            let lo = rng.random_range(-5i64..5);
-            let hi = lo + rng.random_range(-2i64..12);
-            let a = rng.random_range(lo - 3..hi + 3);
-            let b = a + rng.random_range(-2i64..8);
-            let keep = |k: i64| k >= a && k <= b;
-            let guess = (
-                rng.random_range(lo - 4..hi + 4),
-                rng.random_range(lo - 4..hi + 4),
-            );
-            assert_eq!(
-                shrink_from(lo, hi, guess, keep),
-                shrink(lo, hi, keep),
-                "[{lo}, {hi}] keep [{a}, {b}] guess {guess:?}"
-            );
-        }
     }
 
     #[test]

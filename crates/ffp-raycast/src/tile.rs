@@ -22,17 +22,20 @@ pub(crate) enum Engine {
 }
 
 impl Engine {
-    /// The fastest engine this CPU runs for a volume of `len` voxels (the vector engine indexes
-    /// voxels in 32 bits).
-    pub fn detect(len: usize) -> Self {
+    /// The vector engine, if this CPU runs it and it serves the view: voxel indices must fit in
+    /// 32 bits (a volume of `len` voxels), and the taps adjacent along one of the slices'
+    /// in-plane axes (`tap_stride`), which the kernel reads as pairs (gathers are slower than
+    /// the ray-by-ray loop on the CPUs measured; the other views go ray by ray).
+    pub fn vector(len: usize, tap_stride: [usize; 2]) -> Option<Self> {
         #[cfg(target_arch = "x86_64")]
         if let Some(proof) = avx2::Avx2::detect()
             && i32::try_from(len).is_ok()
+            && tap_stride.contains(&1)
         {
-            return Self::Avx2(proof);
+            return Some(Self::Avx2(proof));
         }
-        let _ = len;
-        Self::Portable
+        let _ = (len, tap_stride);
+        None
     }
 }
 
@@ -221,7 +224,9 @@ impl Ctx<'_> {
             }
             st.samples += due as u64;
             #[cfg(target_arch = "x86_64")]
-            if let Engine::Avx2(proof) = engine {
+            if let Engine::Avx2(proof) = engine
+                && (r.tb == 1 || r.tc == 1)
+            {
                 avx2::group(proof, d, r, tile, k, end, &|j, node| {
                     lane_ray(j).masked(d, node, A::RULE)
                 });
@@ -279,9 +284,9 @@ mod avx2 {
         __m256, __m256i, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_UNORD_Q, _mm256_add_epi32, _mm256_add_ps,
         _mm256_and_ps, _mm256_and_si256, _mm256_andnot_si256, _mm256_blendv_ps,
         _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cmpgt_epi32,
-        _mm256_cvtepi32_ps, _mm256_loadu_ps, _mm256_loadu_si256, _mm256_mask_i32gather_ps,
-        _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32,
-        _mm256_or_si256, _mm256_set_epi64x, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps,
+        _mm256_cvtepi32_ps, _mm256_loadu_ps, _mm256_loadu_si256, _mm256_max_epi32,
+        _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_si256,
+        _mm256_set_epi64x, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps,
         _mm256_setzero_si256, _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_ps,
         _mm256_storeu_si256, _mm256_sub_epi32, _mm256_sub_ps, _mm256_xor_si256,
     };
@@ -330,10 +335,10 @@ mod avx2 {
     /// of [`super::Ctx::cast_tile`] takes them, bit for bit: the fixed-point coordinates as a
     /// 32-bit cell and a 32-bit fraction stepped with carry (the same integers), the cell and
     /// fraction clamped as `fixed_cell` does (the fraction converted with one rounding, as the
-    /// scalar `i64 as f32`), the four taps gathered, the bilinear interpolant with the same
+    /// scalar `i64 as f32`), the four taps read as two pairs, the bilinear interpolant with the same
     /// products and sums in the same order (no fused multiply-add), and the extremum updated by
     /// the same strict comparison. A lane whose sample is NaN gets `masked(lane, node)`, as in the
-    /// scalar loop. `Engine::detect` checked that voxel indices fit in 32 bits.
+    /// scalar loop. `Engine::vector` checked that voxel indices fit in 32 bits.
     #[allow(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
@@ -359,7 +364,7 @@ mod avx2 {
             }
             let (a, b) = tile.range[j];
             if a <= b {
-                // Ranges are slices of the array, whose count `Engine::detect` bounded.
+                // Ranges are slices of the array, whose count `Engine::vector` bounded.
                 (k0[pos], k1[pos]) = (a as i32, b as i32);
             }
             for (axis, (q0, dq)) in [(tile.q0[j][0], r.dqb), (tile.q0[j][1], r.dqc)]
@@ -418,17 +423,6 @@ mod avx2 {
             _mm256_set1_epi32((dq >> FIXED_BITS) as i32),
             _mm256_set1_epi32(dq as i32),
         )
-    }
-
-    /// The taps at `index` of the active lanes (0 in the others).
-    ///
-    /// # Safety
-    /// Every active lane's index must be below `d.len()`.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    unsafe fn gather(d: &[f32], index: __m256i, active: __m256) -> __m256 {
-        // SAFETY: the caller's.
-        unsafe { _mm256_mask_i32gather_ps::<4>(_mm256_setzero_ps(), d.as_ptr(), index, active) }
     }
 
     /// `q` as cell and fraction on one axis: `fixed_cell(q, last)`.
@@ -492,13 +486,11 @@ mod avx2 {
         );
         let (sa, sb, sc) = (r.sa as i32, r.sb as i32, r.sc as i32);
         let (vsb, vsc) = (_mm256_set1_epi32(sb), _mm256_set1_epi32(sc));
-        let (tb, tc) = (
-            _mm256_set1_epi32(r.tb as i32),
-            _mm256_set1_epi32(r.tc as i32),
-        );
         let ones = _mm256_cmpeq_epi32(k0, k0);
         let one = _mm256_set1_ps(1.0);
-        let pair = r.tb == 1;
+        // Adjacent taps along the first in-plane axis, else along the second (`group`'s caller
+        // checked that one of them is).
+        let pair_b = r.tb == 1;
         // SAFETY: eight f32 in bounds.
         let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
         for node in first..=last {
@@ -512,24 +504,17 @@ mod avx2 {
                 _mm256_set1_epi32(k * sa),
                 _mm256_add_epi32(_mm256_mullo_epi32(ib, vsb), _mm256_mullo_epi32(ic, vsc)),
             );
-            let [t00, t10, t01, t11] = if pair {
-                let mut at = [0i32; TILE];
-                // SAFETY: eight i32 in bounds.
-                unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+            let mut at = [0i32; TILE];
+            // SAFETY: eight i32 in bounds.
+            unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+            let [t00, t10, t01, t11] = if pair_b {
                 let (t00, t10) = pair_taps!(d, &at, 0);
                 let (t01, t11) = pair_taps!(d, &at, r.tc);
                 [t00, t10, t01, t11]
             } else {
-                // SAFETY: every lane's tap indices are below `d.len()` (checked in `group`),
-                // which fits in i32 (`Engine::detect`).
-                unsafe {
-                    [
-                        gather(d, base, active),
-                        gather(d, _mm256_add_epi32(base, tb), active),
-                        gather(d, _mm256_add_epi32(base, tc), active),
-                        gather(d, _mm256_add_epi32(base, _mm256_add_epi32(tb, tc)), active),
-                    ]
-                }
+                let (t00, t01) = pair_taps!(d, &at, 0);
+                let (t10, t11) = pair_taps!(d, &at, r.tb);
+                [t00, t10, t01, t11]
             };
             let (gb, gc) = (_mm256_sub_ps(one, fb), _mm256_sub_ps(one, fc));
             let near = _mm256_add_ps(_mm256_mul_ps(t00, gb), _mm256_mul_ps(t10, fb));
