@@ -453,9 +453,9 @@ fn tile_rows<A: Extremum>(
                 let next = (t + 1) * TILE;
                 let ahead = (next < m1).then(|| {
                     let (rays, len) = tile_rays(next);
-                    for ray in &rays[..len] {
+                    for ray in [rays[0], rays[len - 1]] {
                         for t in slab {
-                            ctx.vol.prefetch_trilinear(ctx.point_at(*ray, t));
+                            ctx.vol.prefetch_trilinear(ctx.point_at(ray, t));
                         }
                     }
                     (rays, len)

@@ -4,7 +4,8 @@
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
 use crate::march::{
-    Ctx, Extremum, FIXED_BITS, MAX_BACKOFF, SkipHint, SliceNodes, SweepRay, bilerp, fixed_cell,
+    Chord, Ctx, Extremum, FIXED_BITS, MAX_BACKOFF, NodeSampler, SkipHint, SliceNodes, SweepRay,
+    bilerp, fixed_cell,
 };
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
@@ -95,13 +96,45 @@ impl Ctx<'_> {
                 constants = Some(r);
             }
         }
-        for ((chord, &ray), acc) in chords.iter().zip(rays).zip(&mut tile.acc) {
-            if let Some(chord) = chord {
-                let (fa, fb) = self.ends::<SliceNodes, A>(s, ray, chord, st);
-                acc.add(fa);
-                acc.add(fb);
+        #[cfg(target_arch = "x86_64")]
+        if let Engine::Avx2(proof) = engine
+            && self.vol.tap_stride[0] == 1
+        {
+            // The two ends of every ray by eight lookups at once, as `Ctx::ends` finds them.
+            let (mut near, mut far) = ([[0.0; 3]; TILE], [[0.0; 3]; TILE]);
+            for (j, (chord, &ray)) in chords.iter().zip(rays).enumerate() {
+                if let Some(c) = chord {
+                    near[j] = self.point_at(ray, c.ta);
+                    far[j] = if c.tb > c.ta {
+                        self.point_at(ray, c.tb)
+                    } else {
+                        near[j]
+                    };
+                    st.samples += if c.tb > c.ta { 2 } else { 1 };
+                }
             }
+            let (fa, fb) = (
+                avx2::trilinear8(proof, &self.vol, &near),
+                avx2::trilinear8(proof, &self.vol, &far),
+            );
+            for (j, chord) in chords.iter().enumerate() {
+                if chord.is_some() {
+                    let careful = |v: f32, g| {
+                        if v.is_nan() {
+                            s.careful(&self.vol, g, A::RULE)
+                        } else {
+                            v
+                        }
+                    };
+                    tile.acc[j].add(careful(fa[j], near[j]));
+                    tile.acc[j].add(careful(fb[j], far[j]));
+                }
+            }
+        } else {
+            self.tile_ends(s, rays, &chords, &mut tile, st);
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.tile_ends(s, rays, &chords, &mut tile, st);
         if let Some(r) = constants {
             if r.tb == 1 {
                 self.tile_nodes::<A, true>(s.axes, &r, &mut tile, st, hint, engine);
@@ -117,6 +150,24 @@ impl Ctx<'_> {
             } else {
                 self.miss
             };
+        }
+    }
+
+    /// The chord ends of a tile's rays by [`Ctx::ends`], into their running values.
+    fn tile_ends<A: Extremum>(
+        &self,
+        s: &SliceNodes,
+        rays: &[[f64; 3]],
+        chords: &[Option<Chord>; TILE],
+        tile: &mut Tile<A>,
+        st: &mut RayStats,
+    ) {
+        for ((chord, &ray), acc) in chords.iter().zip(rays).zip(&mut tile.acc) {
+            if let Some(chord) = chord {
+                let (fa, fb) = self.ends::<SliceNodes, A>(s, ray, chord, st);
+                acc.add(fa);
+                acc.add(fb);
+            }
         }
     }
 
@@ -283,21 +334,26 @@ mod avx2 {
     use std::arch::x86_64::{
         __m256, __m256i, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_UNORD_Q, _mm256_add_epi32, _mm256_add_ps,
         _mm256_and_ps, _mm256_and_si256, _mm256_andnot_si256, _mm256_blendv_ps,
-        _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cmpgt_epi32,
-        _mm256_cvtepi32_ps, _mm256_loadu_ps, _mm256_loadu_si256, _mm256_max_epi32,
-        _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_si256,
-        _mm256_set_epi64x, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps,
-        _mm256_setzero_si256, _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_ps,
-        _mm256_storeu_si256, _mm256_sub_epi32, _mm256_sub_ps, _mm256_xor_si256,
+        _mm256_castsi256_ps, _mm256_castsi256_si128, _mm256_cmp_ps, _mm256_cmpeq_epi32,
+        _mm256_cmpgt_epi32, _mm256_cvtepi32_pd, _mm256_cvtepi32_ps, _mm256_cvtpd_ps,
+        _mm256_cvttpd_epi32, _mm256_extracti128_si256, _mm256_loadu_pd, _mm256_loadu_ps,
+        _mm256_loadu_si256, _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps,
+        _mm256_mullo_epi32, _mm256_or_si256, _mm256_set_epi64x, _mm256_set_m128, _mm256_set_m128i,
+        _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps, _mm256_setzero_si256,
+        _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_ps, _mm256_storeu_si256,
+        _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
     };
 
     use super::{FIXED_BITS, TILE, Tile};
     use crate::march::{Extremum, SweepRay};
+    use crate::sampler::VolView;
 
     /// The two adjacent taps at `at[pos] + offset` of every position, as two registers of first
     /// and second taps in [`LANE`] order: lanes 0-3 and 4-7 as 64-bit words, split by one in-lane
-    /// shuffle each (the first tap in the low half of each word, as x86 is little-endian). A macro, so that it is inlined into the kernel (a
-    /// function with a target feature is inlined only where the compiler's size rules allow).
+    /// shuffle each (the first tap in the low half of each word, x86 being little-endian). The
+    /// caller has checked that every `at[pos] + offset + 1` is below `d.len()`. A macro, so that
+    /// it is inlined into the kernels (a function with a target feature is inlined only where
+    /// the compiler's size rules allow).
     macro_rules! pair_taps {
         ($d:expr, $at:expr, $offset:expr) => {{
             let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
@@ -305,8 +361,7 @@ mod avx2 {
                 #[allow(clippy::cast_sign_loss)]
                 let i = at[pos] as usize + offset;
                 debug_assert!(i + 1 < d.len());
-                // SAFETY: `i + 1` is at most the largest tap index of the group, which `group`
-                // checked against `d.len()` (the cells are clamped, the node a slice of it).
+                // SAFETY: `i + 1 < d.len()`, which the caller checked.
                 unsafe { d.as_ptr().add(i).cast::<i64>().read_unaligned() }
             };
             // Register position 4 holds lane 2 and position 2 lane 4 (LANE), and so on.
@@ -423,6 +478,97 @@ mod avx2 {
             _mm256_set1_epi32((dq >> FIXED_BITS) as i32),
             _mm256_set1_epi32(dq as i32),
         )
+    }
+
+    /// [`VolView::trilinear`] at eight points, bit for bit: the same cells (truncation, clamped),
+    /// fractions (the f64 difference rounded to f32, clamped as `f32::clamp` does) and lerps
+    /// `a g + b f` in the same order; NaN where a tap is, as there. Needs two voxels along the
+    /// first axis (`tap_stride[0] == 1`), and the points in the centre box up to rounding, so
+    /// that truncation to 32 bits is the truncation of the scalar cast.
+    pub(super) fn trilinear8(_: Avx2, vol: &VolView<'_>, g: &[[f64; 3]; TILE]) -> [f32; TILE] {
+        assert!(vol.tap_stride[0] == 1 && i32::try_from(vol.data.len()).is_ok());
+        let mut x = [[0f64; TILE]; 3];
+        for (pos, &j) in LANE.iter().enumerate() {
+            for a in 0..3 {
+                x[a][pos] = g[j][a];
+            }
+        }
+        // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
+        let v = unsafe { trilinear8_avx2(vol, &x) };
+        let mut out = [0f32; TILE];
+        for (pos, &j) in LANE.iter().enumerate() {
+            out[j] = v[pos];
+        }
+        out
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
+    unsafe fn trilinear8_avx2(vol: &VolView<'_>, x: &[[f64; TILE]; 3]) -> [f32; TILE] {
+        let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+        let mut cells = [_mm256_setzero_si256(); 3];
+        let mut fractions = [zero; 3];
+        for a in 0..3 {
+            // SAFETY: four f64 in bounds, twice.
+            let (lo, hi) = unsafe {
+                (
+                    _mm256_loadu_pd(x[a].as_ptr()),
+                    _mm256_loadu_pd(x[a].as_ptr().add(4)),
+                )
+            };
+            let (ilo, ihi) = (_mm256_cvttpd_epi32(lo), _mm256_cvttpd_epi32(hi));
+            let last = _mm256_set1_epi32(vol.last_cell[a] as i32);
+            let i = _mm256_min_epi32(
+                _mm256_max_epi32(_mm256_set_m128i(ihi, ilo), _mm256_setzero_si256()),
+                last,
+            );
+            let (clo, chi) = (_mm256_castsi256_si128(i), _mm256_extracti128_si256::<1>(i));
+            let f = _mm256_set_m128(
+                _mm256_cvtpd_ps(_mm256_sub_pd(hi, _mm256_cvtepi32_pd(chi))),
+                _mm256_cvtpd_ps(_mm256_sub_pd(lo, _mm256_cvtepi32_pd(clo))),
+            );
+            // `f32::clamp(0, 1)`: NaN stays NaN, -0 stays -0.
+            let f = _mm256_blendv_ps(f, zero, _mm256_cmp_ps::<_CMP_LT_OQ>(f, zero));
+            fractions[a] = _mm256_blendv_ps(f, one, _mm256_cmp_ps::<_CMP_GT_OQ>(f, one));
+            cells[a] = i;
+        }
+        let [s1, s2] = [1, 2].map(|a| _mm256_set1_epi32(vol.index_stride[a] as i32));
+        let base = _mm256_add_epi32(
+            cells[0],
+            _mm256_add_epi32(
+                _mm256_mullo_epi32(cells[1], s1),
+                _mm256_mullo_epi32(cells[2], s2),
+            ),
+        );
+        let mut at = [0i32; TILE];
+        // SAFETY: eight i32 in bounds.
+        unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+        // Every cell is clamped to the last, so the farthest tap, `base + t1 + t2 + 1`, is at
+        // most the last voxel (`tap_stride[0] == 1`, checked by the caller).
+        let [_, t1, t2] = vol.tap_stride;
+        let d = vol.data;
+        let (a00, b00) = pair_taps!(d, &at, 0);
+        let (a10, b10) = pair_taps!(d, &at, t1);
+        let (a01, b01) = pair_taps!(d, &at, t2);
+        let (a11, b11) = pair_taps!(d, &at, t1 + t2);
+        let [f0, f1, f2] = fractions;
+        let lerp = |a: __m256, b: __m256, f: __m256, g: __m256| {
+            _mm256_add_ps(_mm256_mul_ps(a, g), _mm256_mul_ps(b, f))
+        };
+        let (g0, g1, g2) = (
+            _mm256_sub_ps(one, f0),
+            _mm256_sub_ps(one, f1),
+            _mm256_sub_ps(one, f2),
+        );
+        let c00 = lerp(a00, b00, f0, g0);
+        let c10 = lerp(a10, b10, f0, g0);
+        let c01 = lerp(a01, b01, f0, g0);
+        let c11 = lerp(a11, b11, f0, g0);
+        let v = lerp(lerp(c00, c10, f1, g1), lerp(c01, c11, f1, g1), f2, g2);
+        let mut out = [0f32; TILE];
+        // SAFETY: eight f32 in bounds.
+        unsafe { _mm256_storeu_ps(out.as_mut_ptr(), v) };
+        out
     }
 
     /// `q` as cell and fraction on one axis: `fixed_cell(q, last)`.
