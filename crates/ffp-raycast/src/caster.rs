@@ -8,7 +8,7 @@ use crate::clip::Direction;
 use crate::control::{RenderControl, RowCounter};
 use crate::march::{
     Acc, Ctx, CubicNodes, Extent, Extremum, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler,
-    SkipHint, SliceNodes, StepNodes, SumAcc, snap,
+    SkipHint, SliceNodes, StepNodes, SumAcc, each3, snap,
 };
 use crate::sampler::{TapRule, VolView};
 use crate::tile::{Engine, TILE};
@@ -351,7 +351,7 @@ impl RayGeometry {
     #[inline]
     fn ray(&self, u: usize, v: usize) -> [f64; 3] {
         let [s1, s2] = self.lattice.position_mm(u, v);
-        [0, 1, 2].map(|a| {
+        each3(|a| {
             snap(self.centre[a] + (s1 * self.rows[0][a] + s2 * self.rows[1][a]) / self.spacing[a])
         })
     }

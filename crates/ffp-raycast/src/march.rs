@@ -43,6 +43,13 @@ pub(crate) fn snap(x: f64) -> f64 {
     if (x - r).abs() < SNAP { r } else { x }
 }
 
+/// `[f(0), f(1), f(2)]`, written out: `[0, 1, 2].map(f)` left a call per use in the per-ray
+/// code of slab rays (`array::try_map`, a fifth of their instructions with the snaps it wraps).
+#[inline(always)]
+pub(crate) fn each3<T>(f: impl Fn(usize) -> T) -> [T; 3] {
+    [f(0), f(1), f(2)]
+}
+
 #[inline]
 #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
 fn floor_i64(x: f64) -> i64 {
@@ -118,7 +125,7 @@ impl Prog {
 
 /// The shrink-to-fit of a superset `[lo, hi]` of an interval of node indices given by a predicate
 /// that holds on an interval (positions and depths are monotone in `k`).
-#[inline]
+#[inline(always)]
 fn shrink(mut lo: i64, mut hi: i64, keep: impl Fn(i64) -> bool) -> (i64, i64) {
     while lo <= hi && !keep(lo) {
         lo += 1;
@@ -814,6 +821,7 @@ pub(crate) struct Chord {
 }
 
 impl Ctx<'_> {
+    #[inline(always)]
     #[allow(clippy::cast_possible_wrap)]
     pub fn prog(&self, p: [f64; 3]) -> Prog {
         match self.lattice {
@@ -822,7 +830,7 @@ impl Ctx<'_> {
                 let inv = self.direction.inv[ax];
                 let mut c = self.direction.dir.map(|x| x * inv);
                 c[ax] = 1.0;
-                let mut a = [0, 1, 2].map(|i| snap(p[i] - p[ax] * c[i]));
+                let mut a = each3(|i| snap(p[i] - p[ax] * c[i]));
                 a[ax] = 0.0;
                 Prog {
                     a,
@@ -846,7 +854,8 @@ impl Ctx<'_> {
 
     #[inline]
     fn inside_centre(&self, g: [f64; 3]) -> bool {
-        (0..3).all(|a| g[a] >= -INSIDE_VOX && g[a] <= self.centre_hi[a] + INSIDE_VOX)
+        let inside = |a: usize| g[a] >= -INSIDE_VOX && g[a] <= self.centre_hi[a] + INSIDE_VOX;
+        inside(0) && inside(1) && inside(2)
     }
 
     /// The centre box widened by [`INSIDE_VOX`].
@@ -857,7 +866,7 @@ impl Ctx<'_> {
     /// The point at depth `t` of the ray through `p`, as the chord ends are sampled.
     #[inline]
     pub fn point_at(&self, p: [f64; 3], t: f64) -> [f64; 3] {
-        [0, 1, 2].map(|a| snap(p[a] + t * self.direction.dir[a]))
+        each3(|a| snap(p[a] + t * self.direction.dir[a]))
     }
 
     /// The brick `b` of node `k`, and the first index past the run of nodes from `k` (at most
