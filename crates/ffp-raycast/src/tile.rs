@@ -214,6 +214,16 @@ impl Ctx<'_> {
             qc0: q0[j][1],
             ..*r
         };
+        // The vector engine's lanes, kept from group to group (moved past skipped slices).
+        #[cfg(target_arch = "x86_64")]
+        let mut vector = match engine {
+            Engine::Avx2(proof) if (r.tb == 1 || r.tc == 1) && kmin <= kmax => {
+                Some(avx2::Lanes::new(proof, d, r, tile, kmin, kmax))
+            }
+            _ => None,
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = engine;
         let (mut wait, mut backoff) = (0u32, hint.backoff);
         let mut k = kmin;
         while k <= kmax {
@@ -230,6 +240,10 @@ impl Ctx<'_> {
                 })
                 .sum();
             if due == 0 {
+                #[cfg(target_arch = "x86_64")]
+                if let Some(v) = &mut vector {
+                    v.skip_to(r, end + 1);
+                }
                 k = end + 1;
                 continue;
             }
@@ -239,6 +253,10 @@ impl Ctx<'_> {
                     false
                 }
                 Some(bricks) => {
+                    #[cfg(target_arch = "x86_64")]
+                    if let Some(v) = &vector {
+                        v.store(&mut tile.acc, lanes);
+                    }
                     let (mut lo, mut hi) = ([usize::MAX; 3], [0; 3]);
                     let mut weakest: Option<A> = None;
                     for j in 0..lanes {
@@ -270,17 +288,17 @@ impl Ctx<'_> {
             };
             if skip {
                 st.samples_skipped += due as u64;
+                #[cfg(target_arch = "x86_64")]
+                if let Some(v) = &mut vector {
+                    v.skip_to(r, end + 1);
+                }
                 k = end + 1;
                 continue;
             }
             st.samples += due as u64;
             #[cfg(target_arch = "x86_64")]
-            if let Engine::Avx2(proof) = engine
-                && (r.tb == 1 || r.tc == 1)
-            {
-                avx2::group(proof, d, r, tile, k, end, &|j, node| {
-                    lane_ray(j).masked(d, node, A::RULE)
-                });
+            if let Some(v) = &mut vector {
+                v.run::<A>(d, r, end, &|j, node| lane_ray(j).masked(d, node, A::RULE));
                 k = end + 1;
                 continue;
             }
@@ -321,6 +339,10 @@ impl Ctx<'_> {
                 tile.acc[j] = acc;
             }
             k = end + 1;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(v) = &vector {
+            v.store(&mut tile.acc, lanes);
         }
         hint.backoff = backoff;
     }
@@ -386,72 +408,116 @@ mod avx2 {
         }
     }
 
-    /// Slices `first..=last` of every lane of `tile` whose range holds them, as the portable loop
-    /// of [`super::Ctx::cast_tile`] takes them, bit for bit: the fixed-point coordinates as a
-    /// 32-bit cell and a 32-bit fraction stepped with carry (the same integers), the cell and
-    /// fraction clamped as `fixed_cell` does (the fraction converted with one rounding, as the
-    /// scalar `i64 as f32`), the four taps read as two pairs, the bilinear interpolant with the same
-    /// products and sums in the same order (no fused multiply-add), and the extremum updated by
-    /// the same strict comparison. A lane whose sample is NaN gets `masked(lane, node)`, as in the
-    /// scalar loop. `Engine::vector` checked that voxel indices fit in 32 bits.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_wrap
-    )]
-    pub(super) fn group<A: Extremum>(
-        _: Avx2,
-        d: &[f32],
-        r: &SweepRay,
-        tile: &mut Tile<A>,
-        first: i64,
-        last: i64,
-        masked: &dyn Fn(usize, i64) -> f32,
-    ) {
-        let mut hi = [[0i32; TILE]; 2];
-        let mut lo = [[0u32; TILE]; 2];
-        let mut k0 = [i32::MAX; TILE];
-        let mut k1 = [i32::MIN; TILE];
-        let mut acc = [0f32; TILE];
-        for (pos, &j) in LANE.iter().enumerate() {
-            if j >= tile.lanes {
-                continue;
+    /// A tile's lanes in [`LANE`] order, as the vector kernel keeps them between groups of
+    /// slices: each lane's fixed-point coordinates at the next slice as a 32-bit cell and a
+    /// 32-bit fraction per in-plane axis, its node range and its running extremum.
+    pub(super) struct Lanes {
+        hi: [[i32; TILE]; 2],
+        lo: [[u32; TILE]; 2],
+        k0: [i32; TILE],
+        k1: [i32; TILE],
+        acc: [f32; TILE],
+        /// The slice the coordinates are at.
+        next: i64,
+        proof: Avx2,
+    }
+
+    impl Lanes {
+        /// The lanes of `tile` at slice `first`, for slices up to `last`. Checks once that every
+        /// lane's taps on those slices, active or not, lie in the array (the cells are clamped
+        /// to the last ones), which the kernel's unchecked reads rely on.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        pub fn new<A: Extremum>(
+            proof: Avx2,
+            d: &[f32],
+            r: &SweepRay,
+            tile: &Tile<A>,
+            first: i64,
+            last: i64,
+        ) -> Self {
+            assert!(0 <= first && first <= last, "nodes are slices");
+            let largest = last as usize * r.sa
+                + r.lb.max(0) as usize * r.sb
+                + r.lc.max(0) as usize * r.sc
+                + r.tb
+                + r.tc;
+            assert!(largest < d.len(), "tap {largest} beyond {} voxels", d.len());
+            let mut lanes = Self {
+                hi: [[0; TILE]; 2],
+                lo: [[0; TILE]; 2],
+                k0: [i32::MAX; TILE],
+                k1: [i32::MIN; TILE],
+                acc: [0.0; TILE],
+                next: first,
+                proof,
+            };
+            for (pos, &j) in LANE.iter().enumerate() {
+                if j >= tile.lanes {
+                    continue;
+                }
+                let (a, b) = tile.range[j];
+                if a <= b {
+                    // Ranges are slices of the array, whose count `Engine::vector` bounded.
+                    (lanes.k0[pos], lanes.k1[pos]) = (a as i32, b as i32);
+                }
+                for (axis, (q0, dq)) in [(tile.q0[j][0], r.dqb), (tile.q0[j][1], r.dqc)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let q = q0 + first * dq;
+                    lanes.hi[axis][pos] = (q >> FIXED_BITS) as i32;
+                    lanes.lo[axis][pos] = q as u32;
+                }
+                lanes.acc[pos] = tile.acc[j].get();
             }
-            let (a, b) = tile.range[j];
-            if a <= b {
-                // Ranges are slices of the array, whose count `Engine::vector` bounded.
-                (k0[pos], k1[pos]) = (a as i32, b as i32);
-            }
-            for (axis, (q0, dq)) in [(tile.q0[j][0], r.dqb), (tile.q0[j][1], r.dqc)]
-                .into_iter()
-                .enumerate()
-            {
-                let q = q0 + first * dq;
-                hi[axis][pos] = (q >> FIXED_BITS) as i32;
-                lo[axis][pos] = q as u32;
-            }
-            acc[pos] = tile.acc[j].get();
+            lanes
         }
-        // Every lane's taps, active or not, lie in the array: the cells are clamped to the last
-        // ones and the nodes of the group are slices of it. The kernel's unchecked reads rely on
-        // this one check.
-        assert!(
-            0 <= first && first <= last,
-            "the nodes of a group are slices"
-        );
-        let last_slice = last as usize;
-        let largest = last_slice * r.sa
-            + r.lb.max(0) as usize * r.sb
-            + r.lc.max(0) as usize * r.sc
-            + r.tb
-            + r.tc;
-        assert!(largest < d.len(), "tap {largest} beyond {} voxels", d.len());
-        let masked = |pos: usize, node: i64| masked(LANE[pos], node);
-        // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
-        unsafe { group_avx2::<A>(d, r, &hi, &lo, &k0, &k1, &mut acc, first, last, &masked) };
-        for (pos, &j) in LANE.iter().enumerate() {
-            if j < tile.lanes {
-                tile.acc[j] = A::of(acc[pos]);
+
+        /// Moves the coordinates on to slice `to` without sampling (skipped slices): the same
+        /// 64-bit fixed-point sums as stepping slice by slice.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        pub fn skip_to(&mut self, r: &SweepRay, to: i64) {
+            let n = to - self.next;
+            for (axis, dq) in [r.dqb, r.dqc].into_iter().enumerate() {
+                for pos in 0..TILE {
+                    let q = (i64::from(self.hi[axis][pos]) << FIXED_BITS)
+                        + i64::from(self.lo[axis][pos])
+                        + n * dq;
+                    self.hi[axis][pos] = (q >> FIXED_BITS) as i32;
+                    self.lo[axis][pos] = q as u32;
+                }
+            }
+            self.next = to;
+        }
+
+        /// Slices `next..=last` of every lane whose range holds them, as the portable loop of
+        /// [`super::Ctx::cast_tile`] takes them, bit for bit: the fixed-point coordinates as a
+        /// 32-bit cell and a 32-bit fraction stepped with carry (the same integers), the cell
+        /// and fraction clamped as `fixed_cell` does (the fraction converted with one rounding,
+        /// as the scalar `i64 as f32`), the four taps read as two pairs, the bilinear
+        /// interpolant with the same products and sums in the same order (no fused
+        /// multiply-add), and the extremum updated by the same strict comparison. A lane whose
+        /// sample is NaN gets `masked(lane, node)`, as in the scalar loop.
+        pub fn run<A: Extremum>(
+            &mut self,
+            d: &[f32],
+            r: &SweepRay,
+            last: i64,
+            masked: &dyn Fn(usize, i64) -> f32,
+        ) {
+            let _ = self.proof;
+            let masked = |pos: usize, node: i64| masked(LANE[pos], node);
+            // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU; `new` checked
+            // the taps of every slice up to its `last`, which bounds this one.
+            unsafe { run_avx2::<A>(self, d, r, last, &masked) };
+        }
+
+        /// The running values into a tile's first `lanes` values.
+        pub fn store<A: Extremum>(&self, acc: &mut [A; TILE], lanes: usize) {
+            for (pos, &j) in LANE.iter().enumerate() {
+                if j < lanes {
+                    acc[j] = A::of(self.acc[pos]);
+                }
             }
         }
     }
@@ -609,23 +675,20 @@ mod avx2 {
         clippy::cast_sign_loss,
         clippy::cast_possible_wrap
     )]
-    unsafe fn group_avx2<A: Extremum>(
+    unsafe fn run_avx2<A: Extremum>(
+        lanes: &mut Lanes,
         d: &[f32],
         r: &SweepRay,
-        hi: &[[i32; TILE]; 2],
-        lo: &[[u32; TILE]; 2],
-        k0: &[i32; TILE],
-        k1: &[i32; TILE],
-        acc: &mut [f32; TILE],
-        first: i64,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
     ) {
+        let first = lanes.next;
         let (dhb, dlb) = split(r.dqb);
         let (dhc, dlc) = split(r.dqc);
-        let (mut hb, mut lb) = (load(&hi[0]), load(&lo[0].map(|x| x as i32)));
-        let (mut hc, mut lc) = (load(&hi[1]), load(&lo[1].map(|x| x as i32)));
-        let (k0, k1) = (load(k0), load(k1));
+        let (mut hb, mut lb) = (load(&lanes.hi[0]), load(&lanes.lo[0].map(|x| x as i32)));
+        let (mut hc, mut lc) = (load(&lanes.hi[1]), load(&lanes.lo[1].map(|x| x as i32)));
+        let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
+        let acc = &mut lanes.acc;
         let (last_b, last_c) = (
             _mm256_set1_epi32(r.lb as i32),
             _mm256_set1_epi32(r.lc as i32),
@@ -690,7 +753,14 @@ mod avx2 {
             (hb, lb) = step(hb, lb, dhb, dlb);
             (hc, lc) = step(hc, lc, dhc, dlc);
         }
-        // SAFETY: as above.
-        unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
+        // SAFETY: eight f32, i32 or u32 in bounds, each.
+        unsafe {
+            _mm256_storeu_ps(acc.as_mut_ptr(), vacc);
+            _mm256_storeu_si256(lanes.hi[0].as_mut_ptr().cast(), hb);
+            _mm256_storeu_si256(lanes.lo[0].as_mut_ptr().cast(), lb);
+            _mm256_storeu_si256(lanes.hi[1].as_mut_ptr().cast(), hc);
+            _mm256_storeu_si256(lanes.lo[1].as_mut_ptr().cast(), lc);
+        }
+        lanes.next = last + 1;
     }
 }
