@@ -413,6 +413,10 @@ impl SliceRay {
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct SkipHint {
     pub backoff: u32,
+    /// Groups still to sweep untested: carried from tile to tile of a row by
+    /// [`Ctx::cast_tile`], whose tiles of a slab hold only three or four groups each (a ray
+    /// starts testing afresh).
+    pub wait: u32,
 }
 
 /// The most groups of [`BRICK`] slices swept untested after a failed brick test.

@@ -224,7 +224,7 @@ impl Ctx<'_> {
         };
         #[cfg(not(target_arch = "x86_64"))]
         let _ = engine;
-        let (mut wait, mut backoff) = (0u32, hint.backoff);
+        let (mut wait, mut backoff) = (hint.wait, hint.backoff);
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
@@ -344,7 +344,7 @@ impl Ctx<'_> {
         if let Some(v) = &vector {
             v.store(&mut tile.acc, lanes);
         }
-        hint.backoff = backoff;
+        (hint.wait, hint.backoff) = (wait, backoff);
     }
 }
 
