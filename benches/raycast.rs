@@ -7,6 +7,14 @@
 //! samples a caster without skipping takes); each case also prints its skipped and missed fractions.
 //! Images: `default` is the conventions' covering lattice; `NxN` is N^2 pixels of 1 mm, the image
 //! PEERS.md's RTK figures use.
+//!
+//! Each case also prints its best of five renders as samples per second and as a fraction of this
+//! machine's memory bandwidth, measured first (all threads reading a 1 GiB buffer): the voxel
+//! bytes a render streams are taken as 4 bytes a sample due, since with pixels and slices one
+//! voxel apart each sample stands for one voxel of the volume (every case but the slab below
+//! 512^3, whose 512^2 image samples the volume more finely, so that its figure overstates the
+//! bytes). A fraction near 1 would mean the caster runs at memory speed; the taps themselves
+//! (16 bytes a sample) come mostly from cache, as neighbouring rays share them.
 #![allow(
     clippy::cast_precision_loss,
     clippy::cast_possible_truncation,
@@ -14,7 +22,7 @@
     missing_docs
 )]
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
@@ -26,6 +34,47 @@ fn phantom(name: &str, n: usize) -> Volume<f32> {
         .unwrap()
         .generate(Dims::new([n; 3]).unwrap(), Spacing::isotropic_mm(1.0))
         .unwrap()
+}
+
+/// The best of `reps` calls of `f`, in seconds.
+fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// This machine's read bandwidth in bytes per second: the best of five passes of all threads
+/// (rayon) summing a 1 GiB buffer of `u32` (integer sums vectorize, so memory bounds the pass).
+fn read_bandwidth() -> f64 {
+    use rayon::prelude::*;
+    let data: Vec<u32> = (0..1u32 << 28).collect();
+    let mut total = 0u32;
+    let secs = best_of(5, || {
+        total = data
+            .par_chunks(1 << 20)
+            .map(|c| c.iter().fold(0u32, |a, &x| a.wrapping_add(x)))
+            .reduce(|| 0, u32::wrapping_add);
+    });
+    std::hint::black_box(total);
+    (data.len() * 4) as f64 / secs
+}
+
+/// Prints a case's best of five as samples due per second and as a fraction of `bandwidth`.
+fn report_rate(label: &str, samples_due: u64, bandwidth: f64, render: impl FnMut()) {
+    let secs = best_of(5, render);
+    let rate = samples_due as f64 / secs;
+    eprintln!(
+        "{label}: best of 5 {:.2} ms, {:.3} G samples/s, {:.2} GB/s of voxels = {:.1}% of the {:.1} GB/s read bandwidth",
+        secs * 1e3,
+        rate * 1e-9,
+        4.0 * rate * 1e-9,
+        100.0 * 4.0 * rate / bandwidth,
+        bandwidth * 1e-9
+    );
 }
 
 fn skip_name(skipping: Skipping) -> &'static str {
@@ -46,6 +95,8 @@ fn sizes() -> Vec<usize> {
 
 fn bench_views(c: &mut Criterion) {
     let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    let bandwidth = read_bandwidth();
+    eprintln!("read bandwidth: {:.1} GB/s", bandwidth * 1e-9);
     for n in sizes() {
         for name in ["shepp-logan", "vessels"] {
             let vol = phantom(name, n);
@@ -89,6 +140,16 @@ fn bench_views(c: &mut Criterion) {
                     100.0 * stats.skipped_fraction(),
                     100.0 * stats.missed_fraction()
                 );
+                report_rate(
+                    &format!("{name}/{n} {id}"),
+                    stats.samples_due(),
+                    bandwidth,
+                    || {
+                        caster
+                            .render_into(&rotation, &lattice, &options, &mut out)
+                            .unwrap();
+                    },
+                );
                 group.bench_function(BenchmarkId::from_parameter(id), |b| {
                     b.iter(|| {
                         caster
@@ -119,6 +180,16 @@ fn bench_views(c: &mut Criterion) {
                 eprintln!(
                     "{name}/{n} {id}: {:.1}% samples skipped",
                     100.0 * stats.skipped_fraction()
+                );
+                report_rate(
+                    &format!("{name}/{n} {id}"),
+                    stats.samples_due(),
+                    bandwidth,
+                    || {
+                        caster
+                            .render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out)
+                            .unwrap();
+                    },
                 );
                 group.bench_function(BenchmarkId::from_parameter(id), |b| {
                     b.iter(|| {
