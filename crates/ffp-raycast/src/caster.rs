@@ -376,9 +376,8 @@ fn dispatch<S: NodeSampler>(
 /// How many rays ahead a slab's chord ends are prefetched (2 to 16 measured alike).
 const PREFETCH_RAYS: usize = 8;
 
-/// Rows in parallel (rayon); each row's rays in order, so that neighbouring rays reuse the cache
-/// lines their predecessor loaded. Each row first reads the cancel flag (one relaxed load per row
-/// is nothing beside a row of rays) and reports itself done.
+/// Rows in parallel ([`each_row`]); each row's rays in order, so that neighbouring rays reuse the
+/// cache lines their predecessor loaded.
 ///
 /// A slab's rays are short, and a third of their time went to the first read of each ray, the
 /// trilinear lookup of its near chord end, waiting for memory; so the chord ends of the ray
@@ -391,28 +390,41 @@ fn rows<S: NodeSampler, A: Acc>(
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> RayStats {
+    let m1 = geometry.lattice.size()[0];
+    each_row(geometry, out, control, |v, row, st, hint| {
+        for (u, px) in row.iter_mut().enumerate() {
+            if let Extent::Slab { lo, hi } = ctx.extent
+                && u + PREFETCH_RAYS < m1
+            {
+                let ahead = geometry.ray(u + PREFETCH_RAYS, v);
+                for t in [lo, hi] {
+                    ctx.vol.prefetch_trilinear(ctx.point_at(ahead, t));
+                }
+            }
+            *px = ctx.cast::<S, A>(s, geometry.ray(u, v), st, hint);
+        }
+    })
+}
+
+/// The rows of the image in parallel (rayon), each given its row index, pixels, counts and a
+/// fresh skip hint: each row first reads the cancel flag (one relaxed load per row is nothing
+/// beside a row of rays) and reports itself done.
+fn each_row(
+    geometry: &RayGeometry,
+    out: &mut [f32],
+    control: &RenderControl<'_>,
+    row: impl Fn(usize, &mut [f32], &mut RayStats, &mut SkipHint) + Sync,
+) -> RayStats {
     let [m1, m2] = geometry.lattice.size();
     let counter = RowCounter::new(control, m2);
     out.par_chunks_mut(m1)
         .enumerate()
-        .map(|(v, row)| {
+        .map(|(v, pixels)| {
             let mut st = RayStats::default();
-            if control.cancelled() {
-                return st;
+            if !control.cancelled() {
+                row(v, pixels, &mut st, &mut SkipHint::default());
+                counter.row_done();
             }
-            let mut hint = SkipHint::default();
-            for (u, px) in row.iter_mut().enumerate() {
-                if let Extent::Slab { lo, hi } = ctx.extent
-                    && u + PREFETCH_RAYS < m1
-                {
-                    let ahead = geometry.ray(u + PREFETCH_RAYS, v);
-                    for t in [lo, hi] {
-                        ctx.vol.prefetch_trilinear(ctx.point_at(ahead, t));
-                    }
-                }
-                *px = ctx.cast::<S, A>(s, geometry.ray(u, v), &mut st, &mut hint);
-            }
-            counter.row_done();
             st
         })
         .reduce(RayStats::default, RayStats::merged)
@@ -430,45 +442,34 @@ fn tile_rows<A: Extremum>(
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> RayStats {
-    let [m1, m2] = geometry.lattice.size();
-    let counter = RowCounter::new(control, m2);
-    out.par_chunks_mut(m1)
-        .enumerate()
-        .map(|(v, row)| {
-            let mut st = RayStats::default();
-            if control.cancelled() {
-                return st;
+    let m1 = geometry.lattice.size()[0];
+    each_row(geometry, out, control, |v, row, st, hint| {
+        let tile_rays = |u0: usize| {
+            let mut rays = [[0.0; 3]; TILE];
+            let len = TILE.min(m1 - u0);
+            for (j, ray) in rays[..len].iter_mut().enumerate() {
+                *ray = geometry.ray(u0 + j, v);
             }
-            let mut hint = SkipHint::default();
-            let tile_rays = |u0: usize| {
-                let mut rays = [[0.0; 3]; TILE];
-                let len = TILE.min(m1 - u0);
-                for (j, ray) in rays[..len].iter_mut().enumerate() {
-                    *ray = geometry.ray(u0 + j, v);
+            (rays, len)
+        };
+        let (mut rays, mut len) = tile_rays(0);
+        for (t, px) in row.chunks_mut(TILE).enumerate() {
+            let next = (t + 1) * TILE;
+            let ahead = (next < m1).then(|| {
+                let (rays, len) = tile_rays(next);
+                for ray in [rays[0], rays[len - 1]] {
+                    for t in slab {
+                        ctx.vol.prefetch_trilinear(ctx.point_at(ray, t));
+                    }
                 }
                 (rays, len)
-            };
-            let (mut rays, mut len) = tile_rays(0);
-            for (t, px) in row.chunks_mut(TILE).enumerate() {
-                let next = (t + 1) * TILE;
-                let ahead = (next < m1).then(|| {
-                    let (rays, len) = tile_rays(next);
-                    for ray in [rays[0], rays[len - 1]] {
-                        for t in slab {
-                            ctx.vol.prefetch_trilinear(ctx.point_at(ray, t));
-                        }
-                    }
-                    (rays, len)
-                });
-                ctx.cast_tile::<A>(s, &rays[..len], px, &mut st, &mut hint, engine);
-                if let Some(a) = ahead {
-                    (rays, len) = a;
-                }
+            });
+            ctx.cast_tile::<A>(s, &rays[..len], px, st, hint, engine);
+            if let Some(a) = ahead {
+                (rays, len) = a;
             }
-            counter.row_done();
-            st
-        })
-        .reduce(RayStats::default, RayStats::merged)
+        }
+    })
 }
 
 #[cfg(test)]
