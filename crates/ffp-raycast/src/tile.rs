@@ -51,17 +51,17 @@ struct Tile<A> {
 
 impl Ctx<'_> {
     /// A slab MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
-    /// pixels), their nodes taken a slice at a time: each ray's chord, node range and end values
-    /// exactly as [`Ctx::cast`] finds them, then slice `k` of every ray of the tile whose range
-    /// holds it, then slice `k + 1`. The values are those of `cast` bit for bit: each ray still
-    /// takes its nodes in increasing `k` by the same arithmetic (the clamped cell lookup, which is
-    /// the identity where `cast` leaves the clamps out), and a maximum does not depend on the
-    /// order of its samples anyway.
+    /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them,
+    /// then the tile's nodes a group of [`BRICK`] slices at a time (lane by lane in the portable
+    /// engine, slice by slice across the lanes in the vector one). The values are those of `cast`
+    /// bit for bit: each ray still takes its samples in the same order (its ends, then its nodes
+    /// in increasing `k`) by the same arithmetic (the clamped cell lookup, which is the identity
+    /// where `cast` leaves the clamps out), so even the sign of a zero maximum agrees.
     ///
-    /// What this saves is the per-ray part of a ray-major sweep, which dominates a slab's rays of a
-    /// dozen or two nodes: one brick test for each group of [`BRICK`] slices of the whole tile
-    /// instead of one per ray, and no split of every short run of nodes into clamped and unclamped
-    /// stretches.
+    /// What this saves is part of the per-ray work of a ray-major sweep, which dominates a slab's
+    /// rays of a dozen or two nodes: one brick test for each group of [`BRICK`] slices of the
+    /// whole tile instead of one per ray, no split of every short run of nodes into clamped and
+    /// unclamped stretches, and on AVX2 eight rays' nodes and chord ends per instruction.
     pub fn cast_tile<A: Extremum>(
         &self,
         s: &SliceNodes,
