@@ -412,15 +412,41 @@ impl SliceRay {
 /// early in every ray instead of relearning it ray by ray.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct SkipHint {
-    pub backoff: u32,
-    /// Groups still to sweep untested: carried from tile to tile of a row by
-    /// [`Ctx::cast_tile`], whose tiles of a slab hold only three or four groups each (a ray
-    /// starts testing afresh).
-    pub wait: u32,
+    backoff: u32,
+    /// Groups still to sweep untested. A ray starts testing afresh (only the backoff carries
+    /// to the next ray); [`Ctx::cast_tile`] carries it from tile to tile too, as a slab's tile
+    /// holds only three or four groups.
+    wait: u32,
+}
+
+impl SkipHint {
+    /// Whether the next group is to be tested; if not, it is swept untested and the wait is one
+    /// group shorter.
+    #[inline]
+    pub fn test_due(&mut self) -> bool {
+        if self.wait > 0 {
+            self.wait -= 1;
+            false
+        } else {
+            true
+        }
+    }
+
+    /// A test's outcome: a skip resets the backoff; a failure waits `backoff` groups untested and
+    /// doubles it (from 1 up to [`MAX_BACKOFF`]), so that tests back off where they keep failing.
+    #[inline]
+    pub fn record(&mut self, skipped: bool) {
+        if skipped {
+            self.backoff = 0;
+        } else {
+            self.wait = self.backoff;
+            self.backoff = (self.backoff * 2).clamp(1, MAX_BACKOFF);
+        }
+    }
 }
 
 /// The most groups of [`BRICK`] slices swept untested after a failed brick test.
-pub(crate) const MAX_BACKOFF: u32 = 32;
+const MAX_BACKOFF: u32 = 32;
 
 /// Fraction bits of the sweep's fixed-point in-plane coordinates: 2^-32 voxel, so a ray of
 /// 10^5 nodes drifts from its f64 line by at most about 2^-32 10^5 = 2e-5 voxel (the step is
@@ -645,9 +671,6 @@ pub(crate) trait Acc: Copy {
     }
     /// `(sum or extremum, count of samples)`.
     fn parts(&self) -> (f64, f64);
-    /// A value that skips a brick only where both `self` and `other` would: the test of a tile of
-    /// rays ([`Ctx::cast_tile`]) by one value.
-    fn weaker(self, other: Self) -> Self;
 }
 
 #[derive(Clone, Copy)]
@@ -668,10 +691,6 @@ impl Acc for SumAcc {
     }
     fn parts(&self) -> (f64, f64) {
         (self.0, 0.0)
-    }
-    /// The skip test of `sum` does not depend on the value.
-    fn weaker(self, _: Self) -> Self {
-        self
     }
 }
 
@@ -696,10 +715,6 @@ impl Acc for MaxAcc {
     fn parts(&self) -> (f64, f64) {
         (f64::from(self.0), 0.0)
     }
-    #[inline(always)]
-    fn weaker(self, other: Self) -> Self {
-        Self(self.0.min(other.0))
-    }
 }
 
 #[derive(Clone, Copy)]
@@ -723,10 +738,6 @@ impl Acc for MinAcc {
     fn parts(&self) -> (f64, f64) {
         (f64::from(self.0), 0.0)
     }
-    #[inline(always)]
-    fn weaker(self, other: Self) -> Self {
-        Self(self.0.max(other.0))
-    }
 }
 
 /// Mip and minip: a running extremum that is a plain f32 (the vector kernel of
@@ -736,31 +747,33 @@ pub(crate) trait Extremum: Acc {
     const MAX: bool;
     fn get(self) -> f32;
     fn of(v: f32) -> Self;
+    /// A value that skips a brick only where both `self` and `other` would: the test of a tile of
+    /// rays ([`Ctx::cast_tile`]) by one value.
+    fn weaker(self, other: Self) -> Self;
 }
 
-impl Extremum for MaxAcc {
-    const MAX: bool = true;
-    #[inline(always)]
-    fn get(self) -> f32 {
-        self.0
-    }
-    #[inline(always)]
-    fn of(v: f32) -> Self {
-        Self(v)
-    }
+/// [`Extremum`] for `$acc`, whose weaker value of two is their `$weaker` (`min` for a maximum).
+macro_rules! extremum {
+    ($acc:ident, $max:expr, $weaker:ident) => {
+        impl Extremum for $acc {
+            const MAX: bool = $max;
+            #[inline(always)]
+            fn get(self) -> f32 {
+                self.0
+            }
+            #[inline(always)]
+            fn of(v: f32) -> Self {
+                Self(v)
+            }
+            #[inline(always)]
+            fn weaker(self, other: Self) -> Self {
+                Self(self.0.$weaker(other.0))
+            }
+        }
+    };
 }
-
-impl Extremum for MinAcc {
-    const MAX: bool = false;
-    #[inline(always)]
-    fn get(self) -> f32 {
-        self.0
-    }
-    #[inline(always)]
-    fn of(v: f32) -> Self {
-        Self(v)
-    }
-}
+extremum!(MaxAcc, true, min);
+extremum!(MinAcc, false, max);
 
 #[derive(Clone, Copy)]
 pub(crate) struct MeanAcc {
@@ -791,10 +804,6 @@ impl Acc for MeanAcc {
     #[allow(clippy::cast_precision_loss)]
     fn parts(&self) -> (f64, f64) {
         (self.sum, self.count as f64)
-    }
-    /// Mean never skips.
-    fn weaker(self, _: Self) -> Self {
-        self
     }
 }
 
@@ -988,7 +997,7 @@ impl Ctx<'_> {
         // sweep; a success resets the wait, and the next ray of the row starts where this one
         // ended ([`SkipHint`]). Which groups are tested changes only the work, never the image:
         // a skipped group is one no sample of which could change `acc`.
-        let (mut wait, mut backoff) = (0u32, hint.backoff);
+        let mut tests = SkipHint { wait: 0, ..*hint };
         let mut pending: Option<i64> = None;
         let ray = s.ray(&self.vol, p, k0, k1);
         let flush = |from: &mut Option<i64>, to: i64, acc: &mut A, st: &mut RayStats| {
@@ -999,8 +1008,7 @@ impl Ctx<'_> {
         };
         for k in groups() {
             let end = (k | (GROUP - 1)).min(k1);
-            if wait > 0 {
-                wait -= 1;
+            if !tests.test_due() {
                 pending.get_or_insert(k);
                 continue;
             }
@@ -1009,17 +1017,16 @@ impl Ctx<'_> {
             let last = s.ray_cells(&self.vol, p, &ray, end);
             let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
             let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
-            if acc.skip_box(bricks, lo, hi) {
+            let skip = acc.skip_box(bricks, lo, hi);
+            tests.record(skip);
+            if skip {
                 st.samples_skipped += (end - k + 1) as u64;
-                backoff = 0;
             } else {
                 pending = Some(k);
-                wait = backoff;
-                backoff = (backoff * 2).clamp(1, MAX_BACKOFF);
             }
         }
         flush(&mut pending, k1, acc, st);
-        hint.backoff = backoff;
+        hint.backoff = tests.backoff;
     }
 
     /// Nodes `k0..=k1` of a `sum`: the careful lookup beyond the centre box, the fast one (with

@@ -4,8 +4,8 @@
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
 use crate::march::{
-    Chord, Ctx, Extremum, FIXED_BITS, MAX_BACKOFF, NodeSampler, SkipHint, SliceNodes, SweepRay,
-    bilerp, fixed_cell,
+    Chord, Ctx, Extremum, FIXED_BITS, NodeSampler, SkipHint, SliceNodes, SweepRay, bilerp,
+    fixed_cell,
 };
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
@@ -224,7 +224,6 @@ impl Ctx<'_> {
         };
         #[cfg(not(target_arch = "x86_64"))]
         let _ = engine;
-        let (mut wait, mut backoff) = (hint.wait, hint.backoff);
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
@@ -248,11 +247,7 @@ impl Ctx<'_> {
                 continue;
             }
             let skip = match self.bricks {
-                Some(_) if wait > 0 => {
-                    wait -= 1;
-                    false
-                }
-                Some(bricks) => {
+                Some(bricks) if hint.test_due() => {
                     #[cfg(target_arch = "x86_64")]
                     if let Some(v) = &vector {
                         v.store(&mut tile.acc, lanes);
@@ -276,15 +271,10 @@ impl Ctx<'_> {
                         weakest = Some(weakest.map_or(acc, |w| w.weaker(acc)));
                     }
                     let skip = weakest.is_some_and(|w| w.skip_box(bricks, lo, hi));
-                    if skip {
-                        backoff = 0;
-                    } else {
-                        wait = backoff;
-                        backoff = (backoff * 2).clamp(1, MAX_BACKOFF);
-                    }
+                    hint.record(skip);
                     skip
                 }
-                None => false,
+                _ => false,
             };
             if skip {
                 st.samples_skipped += due as u64;
@@ -344,7 +334,6 @@ impl Ctx<'_> {
         if let Some(v) = &vector {
             v.store(&mut tile.acc, lanes);
         }
-        (hint.wait, hint.backoff) = (wait, backoff);
     }
 }
 
