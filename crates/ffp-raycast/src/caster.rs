@@ -6,11 +6,14 @@ use rayon::prelude::*;
 use crate::bricks::Bricks;
 use crate::clip::Direction;
 use crate::control::{RenderControl, RowCounter};
+#[cfg(target_arch = "x86_64")]
+use crate::march::Extremum;
 use crate::march::{
-    Acc, Ctx, CubicNodes, Extent, Extremum, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler,
-    SkipHint, SliceNodes, StepNodes, SumAcc, each3, snap,
+    Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SkipHint,
+    SliceNodes, StepNodes, SumAcc, each3, snap,
 };
 use crate::sampler::{TapRule, VolView};
+#[cfg(target_arch = "x86_64")]
 use crate::tile::{Engine, TILE};
 use crate::{
     Interpolation, RayImage, RayMethod, RayOptions, RayStats, RaycastError, Result, Sampling,
@@ -293,23 +296,11 @@ impl<'v> RayCaster<'v> {
             (true, _) => dispatch(&ctx, &geometry, &CubicNodes { rule }, method, out, control),
             (false, NodeLattice::Slices { axes }) => {
                 let s = SliceNodes { axes };
-                let engine = match order {
-                    Order::Fastest => Engine::vector(
-                        self.volume.data().len(),
-                        [ctx.vol.tap_stride[axes[1]], ctx.vol.tap_stride[axes[2]]],
-                    ),
-                    Order::PortableTiles => Some(Engine::Portable),
+                let tiled = match order {
+                    Order::Fastest => tiled(&ctx, &geometry, &s, method, out, control),
                     Order::RayMajor => None,
                 };
-                match (extent, method, engine) {
-                    (Extent::Slab { lo, hi }, RayMethod::Mip, Some(e)) => {
-                        tile_rows::<MaxAcc>(e, &ctx, &geometry, &s, [lo, hi], out, control)
-                    }
-                    (Extent::Slab { lo, hi }, RayMethod::Minip, Some(e)) => {
-                        tile_rows::<MinAcc>(e, &ctx, &geometry, &s, [lo, hi], out, control)
-                    }
-                    _ => dispatch(&ctx, &geometry, &s, method, out, control),
-                }
+                tiled.unwrap_or_else(|| dispatch(&ctx, &geometry, &s, method, out, control))
             }
             (false, NodeLattice::Step { .. }) => {
                 dispatch(&ctx, &geometry, &StepNodes, method, out, control)
@@ -328,12 +319,8 @@ impl<'v> RayCaster<'v> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Order {
     /// The fastest for the view: for slab MIP and MinIP on slices, tiles of rays a slice at a
-    /// time ([`Ctx::cast_tile`]) where the vector engine serves ([`Engine::vector`]), else ray
-    /// by ray.
+    /// time where the vector engine serves (`tiled`), else ray by ray.
     Fastest,
-    /// Tiles where `Fastest` takes them, with the portable engine.
-    #[cfg_attr(not(test), allow(dead_code))]
-    PortableTiles,
     /// Ray by ray ([`Ctx::cast`]) always: the twin the tiles are tested against.
     #[cfg_attr(not(test), allow(dead_code))]
     RayMajor,
@@ -430,9 +417,62 @@ fn each_row(
         .reduce(RayStats::default, RayStats::merged)
 }
 
+/// Slab MIP and MinIP on slices by [`tile_rows`] where the vector engine serves the view
+/// ([`Engine::vector`]); `None` (nothing rendered) otherwise, for the ray-by-ray loop.
+#[cfg(target_arch = "x86_64")]
+fn tiled(
+    ctx: &Ctx<'_>,
+    geometry: &RayGeometry,
+    s: &SliceNodes,
+    method: RayMethod,
+    out: &mut [f32],
+    control: &RenderControl<'_>,
+) -> Option<RayStats> {
+    let Extent::Slab { lo, hi } = ctx.extent else {
+        return None;
+    };
+    let [_, b, c] = s.axes;
+    let engine = Engine::vector(ctx.vol.data.len(), [b, c].map(|a| ctx.vol.tap_stride[a]))?;
+    match method {
+        RayMethod::Mip => Some(tile_rows::<MaxAcc>(
+            engine,
+            ctx,
+            geometry,
+            s,
+            [lo, hi],
+            out,
+            control,
+        )),
+        RayMethod::Minip => Some(tile_rows::<MinAcc>(
+            engine,
+            ctx,
+            geometry,
+            s,
+            [lo, hi],
+            out,
+            control,
+        )),
+        RayMethod::Sum | RayMethod::Mean => None,
+    }
+}
+
+/// Without the vector engine (not x86-64) every view goes ray by ray.
+#[cfg(not(target_arch = "x86_64"))]
+fn tiled(
+    _: &Ctx<'_>,
+    _: &RayGeometry,
+    _: &SliceNodes,
+    _: RayMethod,
+    _: &mut [f32],
+    _: &RenderControl<'_>,
+) -> Option<RayStats> {
+    None
+}
+
 /// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), with
 /// the chord ends of the next tile prefetched while this one runs (as [`rows`] does for single
 /// rays; `slab` is the extent's `[lo, hi]`).
+#[cfg(target_arch = "x86_64")]
 fn tile_rows<A: Extremum>(
     engine: Engine,
     ctx: &Ctx<'_>,
@@ -566,20 +606,18 @@ mod tests {
                         (out, st)
                     };
                     let (rays, rs) = render(Order::RayMajor);
-                    for order in [Order::Fastest, Order::PortableTiles] {
-                        let (tiles, ts) = render(order);
-                        for (i, (a, b)) in tiles.iter().zip(&rays).enumerate() {
-                            assert_eq!(
-                                a.to_bits(),
-                                b.to_bits(),
-                                "case {case} {order:?} {method:?} {skipping:?} pixel {i}: {a} vs {b}"
-                            );
-                        }
-                        assert_eq!((ts.rays, ts.rays_missed), (rs.rays, rs.rays_missed));
-                        assert_eq!(ts.samples_due(), rs.samples_due(), "case {case}");
-                        if skipping == Skipping::Off {
-                            assert_eq!(ts, rs);
-                        }
+                    let (tiles, ts) = render(Order::Fastest);
+                    for (i, (a, b)) in tiles.iter().zip(&rays).enumerate() {
+                        assert_eq!(
+                            a.to_bits(),
+                            b.to_bits(),
+                            "case {case} {method:?} {skipping:?} pixel {i}: {a} vs {b}"
+                        );
+                    }
+                    assert_eq!((ts.rays, ts.rays_missed), (rs.rays, rs.rays_missed));
+                    assert_eq!(ts.samples_due(), rs.samples_due(), "case {case}");
+                    if skipping == Skipping::Off {
+                        assert_eq!(ts, rs);
                     }
                 }
             }

@@ -100,6 +100,7 @@ mod march;
 pub mod options;
 mod sampler;
 pub mod stats;
+#[cfg(target_arch = "x86_64")]
 mod tile;
 
 pub use caster::{MAX_SAMPLES_PER_RAY, RayCaster};

@@ -414,7 +414,7 @@ impl SliceRay {
 pub(crate) struct SkipHint {
     backoff: u32,
     /// Groups still to sweep untested. A ray starts testing afresh (only the backoff carries
-    /// to the next ray); [`Ctx::cast_tile`] carries it from tile to tile too, as a slab's tile
+    /// to the next ray); `Ctx::cast_tile` carries it from tile to tile too, as a slab's tile
     /// holds only three or four groups.
     wait: u32,
 }
@@ -465,7 +465,7 @@ fn fixed(x: f64) -> i64 {
 /// within it clamped to `[0, 1]` (a node a rounding error outside the centre box reads its face).
 #[inline(always)]
 #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
-pub(crate) fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
+fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
     let i = (q >> FIXED_BITS).max(0).min(last);
     (i as usize, fixed_fraction(q, i).clamp(0.0, 1.0))
 }
@@ -610,7 +610,7 @@ impl NodeSampler for SliceNodes {
 /// The bilinear interpolant of taps `[v00, v10, v01, v11]` at fractions `fb` (first index) and
 /// `fc`, as `(1 - f) a + f b` per axis like [`VolView::bilinear`] (exact at both ends).
 #[inline(always)]
-pub(crate) fn bilerp(t: [f32; 4], fb: f32, fc: f32) -> f32 {
+fn bilerp(t: [f32; 4], fb: f32, fc: f32) -> f32 {
     let (gb, gc) = (1.0 - fb, 1.0 - fc);
     (t[0] * gb + t[1] * fb) * gc + (t[2] * gb + t[3] * fb) * fc
 }
@@ -740,15 +740,16 @@ impl Acc for MinAcc {
     }
 }
 
-/// Mip and minip: a running extremum that is a plain f32 (the vector kernel of
-/// [`crate::tile`] keeps eight in a register).
+/// Mip and minip: a running extremum that is a plain f32 (the vector kernel of `tile.rs`, on
+/// x86-64, keeps eight in a register).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) trait Extremum: Acc {
     /// Maximum (else minimum).
     const MAX: bool;
     fn get(self) -> f32;
     fn of(v: f32) -> Self;
     /// A value that skips a brick only where both `self` and `other` would: the test of a tile of
-    /// rays ([`Ctx::cast_tile`]) by one value.
+    /// rays (`Ctx::cast_tile`) by one value.
     fn weaker(self, other: Self) -> Self;
 }
 

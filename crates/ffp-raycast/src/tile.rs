@@ -1,26 +1,19 @@
 //! Slab MIP and MinIP a tile of rays at a time: the rays of [`Ctx::cast`], their nodes taken a
-//! slice at a time across the tile.
+//! slice at a time across the tile, eight lanes per AVX2 register. x86-64 only: a scalar tile
+//! loop measured slower than the ray-by-ray one, so other CPUs (and CPUs without AVX2) go ray by
+//! ray.
 
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
-use crate::march::{
-    Chord, Ctx, Extremum, FIXED_BITS, NodeSampler, SkipHint, SliceNodes, SweepRay, bilerp,
-    fixed_cell,
-};
+use crate::march::{Chord, Ctx, Extremum, FIXED_BITS, NodeSampler, SkipHint, SliceNodes, SweepRay};
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
 /// each slice.
 pub(crate) const TILE: usize = 8;
 
-/// How a tile's nodes are computed; both give the same bits.
+/// The vector engine: proof that this CPU has AVX2 and that the engine serves the view.
 #[derive(Debug, Clone, Copy)]
-pub(crate) enum Engine {
-    /// Lane by lane, in scalar code.
-    Portable,
-    /// Eight lanes at once in AVX2 registers.
-    #[cfg(target_arch = "x86_64")]
-    Avx2(avx2::Avx2),
-}
+pub(crate) struct Engine(avx2::Avx2);
 
 impl Engine {
     /// The vector engine, if this CPU runs it and it serves the view: voxel indices must fit in
@@ -28,15 +21,8 @@ impl Engine {
     /// in-plane axes (`tap_stride`), which the kernel reads as pairs (gathers are slower than
     /// the ray-by-ray loop on the CPUs measured; the other views go ray by ray).
     pub fn vector(len: usize, tap_stride: [usize; 2]) -> Option<Self> {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(proof) = avx2::Avx2::detect()
-            && i32::try_from(len).is_ok()
-            && tap_stride.contains(&1)
-        {
-            return Some(Self::Avx2(proof));
-        }
-        let _ = (len, tap_stride);
-        None
+        let proof = avx2::Avx2::detect()?;
+        (i32::try_from(len).is_ok() && tap_stride.contains(&1)).then_some(Self(proof))
     }
 }
 
@@ -52,8 +38,8 @@ struct Tile<A> {
 impl Ctx<'_> {
     /// A slab MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
     /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them,
-    /// then the tile's nodes a group of [`BRICK`] slices at a time (lane by lane in the portable
-    /// engine, slice by slice across the lanes in the vector one). The values are those of `cast`
+    /// then the tile's nodes a group of [`BRICK`] slices at a time, slice by slice across the
+    /// lanes. The values are those of `cast`
     /// bit for bit: each ray still takes its samples in the same order (its ends, then its nodes
     /// in increasing `k`) by the same arithmetic (the clamped cell lookup, which is the identity
     /// where `cast` leaves the clamps out), so even the sign of a zero maximum agrees.
@@ -96,11 +82,9 @@ impl Ctx<'_> {
                 constants = Some(r);
             }
         }
-        #[cfg(target_arch = "x86_64")]
-        if let Engine::Avx2(proof) = engine
-            && self.vol.tap_stride[0] == 1
-        {
-            // The two ends of every ray by eight lookups at once, as `Ctx::ends` finds them.
+        // The ends by eight lookups at once where the first axis has two voxels (the lookup
+        // reads its taps as pairs), as `Ctx::ends` finds them.
+        if self.vol.tap_stride[0] == 1 {
             let (mut near, mut far) = ([[0.0; 3]; TILE], [[0.0; 3]; TILE]);
             for (j, (chord, &ray)) in chords.iter().zip(rays).enumerate() {
                 if let Some(c) = chord {
@@ -114,8 +98,8 @@ impl Ctx<'_> {
                 }
             }
             let (fa, fb) = (
-                avx2::trilinear8(proof, &self.vol, &near),
-                avx2::trilinear8(proof, &self.vol, &far),
+                avx2::trilinear8(engine.0, &self.vol, &near),
+                avx2::trilinear8(engine.0, &self.vol, &far),
             );
             for (j, chord) in chords.iter().enumerate() {
                 if chord.is_some() {
@@ -133,14 +117,8 @@ impl Ctx<'_> {
         } else {
             self.tile_ends(s, rays, &chords, &mut tile, st);
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.tile_ends(s, rays, &chords, &mut tile, st);
         if let Some(r) = constants {
-            if r.tb == 1 {
-                self.tile_nodes::<A, true>(s.axes, &r, &mut tile, st, hint, engine);
-            } else {
-                self.tile_nodes::<A, false>(s.axes, &r, &mut tile, st, hint, engine);
-            }
+            self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
         }
         for (j, px) in out.iter_mut().enumerate() {
             #[allow(clippy::cast_possible_truncation)]
@@ -173,15 +151,10 @@ impl Ctx<'_> {
 
     /// The nodes of a [`Tile`], a group of [`BRICK`] slices at a time, each group skipped if no
     /// brick its nodes read can change the weakest running value among its rays, with the backoff
-    /// of [`Ctx::run_slabs`]. `r` holds the constants every ray of the tile shares (all but its
-    /// start); `PAIR` as in [`SweepRay::sweep`].
-    #[allow(
-        clippy::cast_sign_loss,
-        clippy::cast_possible_truncation,
-        clippy::cast_possible_wrap
-    )]
-    #[allow(clippy::too_many_arguments, clippy::too_many_lines)]
-    fn tile_nodes<A: Extremum, const PAIR: bool>(
+    /// of [`Ctx::run_slabs`] carried along the row. `r` holds the constants every ray of the tile
+    /// shares (all but its start).
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
+    fn tile_nodes<A: Extremum>(
         &self,
         axes: [usize; 3],
         r: &SweepRay,
@@ -195,18 +168,13 @@ impl Ctx<'_> {
         let ranges = &tile.range[..lanes];
         let kmin = ranges.iter().map(|x| x.0).min().unwrap_or(i64::MAX);
         let kmax = ranges.iter().map(|x| x.1).max().unwrap_or(i64::MIN);
-        let SweepRay {
-            dqb,
-            dqc,
-            sb,
-            sc,
-            sa,
-            tb,
-            tc,
-            lb,
-            lc,
-            ..
-        } = *r;
+        if kmin > kmax {
+            return;
+        }
+        debug_assert!(
+            r.tb == 1 || r.tc == 1,
+            "Engine::vector serves paired taps only"
+        );
         let d = self.vol.data;
         let q0 = tile.q0;
         let lane_ray = |j: usize| SweepRay {
@@ -214,16 +182,8 @@ impl Ctx<'_> {
             qc0: q0[j][1],
             ..*r
         };
-        // The vector engine's lanes, kept from group to group (moved past skipped slices).
-        #[cfg(target_arch = "x86_64")]
-        let mut vector = match engine {
-            Engine::Avx2(proof) if (r.tb == 1 || r.tc == 1) && kmin <= kmax => {
-                Some(avx2::Lanes::new(proof, d, r, tile, kmin, kmax))
-            }
-            _ => None,
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = engine;
+        // The lanes, kept from group to group (moved past skipped slices).
+        let mut vector = avx2::Lanes::new(engine.0, d, r, tile, kmin, kmax);
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
@@ -238,107 +198,48 @@ impl Ctx<'_> {
                     if f > l { 0 } else { l - f + 1 }
                 })
                 .sum();
-            if due == 0 {
-                #[cfg(target_arch = "x86_64")]
-                if let Some(v) = &mut vector {
-                    v.skip_to(r, end + 1);
-                }
-                k = end + 1;
-                continue;
-            }
-            let skip = match self.bricks {
-                Some(bricks) if hint.test_due() => {
-                    #[cfg(target_arch = "x86_64")]
-                    if let Some(v) = &vector {
-                        v.store(&mut tile.acc, lanes);
-                    }
-                    let (mut lo, mut hi) = ([usize::MAX; 3], [0; 3]);
-                    let mut weakest: Option<A> = None;
-                    for j in 0..lanes {
-                        let (f, l) = overlap(j);
-                        if f > l {
-                            continue;
-                        }
-                        let rj = lane_ray(j);
-                        for node in [f, l] {
-                            let cell = rj.cells(axes, node);
-                            for a in 0..3 {
-                                lo[a] = lo[a].min(cell[a] >> BRICK_SHIFT);
-                                hi[a] = hi[a].max(cell[a] >> BRICK_SHIFT);
+            let skip = due == 0
+                || match self.bricks {
+                    Some(bricks) if hint.test_due() => {
+                        vector.store(&mut tile.acc, lanes);
+                        let (mut lo, mut hi) = ([usize::MAX; 3], [0; 3]);
+                        let mut weakest: Option<A> = None;
+                        for j in 0..lanes {
+                            let (f, l) = overlap(j);
+                            if f > l {
+                                continue;
                             }
+                            let rj = lane_ray(j);
+                            for node in [f, l] {
+                                let cell = rj.cells(axes, node);
+                                for a in 0..3 {
+                                    lo[a] = lo[a].min(cell[a] >> BRICK_SHIFT);
+                                    hi[a] = hi[a].max(cell[a] >> BRICK_SHIFT);
+                                }
+                            }
+                            let acc = tile.acc[j];
+                            weakest = Some(weakest.map_or(acc, |w| w.weaker(acc)));
                         }
-                        let acc = tile.acc[j];
-                        weakest = Some(weakest.map_or(acc, |w| w.weaker(acc)));
+                        let skip = weakest.is_some_and(|w| w.skip_box(bricks, lo, hi));
+                        hint.record(skip);
+                        skip
                     }
-                    let skip = weakest.is_some_and(|w| w.skip_box(bricks, lo, hi));
-                    hint.record(skip);
-                    skip
-                }
-                _ => false,
-            };
+                    _ => false,
+                };
             if skip {
                 st.samples_skipped += due as u64;
-                #[cfg(target_arch = "x86_64")]
-                if let Some(v) = &mut vector {
-                    v.skip_to(r, end + 1);
-                }
-                k = end + 1;
-                continue;
-            }
-            st.samples += due as u64;
-            #[cfg(target_arch = "x86_64")]
-            if let Some(v) = &mut vector {
-                v.run::<A>(d, r, end, &|j, node| lane_ray(j).masked(d, node, A::RULE));
-                k = end + 1;
-                continue;
-            }
-            // Lane by lane within the group: a lane's nodes in registers, stepped by adds (the
-            // exact integers `q0 + node dq` either way), and no range test per node.
-            for j in 0..lanes {
-                let (first, last) = overlap(j);
-                if first > last {
-                    continue;
-                }
-                let [qb0, qc0] = tile.q0[j];
-                let (mut qb, mut qc) = (qb0 + first * dqb, qc0 + first * dqc);
-                let mut acc = tile.acc[j];
-                for node in first..=last {
-                    let (ib, fb) = fixed_cell(qb, lb);
-                    let (ic, fc) = fixed_cell(qc, lc);
-                    let base = node as usize * sa + ib * sb + ic * sc;
-                    let taps = if PAIR {
-                        let r0: [f32; 2] = d[base..base + 2]
-                            .try_into()
-                            .unwrap_or_else(|_| unreachable!());
-                        let r1: [f32; 2] = d[base + tc..base + tc + 2]
-                            .try_into()
-                            .unwrap_or_else(|_| unreachable!());
-                        [r0[0], r0[1], r1[0], r1[1]]
-                    } else {
-                        [d[base], d[base + tb], d[base + tc], d[base + tb + tc]]
-                    };
-                    let v = bilerp(taps, fb, fc);
-                    acc.add(if v.is_nan() {
-                        lane_ray(j).masked(d, node, A::RULE)
-                    } else {
-                        v
-                    });
-                    qb += dqb;
-                    qc += dqc;
-                }
-                tile.acc[j] = acc;
+                vector.skip_to(r, end + 1);
+            } else {
+                st.samples += due as u64;
+                vector.run::<A>(d, r, end, &|j, node| lane_ray(j).masked(d, node, A::RULE));
             }
             k = end + 1;
         }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(v) = &vector {
-            v.store(&mut tile.acc, lanes);
-        }
+        vector.store(&mut tile.acc, lanes);
     }
 }
 
 /// The vector engine: one group of slices of a [`Tile`], eight lanes per AVX2 register.
-#[cfg(target_arch = "x86_64")]
 mod avx2 {
     #![allow(unsafe_code)]
 
