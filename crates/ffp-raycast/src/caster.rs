@@ -297,8 +297,10 @@ impl<'v> RayCaster<'v> {
             (false, NodeLattice::Slices { axes }) => {
                 let s = SliceNodes { axes };
                 let tiled = match order {
+                    #[cfg(target_arch = "x86_64")]
                     Order::Fastest => tiled(&ctx, &geometry, &s, method, out, control),
-                    Order::RayMajor => None,
+                    // Without the vector engine (not x86-64) every view goes ray by ray.
+                    _ => None,
                 };
                 tiled.unwrap_or_else(|| dispatch(&ctx, &geometry, &s, method, out, control))
             }
@@ -454,19 +456,6 @@ fn tiled(
         )),
         RayMethod::Sum | RayMethod::Mean => None,
     }
-}
-
-/// Without the vector engine (not x86-64) every view goes ray by ray.
-#[cfg(not(target_arch = "x86_64"))]
-fn tiled(
-    _: &Ctx<'_>,
-    _: &RayGeometry,
-    _: &SliceNodes,
-    _: RayMethod,
-    _: &mut [f32],
-    _: &RenderControl<'_>,
-) -> Option<RayStats> {
-    None
 }
 
 /// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), with
