@@ -14,7 +14,7 @@ use crate::march::{
 };
 use crate::sampler::{TapRule, VolView};
 #[cfg(target_arch = "x86_64")]
-use crate::tile::{Engine, TILE};
+use crate::tile::{Engine, TILE, TileRays};
 use crate::{
     Interpolation, RayImage, RayMethod, RayOptions, RayStats, RaycastError, Result, Sampling,
     SamplingOptions, Skipping, SlabOptions,
@@ -337,6 +337,32 @@ struct RayGeometry {
 }
 
 impl RayGeometry {
+    /// The rays of the tile of pixels `u0..u0 + TILE` of row `v` (those in the row), each as
+    /// [`RayGeometry::ray`] finds it: `u0 + j` as f64 is `u0 as f64 + j as f64` exactly.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[allow(clippy::cast_precision_loss)]
+    fn tile(&self, u0: usize, v: usize) -> TileRays {
+        let [m1, _] = self.lattice.size();
+        let [c1, c2] = self.lattice.centre().map(|c| c as f64);
+        let [p1, p2] = self.lattice.pixel_mm();
+        let s2 = (v as f64 - c2) * p2;
+        let mut x = [[0.0; TILE]; 3];
+        for (a, row) in x.iter_mut().enumerate() {
+            for (j, xj) in row.iter_mut().enumerate() {
+                let s1 = (u0 as f64 + j as f64 - c1) * p1;
+                *xj = snap(
+                    self.centre[a]
+                        + (s1 * self.rows[0][a] + s2 * self.rows[1][a]) / self.spacing[a],
+                );
+            }
+        }
+        TileRays {
+            x,
+            lanes: TILE.min(m1 - u0),
+        }
+    }
+
     #[inline]
     fn ray(&self, u: usize, v: usize) -> [f64; 3] {
         let [s1, s2] = self.lattice.position_mm(u, v);
@@ -473,29 +499,22 @@ fn tile_rows<A: Extremum>(
 ) -> RayStats {
     let m1 = geometry.lattice.size()[0];
     each_row(geometry, out, control, |v, row, st, hint| {
-        let tile_rays = |u0: usize| {
-            let mut rays = [[0.0; 3]; TILE];
-            let len = TILE.min(m1 - u0);
-            for (j, ray) in rays[..len].iter_mut().enumerate() {
-                *ray = geometry.ray(u0 + j, v);
-            }
-            (rays, len)
-        };
-        let (mut rays, mut len) = tile_rays(0);
+        let mut rays = geometry.tile(0, v);
         for (t, px) in row.chunks_mut(TILE).enumerate() {
             let next = (t + 1) * TILE;
             let ahead = (next < m1).then(|| {
-                let (rays, len) = tile_rays(next);
-                for ray in [rays[0], rays[len - 1]] {
+                let rays = geometry.tile(next, v);
+                for j in [0, rays.lanes - 1] {
+                    let ray = [0, 1, 2].map(|a| rays.x[a][j]);
                     for t in slab {
                         ctx.vol.prefetch_trilinear(ctx.point_at(ray, t));
                     }
                 }
-                (rays, len)
+                rays
             });
-            ctx.cast_tile::<A>(s, &rays[..len], px, st, hint, engine);
+            ctx.cast_tile::<A>(s, &rays, px, st, hint, engine);
             if let Some(a) = ahead {
-                (rays, len) = a;
+                rays = a;
             }
         }
     })

@@ -15,12 +15,30 @@ pub(crate) struct Direction {
 }
 
 impl Direction {
+    /// The direction `dir` with components too small to invert (subnormals, whose inverse
+    /// overflows) set to 0: over any ray they move a point by less than 1e-290 voxel, and a
+    /// finite inverse keeps [`clip`]'s face crossings free of `0 * inf`.
     pub fn new(dir: [f64; 3]) -> Self {
+        let dir = dir.map(|x| if (1.0 / x).is_finite() { x } else { 0.0 });
         Self {
             dir,
             inv: dir.map(|x| 1.0 / x),
         }
     }
+}
+
+/// `a < b ? a : b`, the rule of x86's `minsd` and `minpd`. Unlike `f64::min`, whose sign of a
+/// zero result is left open, it is one defined function of its operands, so that the tiles'
+/// eight-lane setup and the ray-by-ray code take the same minimum, down to the sign of a zero.
+#[inline(always)]
+pub(crate) fn lesser(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// `a > b ? a : b`, the rule of x86's `maxsd` and `maxpd` (see [`lesser`]).
+#[inline(always)]
+pub(crate) fn greater(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
 }
 
 /// The parameter interval `[t0, t1]` over which `p + t dir` lies in the closed box `[lo, hi]`, or
@@ -38,8 +56,8 @@ pub(crate) fn clip(p: [f64; 3], d: &Direction, lo: [f64; 3], hi: [f64; 3]) -> Op
         } else {
             let ta = (lo[a] - p[a]) * d.inv[a];
             let tb = (hi[a] - p[a]) * d.inv[a];
-            t0 = t0.max(ta.min(tb));
-            t1 = t1.min(ta.max(tb));
+            t0 = greater(t0, lesser(ta, tb));
+            t1 = lesser(t1, greater(ta, tb));
         }
     }
     if t0 <= t1 {
@@ -84,5 +102,14 @@ mod tests {
             clip([5.0, 0.0, 2.0], &Direction::new([1.0, 1.0, 0.0]), lo, hi),
             None
         );
+    }
+
+    #[test]
+    fn subnormal_direction_components_count_as_zero() {
+        let (lo, hi) = ([0.0; 3], [4.0, 4.0, 4.0]);
+        let d = Direction::new([1e-310, -5e-324, 1.0]);
+        assert_eq!(d.dir, [0.0, 0.0, 1.0]);
+        // A ray in the face x = 0: an inverse of 1e310 = inf would make (0 - 0) * inf a NaN.
+        assert_eq!(clip([0.0, 1.0, -3.0], &d, lo, hi), Some((3.0, 7.0)));
     }
 }

@@ -16,7 +16,7 @@
 use ffp_core::kernel::{Cubic, Linear};
 
 use crate::bricks::{BRICK, BRICK_SHIFT, Bricks};
-use crate::clip::{Direction, clip};
+use crate::clip::{Direction, clip, greater, lesser};
 use crate::sampler::{TapRule, VolView};
 use crate::{RayMethod, RayStats};
 
@@ -117,8 +117,8 @@ impl Prog {
     /// Node indices whose depth may lie in `[ta, tb]`: a superset by one node on each side.
     fn range(&self, ta: f64, tb: f64) -> (i64, i64) {
         let (ka, kb) = ((ta - self.t0) / self.dt, (tb - self.t0) / self.dt);
-        let lo = floor_i64(ka.min(kb)).saturating_sub(1).max(self.kmin);
-        let hi = ceil_i64(ka.max(kb)).saturating_add(1).min(self.kmax);
+        let lo = floor_i64(lesser(ka, kb)).saturating_sub(1).max(self.kmin);
+        let hi = ceil_i64(greater(ka, kb)).saturating_add(1).min(self.kmax);
         (lo, hi)
     }
 }
@@ -457,7 +457,7 @@ pub(crate) const FIXED_BITS: u32 = 32;
 /// `x` in fixed point (truncated; only consistency matters, and every user goes through here).
 #[inline]
 #[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
-fn fixed(x: f64) -> i64 {
+pub(crate) fn fixed(x: f64) -> i64 {
     (x * (1u64 << FIXED_BITS) as f64) as i64
 }
 
@@ -873,7 +873,7 @@ impl Ctx<'_> {
     }
 
     /// The centre box widened by [`INSIDE_VOX`].
-    fn centre_box(&self) -> ([f64; 3], [f64; 3]) {
+    pub(crate) fn centre_box(&self) -> ([f64; 3], [f64; 3]) {
         ([-INSIDE_VOX; 3], self.centre_hi.map(|x| x + INSIDE_VOX))
     }
 
@@ -1074,7 +1074,7 @@ impl Ctx<'_> {
     }
 
     /// A chord end or other free point, by the method's rules.
-    fn point<S: NodeSampler, A: Acc>(&self, s: &S, g: [f64; 3]) -> f32 {
+    pub(crate) fn point<S: NodeSampler, A: Acc>(&self, s: &S, g: [f64; 3]) -> f32 {
         if S::NEEDS_MARGINS && (A::METHOD != RayMethod::Sum || self.inside_centre(g)) {
             let v = self.vol.trilinear(g);
             if !v.is_nan() {
@@ -1103,7 +1103,7 @@ impl Ctx<'_> {
         let (ta, tb, uniform) = match self.extent {
             Extent::Full => (c0, c1, is_sum),
             Extent::Slab { lo, hi } => {
-                let (ta, tb) = (c0.max(lo), c1.min(hi));
+                let (ta, tb) = (greater(c0, lo), lesser(c1, hi));
                 if ta > tb {
                     st.rays_missed += 1;
                     return None;

@@ -5,7 +5,11 @@
 
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
-use crate::march::{Chord, Ctx, Extremum, FIXED_BITS, NodeSampler, SkipHint, SliceNodes, SweepRay};
+use crate::clip::{Direction, TOUCH_MM, greater, lesser};
+use crate::march::{
+    Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, NodeSampler, SkipHint, SliceNodes, SweepRay,
+    each3, fixed, snap,
+};
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
 /// each slice.
@@ -26,6 +30,14 @@ impl Engine {
     }
 }
 
+/// A tile's rays, as [`Ctx::cast`] takes them one at a time: lane `j`'s continuous index at
+/// `t = 0` in column `j` of `x`. Lanes from `lanes` on (past the end of a row) are computed along
+/// and ignored.
+pub(crate) struct TileRays {
+    pub x: [[f64; TILE]; 3],
+    pub lanes: usize,
+}
+
 /// The rays of one [`Ctx::cast_tile`]: for lane `j`, its sweep's fixed-point start on the two
 /// in-plane axes, its node range (empty if `k0 > k1`) and its running value.
 struct Tile<A> {
@@ -35,95 +47,120 @@ struct Tile<A> {
     lanes: usize,
 }
 
+/// What [`Ctx::tile_setup`] finds for each lane of a tile.
+struct Setup {
+    /// The ray meets the centre box within the slab ([`Ctx::chord`] is `Some`).
+    hit: [bool; TILE],
+    /// Its chord has two ends (`tb > ta`).
+    two: [bool; TILE],
+    /// Its first and last node ([`Ctx::interval_nodes`]), integers held in f64 (exact for any
+    /// array), none if the first is past the last.
+    k: [[f64; TILE]; 2],
+    /// Its sweep's fixed-point starts on the two in-plane axes ([`SweepRay::new`]).
+    q0: [[i64; TILE]; 2],
+    /// Its chord ends ([`Ctx::point_at`] at `ta` and `tb`; the far one is the near one if the
+    /// chord has one end), the points [`Ctx::ends`] samples.
+    near: [[f64; TILE]; 3],
+    far: [[f64; TILE]; 3],
+}
+
 impl Ctx<'_> {
     /// A slab MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
-    /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them,
-    /// then the tile's nodes a group of [`BRICK`] slices at a time, slice by slice across the
-    /// lanes. The values are those of `cast`
+    /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them
+    /// ([`Ctx::tile_setup`]), then the tile's nodes a group of [`BRICK`] slices at a time, slice
+    /// by slice across the lanes. The values are those of `cast`
     /// bit for bit: each ray still takes its samples in the same order (its ends, then its nodes
     /// in increasing `k`) by the same arithmetic (the clamped cell lookup, which is the identity
     /// where `cast` leaves the clamps out), so even the sign of a zero maximum agrees.
     ///
-    /// What this saves is part of the per-ray work of a ray-major sweep, which dominates a slab's
-    /// rays of a dozen or two nodes: one brick test for each group of [`BRICK`] slices of the
-    /// whole tile instead of one per ray, no split of every short run of nodes into clamped and
-    /// unclamped stretches, and on AVX2 eight rays' nodes and chord ends per instruction.
+    /// What this saves is most of the per-ray work of a ray-major sweep, which dominates a
+    /// slab's rays of a dozen or two nodes: the setup of eight rays in four-lane registers, one
+    /// brick test for each group of [`BRICK`] slices of the whole tile instead of one per ray,
+    /// no split of every short run of nodes into clamped and unclamped stretches, and eight
+    /// rays' nodes and chord ends per instruction.
     pub fn cast_tile<A: Extremum>(
         &self,
         s: &SliceNodes,
-        rays: &[[f64; 3]],
+        rays: &TileRays,
         out: &mut [f32],
         st: &mut RayStats,
         hint: &mut SkipHint,
         engine: Engine,
     ) {
-        debug_assert!(rays.len() <= TILE && out.len() == rays.len());
+        let lanes = rays.lanes;
+        debug_assert!(lanes <= TILE && out.len() == lanes);
+        // The whole line is the slab of all depths: the same tests, which every depth passes.
+        let slab = match self.extent {
+            Extent::Slab { lo, hi } => [lo, hi],
+            Extent::Full => [f64::NEG_INFINITY, f64::INFINITY],
+        };
+        let set = avx2::setup(engine.0, self, s.axes, slab, &rays.x);
         let mut tile = Tile {
             q0: [[0; 2]; TILE],
             range: [(i64::MAX, i64::MIN); TILE],
             acc: [A::new(); TILE],
-            lanes: rays.len(),
+            lanes,
         };
-        // Each step for every ray before the next step, so that the independent chains of
-        // neighbouring rays (divisions, branches, loads) stand side by side.
-        let mut chords = [None; TILE];
-        for (chord, &ray) in chords.iter_mut().zip(rays) {
-            *chord = self.chord::<A>(ray, st);
-        }
-        let mut constants = None;
-        for (j, chord) in chords.iter().enumerate() {
-            if let Some(chord) = chord {
-                let (k0, k1) = self.interval_nodes::<A>(chord);
-                if k0 <= k1 {
-                    tile.range[j] = (k0, k1);
-                }
-                let r = SweepRay::new(s.axes, &self.vol, &chord.p);
-                tile.q0[j] = [r.qb0, r.qc0];
-                constants = Some(r);
+        let mut first_hit = None;
+        st.rays += lanes as u64;
+        for j in 0..lanes {
+            if !set.hit[j] {
+                st.rays_missed += 1;
+                continue;
             }
+            first_hit.get_or_insert(j);
+            #[allow(clippy::cast_possible_truncation)]
+            let (k0, k1) = (set.k[0][j] as i64, set.k[1][j] as i64);
+            if k0 <= k1 {
+                tile.range[j] = (k0, k1);
+            }
+            tile.q0[j] = [set.q0[0][j], set.q0[1][j]];
+            st.samples += if set.two[j] { 2 } else { 1 };
         }
+        let Some(first_hit) = first_hit else {
+            out.fill(self.miss);
+            return;
+        };
+        let point = |g: &[[f64; TILE]; 3], j: usize| [g[0][j], g[1][j], g[2][j]];
         // The ends by eight lookups at once where the first axis has two voxels (the lookup
-        // reads its taps as pairs), as `Ctx::ends` finds them.
-        if self.vol.tap_stride[0] == 1 {
-            let (mut near, mut far) = ([[0.0; 3]; TILE], [[0.0; 3]; TILE]);
-            for (j, (chord, &ray)) in chords.iter().zip(rays).enumerate() {
-                if let Some(c) = chord {
-                    near[j] = self.point_at(ray, c.ta);
-                    far[j] = if c.tb > c.ta {
-                        self.point_at(ray, c.tb)
+        // reads its taps as pairs), else one by one, as `Ctx::ends` takes them.
+        let (fa, fb) = if self.vol.tap_stride[0] == 1 {
+            let careful = |v: [f32; TILE], g: &[[f64; TILE]; 3]| {
+                std::array::from_fn::<f32, TILE, _>(|j| {
+                    if set.hit[j] && v[j].is_nan() {
+                        s.careful(&self.vol, point(g, j), A::RULE)
                     } else {
-                        near[j]
-                    };
-                    st.samples += if c.tb > c.ta { 2 } else { 1 };
-                }
-            }
-            let (fa, fb) = (
-                avx2::trilinear8(engine.0, &self.vol, &near),
-                avx2::trilinear8(engine.0, &self.vol, &far),
-            );
-            for (j, chord) in chords.iter().enumerate() {
-                if chord.is_some() {
-                    let careful = |v: f32, g| {
-                        if v.is_nan() {
-                            s.careful(&self.vol, g, A::RULE)
-                        } else {
-                            v
-                        }
-                    };
-                    tile.acc[j].add(careful(fa[j], near[j]));
-                    tile.acc[j].add(careful(fb[j], far[j]));
-                }
-            }
+                        v[j]
+                    }
+                })
+            };
+            (
+                careful(avx2::trilinear8(engine.0, &self.vol, &set.near), &set.near),
+                careful(avx2::trilinear8(engine.0, &self.vol, &set.far), &set.far),
+            )
         } else {
-            self.tile_ends(s, rays, &chords, &mut tile, st);
+            let (mut fa, mut fb) = ([0.0; TILE], [0.0; TILE]);
+            for j in (0..lanes).filter(|&j| set.hit[j]) {
+                fa[j] = self.point::<SliceNodes, A>(s, point(&set.near, j));
+                fb[j] = if set.two[j] {
+                    self.point::<SliceNodes, A>(s, point(&set.far, j))
+                } else {
+                    fa[j]
+                };
+            }
+            (fa, fb)
+        };
+        for j in (0..lanes).filter(|&j| set.hit[j]) {
+            tile.acc[j].add(fa[j]);
+            tile.acc[j].add(fb[j]);
         }
-        if let Some(r) = constants {
-            self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
-        }
+        let ray = point(&rays.x, first_hit);
+        let r = SweepRay::new(s.axes, &self.vol, &self.prog(ray));
+        self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
         for (j, px) in out.iter_mut().enumerate() {
             #[allow(clippy::cast_possible_truncation)]
             let v = tile.acc[j].parts().0 as f32;
-            *px = if chords[j].is_some() && v.is_finite() {
+            *px = if set.hit[j] && v.is_finite() {
                 v
             } else {
                 self.miss
@@ -131,21 +168,124 @@ impl Ctx<'_> {
         }
     }
 
-    /// The chord ends of a tile's rays by [`Ctx::ends`], into their running values.
-    fn tile_ends<A: Extremum>(
+    /// [`Ctx::chord`], [`Ctx::interval_nodes`], the starts of [`SweepRay::new`] and the points of
+    /// [`Ctx::ends`] for a tile of slab MIP or MinIP rays on slices (`slab` is the extent's
+    /// `[lo, hi]`), lane by lane by the same operations in the same order: minima and maxima by
+    /// [`lesser`] and [`greater`] as there, node indices as integers in f64. So each lane's
+    /// results are the ray-by-ray ones bit for bit. Written without branches on lanes (a lane
+    /// that misses computes along and is masked out), so that the compiler takes four lanes a
+    /// register; [`avx2::setup`] compiles it for AVX2.
+    #[inline(always)]
+    #[allow(
+        clippy::float_cmp,
+        clippy::cast_precision_loss,
+        clippy::neg_cmp_op_on_partial_ord
+    )]
+    fn tile_setup(
         &self,
-        s: &SliceNodes,
-        rays: &[[f64; 3]],
-        chords: &[Option<Chord>; TILE],
-        tile: &mut Tile<A>,
-        st: &mut RayStats,
-    ) {
-        for ((chord, &ray), acc) in chords.iter().zip(rays).zip(&mut tile.acc) {
-            if let Some(chord) = chord {
-                let (fa, fb) = self.ends::<SliceNodes, A>(s, ray, chord, st);
-                acc.add(fa);
-                acc.add(fb);
+        [ax, b, c]: [usize; 3],
+        [slo, shi]: [f64; 2],
+        x: &[[f64; TILE]; 3],
+    ) -> Setup {
+        let Direction { dir, inv } = self.direction;
+        // `clip` on the centre box, then the slab, as `Ctx::chord` for mip and minip.
+        let (lo, hi) = self.centre_box();
+        let (mut t0, mut t1) = ([f64::NEG_INFINITY; TILE], [f64::INFINITY; TILE]);
+        let mut hit = [true; TILE];
+        for a in 0..3 {
+            if dir[a] == 0.0 {
+                for j in 0..TILE {
+                    hit[j] &= (x[a][j] >= lo[a]) & (x[a][j] <= hi[a]);
+                }
+            } else {
+                for j in 0..TILE {
+                    let ta = (lo[a] - x[a][j]) * inv[a];
+                    let tb = (hi[a] - x[a][j]) * inv[a];
+                    t0[j] = greater(t0[j], lesser(ta, tb));
+                    t1[j] = lesser(t1[j], greater(ta, tb));
+                }
             }
+        }
+        let (mut ta, mut tb) = ([0.0; TILE], [0.0; TILE]);
+        for j in 0..TILE {
+            let crossed = t0[j] <= t1[j];
+            let touch = !crossed & (t0[j] - t1[j] <= TOUCH_MM);
+            let m = 0.5 * (t0[j] + t1[j]);
+            let (c0, c1) = if touch { (m, m) } else { (t0[j], t1[j]) };
+            ta[j] = greater(c0, slo);
+            tb[j] = lesser(c1, shi);
+            // `!(ta > tb)`, the negation of `Ctx::chord`'s test for a miss.
+            hit[j] &= (crossed | touch) & !(ta[j] > tb[j]);
+        }
+        // `Ctx::prog` on slices: the in-plane starts `a` and the depth `t0` of slice 0.
+        let dt = inv[ax];
+        let cv = each3(|i| if i == ax { 1.0 } else { dir[i] * dt });
+        let (mut ab, mut ac, mut tz) = ([0.0; TILE], [0.0; TILE], [0.0; TILE]);
+        for j in 0..TILE {
+            ab[j] = snap(x[b][j] - x[ax][j] * cv[b]);
+            ac[j] = snap(x[c][j] - x[ax][j] * cv[c]);
+            tz[j] = -x[ax][j] * dt;
+        }
+        // `Prog::range` and `shrink`, as `Ctx::interval_nodes` for mip and minip.
+        let kmax = self.centre_hi[ax];
+        let (mut k0, mut k1) = ([1.0; TILE], [0.0; TILE]);
+        for j in 0..TILE {
+            let (ka, kb) = ((ta[j] - tz[j]) / dt, (tb[j] - tz[j]) / dt);
+            let first = greater(lesser(ka, kb).floor() - 1.0, 0.0);
+            let last = lesser(greater(ka, kb).ceil() + 1.0, kmax);
+            if hit[j] {
+                (k0[j], k1[j]) = (first, last);
+            }
+        }
+        let inside = |a: usize, g: f64| (g >= -INSIDE_VOX) & (g <= self.centre_hi[a] + INSIDE_VOX);
+        let keep = |j: usize, k: f64| {
+            let t = tz[j] + k * dt;
+            inside(ax, 0.0 + k * 1.0)
+                & inside(b, ab[j] + k * cv[b])
+                & inside(c, ac[j] + k * cv[c])
+                & (t >= slo)
+                & (t <= shi)
+        };
+        loop {
+            let mut moved = false;
+            for j in 0..TILE {
+                let step = (k0[j] <= k1[j]) & !keep(j, k0[j]);
+                k0[j] += if step { 1.0 } else { 0.0 };
+                moved |= step;
+            }
+            if !moved {
+                break;
+            }
+        }
+        loop {
+            let mut moved = false;
+            for j in 0..TILE {
+                let step = (k1[j] >= k0[j]) & !keep(j, k1[j]);
+                k1[j] -= if step { 1.0 } else { 0.0 };
+                moved |= step;
+            }
+            if !moved {
+                break;
+            }
+        }
+        // `SweepRay::new`'s starts and `Ctx::ends`' points.
+        let q0 = [ab.map(fixed), ac.map(fixed)];
+        let (mut near, mut far) = ([[0.0; TILE]; 3], [[0.0; TILE]; 3]);
+        let two = std::array::from_fn(|j| tb[j] > ta[j]);
+        for a in 0..3 {
+            for j in 0..TILE {
+                near[a][j] = snap(x[a][j] + ta[j] * dir[a]);
+                let f = snap(x[a][j] + tb[j] * dir[a]);
+                far[a][j] = if two[j] { f } else { near[a][j] };
+            }
+        }
+        Setup {
+            hit,
+            two,
+            k: [k0, k1],
+            q0,
+            near,
+            far,
         }
     }
 
@@ -256,8 +396,8 @@ mod avx2 {
         _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
     };
 
-    use super::{FIXED_BITS, TILE, Tile};
-    use crate::march::{Extremum, SweepRay};
+    use super::{FIXED_BITS, Setup, TILE, Tile};
+    use crate::march::{Ctx, Extremum, SweepRay};
     use crate::sampler::VolView;
 
     /// The two adjacent taps at `at[pos] + offset` of every position, as two registers of first
@@ -436,19 +576,37 @@ mod avx2 {
         )
     }
 
-    /// [`VolView::trilinear`] at eight points, bit for bit: the same cells (truncation, clamped),
-    /// fractions (the f64 difference rounded to f32, clamped as `f32::clamp` does) and lerps
-    /// `a g + b f` in the same order; NaN where a tap is, as there. Needs two voxels along the
-    /// first axis (`tap_stride[0] == 1`), and the points in the centre box up to rounding, so
-    /// that truncation to 32 bits is the truncation of the scalar cast.
-    pub(super) fn trilinear8(_: Avx2, vol: &VolView<'_>, g: &[[f64; 3]; TILE]) -> [f32; TILE] {
-        assert!(vol.tap_stride[0] == 1 && i32::try_from(vol.data.len()).is_ok());
-        let mut x = [[0f64; TILE]; 3];
-        for (pos, &j) in LANE.iter().enumerate() {
-            for a in 0..3 {
-                x[a][pos] = g[j][a];
-            }
+    /// `f()` compiled for AVX2 where inlined into this function's body.
+    #[inline]
+    pub(super) fn enabled<R>(_: Avx2, f: impl FnOnce() -> R) -> R {
+        #[target_feature(enable = "avx2")]
+        fn run<R>(f: impl FnOnce() -> R) -> R {
+            f()
         }
+        // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
+        unsafe { run(f) }
+    }
+
+    /// [`super::Ctx::tile_setup`] compiled for AVX2.
+    pub(super) fn setup(
+        proof: Avx2,
+        ctx: &Ctx<'_>,
+        axes: [usize; 3],
+        slab: [f64; 2],
+        x: &[[f64; TILE]; 3],
+    ) -> Setup {
+        enabled(proof, || ctx.tile_setup(axes, slab, x))
+    }
+
+    /// [`VolView::trilinear`] at eight points (lane `j` in column `j` of `g`), bit for bit: the
+    /// same cells (truncation, clamped), fractions (the f64 difference rounded to f32, clamped as
+    /// `f32::clamp` does) and lerps `a g + b f` in the same order; NaN where a tap is, as there.
+    /// Needs two voxels along the first axis (`tap_stride[0] == 1`). Any point reads inside the
+    /// array (the cells are clamped), and the value is `trilinear`'s for points in the centre box
+    /// up to rounding, where truncation to 32 bits is the truncation of the scalar cast.
+    pub(super) fn trilinear8(_: Avx2, vol: &VolView<'_>, g: &[[f64; TILE]; 3]) -> [f32; TILE] {
+        assert!(vol.tap_stride[0] == 1 && i32::try_from(vol.data.len()).is_ok());
+        let x = g.map(|row| LANE.map(|j| row[j]));
         // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
         let v = unsafe { trilinear8_avx2(vol, &x) };
         let mut out = [0f32; TILE];
