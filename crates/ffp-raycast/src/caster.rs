@@ -445,7 +445,7 @@ fn each_row(
         .reduce(RayStats::default, RayStats::merged)
 }
 
-/// Slab MIP and MinIP on slices by [`tile_rows`] where the vector engine serves the view
+/// Slab MIP and MinIP on slices by [`tile_rows`] where this CPU has the vector engine
 /// ([`Engine::vector`]); `None` (nothing rendered) otherwise, for the ray-by-ray loop.
 #[cfg(target_arch = "x86_64")]
 fn tiled(
@@ -485,8 +485,9 @@ fn tiled(
 }
 
 /// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), with
-/// the chord ends of the next tile prefetched while this one runs (as [`rows`] does for single
-/// rays; `slab` is the extent's `[lo, hi]`).
+/// the chord ends of the next tile's rays prefetched while this one runs (as [`rows`] does for
+/// single rays; `slab` is the extent's `[lo, hi]`). All eight rays' ends: in views whose taps do
+/// not pair up, neighbouring rays read different cache lines (0,70,0: 32 -> 30.5 ms at 512^3).
 #[cfg(target_arch = "x86_64")]
 fn tile_rows<A: Extremum>(
     engine: Engine,
@@ -504,7 +505,7 @@ fn tile_rows<A: Extremum>(
             let next = (t + 1) * TILE;
             let ahead = (next < m1).then(|| {
                 let rays = geometry.tile(next, v);
-                for j in [0, rays.lanes - 1] {
+                for j in 0..rays.lanes {
                     let ray = [0, 1, 2].map(|a| rays.x[a][j]);
                     for t in slab {
                         ctx.vol.prefetch_trilinear(ctx.point_at(ray, t));

@@ -1,14 +1,15 @@
-//! Slab MIP and MinIP a tile of rays at a time: the rays of [`Ctx::cast`], their nodes taken a
-//! slice at a time across the tile, eight lanes per AVX2 register. x86-64 only: a scalar tile
-//! loop measured slower than the ray-by-ray one, so other CPUs (and CPUs without AVX2) go ray by
-//! ray.
+//! Slab MIP and MinIP a tile of rays at a time: the rays of [`Ctx::cast`], set up eight lanes at
+//! once, their chord ends looked up eight at once, and their nodes taken a slice at a time across
+//! the tile, eight lanes per AVX2 register (where the view's taps pair up; else ray by ray). x86-64
+//! only: a scalar tile loop measured slower than the ray-by-ray one, so other CPUs (and CPUs
+//! without AVX2) go ray by ray.
 
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
 use crate::clip::{Direction, TOUCH_MM, greater, lesser};
 use crate::march::{
-    Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, NodeSampler, SkipHint, SliceNodes, SweepRay,
-    each3, fixed, snap,
+    Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, NodeSampler, Prog, SkipHint, SliceNodes,
+    SweepRay, each3, fixed, snap,
 };
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
@@ -17,16 +18,25 @@ pub(crate) const TILE: usize = 8;
 
 /// The vector engine: proof that this CPU has AVX2 and that the engine serves the view.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Engine(avx2::Avx2);
+pub(crate) struct Engine {
+    proof: avx2::Avx2,
+    /// The taps are adjacent along an in-plane axis, so that the node kernel serves the view.
+    paired: bool,
+}
 
 impl Engine {
-    /// The vector engine, if this CPU runs it and it serves the view: voxel indices must fit in
-    /// 32 bits (a volume of `len` voxels), and the taps adjacent along one of the slices'
-    /// in-plane axes (`tap_stride`), which the kernel reads as pairs (gathers are slower than
-    /// the ray-by-ray loop on the CPUs measured; the other views go ray by ray).
+    /// The vector engine, if this CPU runs it and voxel indices fit in 32 bits (a volume of
+    /// `len` voxels). Its node kernel serves views whose taps are adjacent along one of the
+    /// slices' in-plane axes (`tap_stride`), which it reads as pairs; in the other views (rays
+    /// mostly along the array's first axis) eight single loads or a gather per tap measured
+    /// slower than a ray-major sweep, which reads consecutive voxels, so there only the setup
+    /// and the chord ends take the lanes, and each ray's nodes go ray by ray.
     pub fn vector(len: usize, tap_stride: [usize; 2]) -> Option<Self> {
         let proof = avx2::Avx2::detect()?;
-        (i32::try_from(len).is_ok() && tap_stride.contains(&1)).then_some(Self(proof))
+        i32::try_from(len).is_ok().then_some(Self {
+            proof,
+            paired: tap_stride.contains(&1),
+        })
     }
 }
 
@@ -56,6 +66,10 @@ struct Setup {
     /// Its first and last node ([`Ctx::interval_nodes`]), integers held in f64 (exact for any
     /// array), none if the first is past the last.
     k: [[f64; TILE]; 2],
+    /// Its node progression's starts on the two in-plane axes and depth of slice 0
+    /// ([`Ctx::prog`]).
+    a: [[f64; TILE]; 2],
+    t0: [f64; TILE],
     /// Its sweep's fixed-point starts on the two in-plane axes ([`SweepRay::new`]).
     q0: [[i64; TILE]; 2],
     /// Its chord ends ([`Ctx::point_at`] at `ta` and `tb`; the far one is the near one if the
@@ -94,7 +108,7 @@ impl Ctx<'_> {
             Extent::Slab { lo, hi } => [lo, hi],
             Extent::Full => [f64::NEG_INFINITY, f64::INFINITY],
         };
-        let set = avx2::setup(engine.0, self, s.axes, slab, &rays.x);
+        let set = avx2::setup(engine.proof, self, s.axes, slab, &rays.x);
         let mut tile = Tile {
             q0: [[0; 2]; TILE],
             range: [(i64::MAX, i64::MIN); TILE],
@@ -135,8 +149,14 @@ impl Ctx<'_> {
                 })
             };
             (
-                careful(avx2::trilinear8(engine.0, &self.vol, &set.near), &set.near),
-                careful(avx2::trilinear8(engine.0, &self.vol, &set.far), &set.far),
+                careful(
+                    avx2::trilinear8(engine.proof, &self.vol, &set.near),
+                    &set.near,
+                ),
+                careful(
+                    avx2::trilinear8(engine.proof, &self.vol, &set.far),
+                    &set.far,
+                ),
             )
         } else {
             let (mut fa, mut fb) = ([0.0; TILE], [0.0; TILE]);
@@ -154,9 +174,19 @@ impl Ctx<'_> {
             tile.acc[j].add(fa[j]);
             tile.acc[j].add(fb[j]);
         }
-        let ray = point(&rays.x, first_hit);
-        let r = SweepRay::new(s.axes, &self.vol, &self.prog(ray));
-        self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
+        let p = self.prog(point(&rays.x, first_hit));
+        if engine.paired {
+            let r = SweepRay::new(s.axes, &self.vol, &p);
+            self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
+        } else {
+            let [ax, b, c] = s.axes;
+            for j in (0..lanes).filter(|&j| set.hit[j]) {
+                let mut lane = Prog { t0: set.t0[j], ..p };
+                (lane.a[ax], lane.a[b], lane.a[c]) = (0.0, set.a[0][j], set.a[1][j]);
+                let (k0, k1) = tile.range[j];
+                self.run::<SliceNodes, A>(s, &lane, k0, k1, &mut tile.acc[j], st, hint);
+            }
+        }
         for (j, px) in out.iter_mut().enumerate() {
             #[allow(clippy::cast_possible_truncation)]
             let v = tile.acc[j].parts().0 as f32;
@@ -283,6 +313,8 @@ impl Ctx<'_> {
             hit,
             two,
             k: [k0, k1],
+            a: [ab, ac],
+            t0: tz,
             q0,
             near,
             far,
@@ -323,7 +355,7 @@ impl Ctx<'_> {
             ..*r
         };
         // The lanes, kept from group to group (moved past skipped slices).
-        let mut vector = avx2::Lanes::new(engine.0, d, r, tile, kmin, kmax);
+        let mut vector = avx2::Lanes::new(engine.proof, d, r, tile, kmin, kmax);
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
