@@ -459,8 +459,7 @@ fn tiled(
     let Extent::Slab { lo, hi } = ctx.extent else {
         return None;
     };
-    let [_, b, c] = s.axes;
-    let engine = Engine::vector(ctx.vol.data.len(), [b, c].map(|a| ctx.vol.tap_stride[a]))?;
+    let engine = Engine::vector(ctx.vol.data.len())?;
     match method {
         RayMethod::Mip => Some(tile_rows::<MaxAcc>(
             engine,
