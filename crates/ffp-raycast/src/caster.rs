@@ -456,65 +456,44 @@ fn tiled(
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> Option<RayStats> {
-    let Extent::Slab { lo, hi } = ctx.extent else {
+    if ctx.extent == Extent::Full {
         return None;
-    };
+    }
     let engine = Engine::vector(ctx.vol.data.len())?;
     match method {
-        RayMethod::Mip => Some(tile_rows::<MaxAcc>(
-            engine,
-            ctx,
-            geometry,
-            s,
-            [lo, hi],
-            out,
-            control,
-        )),
-        RayMethod::Minip => Some(tile_rows::<MinAcc>(
-            engine,
-            ctx,
-            geometry,
-            s,
-            [lo, hi],
-            out,
-            control,
-        )),
+        RayMethod::Mip => Some(tile_rows::<MaxAcc>(engine, ctx, geometry, s, out, control)),
+        RayMethod::Minip => Some(tile_rows::<MinAcc>(engine, ctx, geometry, s, out, control)),
         RayMethod::Sum | RayMethod::Mean => None,
     }
 }
 
-/// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), with
-/// the chord ends of the next tile's rays prefetched while this one runs (as [`rows`] does for
-/// single rays; `slab` is the extent's `[lo, hi]`). All eight rays' ends: in views whose taps do
-/// not pair up, neighbouring rays read different cache lines (0,70,0: 32 -> 30.5 ms at 512^3).
+/// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]). The
+/// next tile is set up while this one runs and its chord ends prefetched, as [`rows`] does for
+/// single rays: all eight rays' ends, since in views whose taps do not pair up neighbouring rays
+/// read different cache lines.
 #[cfg(target_arch = "x86_64")]
 fn tile_rows<A: Extremum>(
     engine: Engine,
     ctx: &Ctx<'_>,
     geometry: &RayGeometry,
     s: &SliceNodes,
-    slab: [f64; 2],
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> RayStats {
     let m1 = geometry.lattice.size()[0];
     each_row(geometry, out, control, |v, row, st, hint| {
-        let mut rays = geometry.tile(0, v);
+        let setup = |u0| ctx.setup_tile(s, &geometry.tile(u0, v), engine);
+        let mut set = setup(0);
         for (t, px) in row.chunks_mut(TILE).enumerate() {
             let next = (t + 1) * TILE;
             let ahead = (next < m1).then(|| {
-                let rays = geometry.tile(next, v);
-                for j in 0..rays.lanes {
-                    let ray = [0, 1, 2].map(|a| rays.x[a][j]);
-                    for t in slab {
-                        ctx.vol.prefetch_trilinear(ctx.point_at(ray, t));
-                    }
-                }
-                rays
+                let set = setup(next);
+                ctx.prefetch_tile(&set);
+                set
             });
-            ctx.cast_tile::<A>(s, &rays, px, st, hint, engine);
+            ctx.cast_tile::<A>(s, &set, px, st, hint, engine);
             if let Some(a) = ahead {
-                rays = a;
+                set = a;
             }
         }
     })

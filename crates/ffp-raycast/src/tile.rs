@@ -45,8 +45,10 @@ struct Tile<A> {
     lanes: usize,
 }
 
-/// What [`Ctx::tile_setup`] finds for each lane of a tile.
-struct Setup {
+/// What [`Ctx::tile_setup`] finds for each lane of a tile ([`Ctx::setup_tile`]).
+pub(crate) struct Setup {
+    /// The lanes that hold rays (those of [`TileRays::lanes`]).
+    lanes: usize,
     /// The ray meets the centre box within the slab ([`Ctx::chord`] is `Some`).
     hit: [bool; TILE],
     /// Its chord has two ends (`tb > ta`).
@@ -79,34 +81,28 @@ impl Ctx<'_> {
     pub fn cast_tile<A: Extremum>(
         &self,
         s: &SliceNodes,
-        rays: &TileRays,
+        set: &Setup,
         out: &mut [f32],
         st: &mut RayStats,
         hint: &mut SkipHint,
         engine: Engine,
     ) {
-        let lanes = rays.lanes;
+        let lanes = set.lanes;
         debug_assert!(lanes <= TILE && out.len() == lanes);
-        // The whole line is the slab of all depths: the same tests, which every depth passes.
-        let slab = match self.extent {
-            Extent::Slab { lo, hi } => [lo, hi],
-            Extent::Full => [f64::NEG_INFINITY, f64::INFINITY],
-        };
-        let set = avx2::setup(engine.0, self, s.axes, slab, &rays.x);
         let mut tile = Tile {
             q0: [[0; 2]; TILE],
             range: [(i64::MAX, i64::MIN); TILE],
             acc: [A::new(); TILE],
             lanes,
         };
-        let mut first_hit = None;
+        let mut hits = 0;
         st.rays += lanes as u64;
         for j in 0..lanes {
             if !set.hit[j] {
                 st.rays_missed += 1;
                 continue;
             }
-            first_hit.get_or_insert(j);
+            hits += 1;
             #[allow(clippy::cast_possible_truncation)]
             let (k0, k1) = (set.k[0][j] as i64, set.k[1][j] as i64);
             if k0 <= k1 {
@@ -115,10 +111,10 @@ impl Ctx<'_> {
             tile.q0[j] = [set.q0[0][j], set.q0[1][j]];
             st.samples += if set.two[j] { 2 } else { 1 };
         }
-        let Some(first_hit) = first_hit else {
+        if hits == 0 {
             out.fill(self.miss);
             return;
-        };
+        }
         let point = |g: &[[f64; TILE]; 3], j: usize| [g[0][j], g[1][j], g[2][j]];
         // The ends by eight lookups at once where the first axis has two voxels (the lookup
         // reads its taps as pairs), else one by one, as `Ctx::ends` takes them.
@@ -152,7 +148,8 @@ impl Ctx<'_> {
             tile.acc[j].add(fa[j]);
             tile.acc[j].add(fb[j]);
         }
-        let r = SweepRay::new(s.axes, &self.vol, &self.prog(point(&rays.x, first_hit)));
+        // The constants every ray of the view shares (all but the starts, which are the lanes').
+        let r = SweepRay::new(s.axes, &self.vol, &self.prog([0.0; 3]));
         self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
         for (j, px) in out.iter_mut().enumerate() {
             #[allow(clippy::cast_possible_truncation)]
@@ -162,6 +159,29 @@ impl Ctx<'_> {
             } else {
                 self.miss
             };
+        }
+    }
+
+    /// The setup of a tile's rays for [`Ctx::cast_tile`] ([`Ctx::tile_setup`], compiled for
+    /// AVX2).
+    pub fn setup_tile(&self, s: &SliceNodes, rays: &TileRays, engine: Engine) -> Setup {
+        // The whole line is the slab of all depths: the same tests, which every depth passes.
+        let slab = match self.extent {
+            Extent::Slab { lo, hi } => [lo, hi],
+            Extent::Full => [f64::NEG_INFINITY, f64::INFINITY],
+        };
+        let mut set = avx2::setup(engine.0, self, s.axes, slab, &rays.x);
+        set.lanes = rays.lanes;
+        set
+    }
+
+    /// Asks the memory system for the cache lines a tile's chord-end lookups will read: the first
+    /// reads of each ray, which would otherwise wait for memory. A hint: it changes no value.
+    pub fn prefetch_tile(&self, set: &Setup) {
+        for g in [&set.near, &set.far] {
+            for j in (0..set.lanes).filter(|&j| set.hit[j]) {
+                self.vol.prefetch_trilinear([g[0][j], g[1][j], g[2][j]]);
+            }
         }
     }
 
@@ -277,6 +297,7 @@ impl Ctx<'_> {
             }
         }
         Setup {
+            lanes: TILE,
             hit,
             two,
             k: [k0, k1],
