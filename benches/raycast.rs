@@ -1,6 +1,6 @@
 //! Ray casting: per-view time of `sum` (Joseph), `mip`, `minip` and `mean`, with and without brick
 //! skipping, on the built-in `shepp-logan` and `vessels` phantoms (ffp-phantom) at the oblique view
-//! 30,20,10; and the thick-slab MIP of 20 mm at a 512^2 image.
+//! 30,20,10; and the thick-slab MIP of 20 mm at a 512^2 image, at that view and at 0,70,0.
 //!
 //! `cargo bench --bench raycast` runs 128^3 and 256^3; `FFP_BENCH_512=1` adds 512^3 (0.5 GB a
 //! volume), where the slab case is the target. Throughput is in samples due per second (the
@@ -159,45 +159,48 @@ fn bench_views(c: &mut Criterion) {
                 });
             }
             // Thick-slab MIP of 20 mm through the centre, on a 512^2 image of the volume's spacing
-            // (at 512^3 this is the target case; smaller volumes leave part of it empty).
+            // (at 512^3 this is the target case; smaller volumes leave part of it empty),
+            // at the oblique view and at 0,70,0, whose rays run 20 degrees off the array's first
+            // axis: there the slices' taps are not adjacent in memory, and each ray's nodes are
+            // swept ray by ray instead of eight rays at a time.
             let slab_lattice = ImageLattice::new([512, 512], [n as f64 / 512.0; 2]).unwrap();
-            for skipping in [Skipping::Bricks, Skipping::Off] {
-                let slab = SlabOptions {
-                    thickness_mm: 20.0,
-                    depth_mm: 0.0,
-                    mode: RayMethod::Mip,
-                };
-                let sampling = SamplingOptions {
-                    skipping,
-                    ..Default::default()
-                };
-                let mut out = vec![0.0f32; slab_lattice.len()];
-                let stats = caster
-                    .render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out)
-                    .unwrap();
-                group.throughput(Throughput::Elements(stats.samples_due()));
-                let id = format!("slab20-mip/{}/512x512", skip_name(skipping));
-                eprintln!(
-                    "{name}/{n} {id}: {:.1}% samples skipped",
-                    100.0 * stats.skipped_fraction()
-                );
-                report_rate(
-                    &format!("{name}/{n} {id}"),
-                    stats.samples_due(),
-                    bandwidth,
-                    || {
+            let along_x = Rotation::from_angles(Angles::new(0.0, 70.0, 0.0).unwrap());
+            for (view, slab_rotation) in [("", rotation), ("-0,70,0", along_x)] {
+                for skipping in [Skipping::Bricks, Skipping::Off] {
+                    let slab = SlabOptions {
+                        thickness_mm: 20.0,
+                        depth_mm: 0.0,
+                        mode: RayMethod::Mip,
+                    };
+                    let sampling = SamplingOptions {
+                        skipping,
+                        ..Default::default()
+                    };
+                    let render = |out: &mut [f32]| {
                         caster
-                            .render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out)
-                            .unwrap();
-                    },
-                );
-                group.bench_function(BenchmarkId::from_parameter(id), |b| {
-                    b.iter(|| {
-                        caster
-                            .render_slab_into(&rotation, &slab_lattice, &slab, &sampling, &mut out)
+                            .render_slab_into(&slab_rotation, &slab_lattice, &slab, &sampling, out)
                             .unwrap()
+                    };
+                    let mut out = vec![0.0f32; slab_lattice.len()];
+                    let stats = render(&mut out);
+                    group.throughput(Throughput::Elements(stats.samples_due()));
+                    let id = format!("slab20-mip{view}/{}/512x512", skip_name(skipping));
+                    eprintln!(
+                        "{name}/{n} {id}: {:.1}% samples skipped",
+                        100.0 * stats.skipped_fraction()
+                    );
+                    report_rate(
+                        &format!("{name}/{n} {id}"),
+                        stats.samples_due(),
+                        bandwidth,
+                        || {
+                            render(&mut out);
+                        },
+                    );
+                    group.bench_function(BenchmarkId::from_parameter(id), |b| {
+                        b.iter(|| render(&mut out));
                     });
-                });
+                }
             }
             group.finish();
         }

@@ -337,20 +337,24 @@ struct RayGeometry {
 }
 
 impl RayGeometry {
-    /// The rays of the tile of pixels `u0..u0 + TILE` of row `v` (those in the row), each as
-    /// [`RayGeometry::ray`] finds it: `u0 + j` as f64 is `u0 as f64 + j as f64` exactly.
+    /// The rays of the tile of pixels from `(u0, v0)` on along `along` (those in the image), each
+    /// as [`RayGeometry::ray`] finds it: `u0 + j` as f64 is `u0 as f64 + j as f64` exactly.
     #[cfg(target_arch = "x86_64")]
     #[inline]
     #[allow(clippy::cast_precision_loss)]
-    fn tile(&self, u0: usize, v: usize) -> TileRays {
-        let [m1, _] = self.lattice.size();
+    fn tile(&self, u0: usize, v0: usize, along: Along) -> TileRays {
+        let [m1, m2] = self.lattice.size();
         let [c1, c2] = self.lattice.centre().map(|c| c as f64);
         let [p1, p2] = self.lattice.pixel_mm();
-        let s2 = (v as f64 - c2) * p2;
+        let (step, lanes) = match along {
+            Along::U => ([1.0, 0.0], m1 - u0),
+            Along::V => ([0.0, 1.0], m2 - v0),
+        };
         let mut x = [[0.0; TILE]; 3];
         for (a, row) in x.iter_mut().enumerate() {
             for (j, xj) in row.iter_mut().enumerate() {
-                let s1 = (u0 as f64 + j as f64 - c1) * p1;
+                let s1 = (u0 as f64 + j as f64 * step[0] - c1) * p1;
+                let s2 = (v0 as f64 + j as f64 * step[1] - c2) * p2;
                 *xj = snap(
                     self.centre[a]
                         + (s1 * self.rows[0][a] + s2 * self.rows[1][a]) / self.spacing[a],
@@ -359,7 +363,33 @@ impl RayGeometry {
         }
         TileRays {
             x,
-            lanes: TILE.min(m1 - u0),
+            lanes: TILE.min(lanes),
+        }
+    }
+
+    /// The image axis along which a tile's neighbouring rays read the nearest voxels, so that
+    /// its eight lanes share cache lines and pages: the one whose pixel step, projected along
+    /// the rays onto a slice of `axes[0]`, moves the fewest bytes in the array (`index_stride`).
+    /// A step along the array's third axis is a whole slice of it away (1 MiB at 512^3).
+    #[cfg(target_arch = "x86_64")]
+    fn tile_axis(&self, ctx: &Ctx<'_>, [ax, b, c]: [usize; 3]) -> Along {
+        let [p1, p2] = self.lattice.pixel_mm();
+        let dir = ctx.direction.dir;
+        let bytes = |row: [f64; 3], p: f64| {
+            let d = each3(|a| row[a] * p / self.spacing[a]);
+            [b, c]
+                .iter()
+                .map(|&i| {
+                    #[allow(clippy::cast_precision_loss)]
+                    let stride = ctx.vol.index_stride[i] as f64;
+                    (d[i] - d[ax] * dir[i] / dir[ax]).abs() * stride
+                })
+                .sum::<f64>()
+        };
+        if bytes(self.rows[1], p2) < bytes(self.rows[0], p1) {
+            Along::V
+        } else {
+            Along::U
         }
     }
 
@@ -468,10 +498,21 @@ fn tiled(
     }
 }
 
-/// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]). The
-/// next tile is set up while this one runs and its chord ends prefetched, as [`rows`] does for
-/// single rays: all eight rays' ends, since in views whose taps do not pair up neighbouring rays
-/// read different cache lines.
+/// Which image axis a tile's rays lie along ([`RayGeometry::tile_axis`]).
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Along {
+    /// A row's neighbours: tiles run along rows.
+    U,
+    /// A column's neighbours: tiles run along bands of [`TILE`] rows.
+    V,
+}
+
+/// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), the
+/// tiles along the image axis whose neighbours read the nearest voxels (0,70,90 at 512^3: lanes a
+/// row apart read voxels a slice of the array apart). The next tile is set up while this one runs
+/// and its chord ends prefetched, as [`rows`] does for single rays: all eight rays' ends, since in
+/// views whose taps do not pair up neighbouring rays read different cache lines.
 #[cfg(target_arch = "x86_64")]
 fn tile_rows<A: Extremum>(
     engine: Engine,
@@ -481,23 +522,64 @@ fn tile_rows<A: Extremum>(
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> RayStats {
-    let m1 = geometry.lattice.size()[0];
-    each_row(geometry, out, control, |v, row, st, hint| {
-        let setup = |u0| ctx.setup_tile(s, &geometry.tile(u0, v), engine);
+    let [m1, m2] = geometry.lattice.size();
+    let along = geometry.tile_axis(ctx, s.axes);
+    // The tiles of a row (along u) or of a band of rows (along v), in order, each with its
+    // pixels' places in `pixels`: lane `j` of the tile at `i` is pixel `i + j * lane_stride`.
+    let run = |v0: usize, pixels: &mut [f32], st: &mut RayStats, hint: &mut SkipHint| {
+        let (count, tile_step, lane_stride) = match along {
+            Along::U => (m1.div_ceil(TILE), TILE, 1),
+            Along::V => (m1, 1, m1),
+        };
+        let start = |t: usize| match along {
+            Along::U => (t * TILE, v0),
+            Along::V => (t, v0),
+        };
+        let setup = |t: usize| {
+            let (u, v) = start(t);
+            ctx.setup_tile(s, &geometry.tile(u, v, along), engine)
+        };
         let mut set = setup(0);
-        for (t, px) in row.chunks_mut(TILE).enumerate() {
-            let next = (t + 1) * TILE;
-            let ahead = (next < m1).then(|| {
-                let set = setup(next);
+        let mut values = [0.0f32; TILE];
+        for t in 0..count {
+            let ahead = (t + 1 < count).then(|| {
+                let set = setup(t + 1);
                 ctx.prefetch_tile(&set);
                 set
             });
-            ctx.cast_tile::<A>(s, &set, px, st, hint, engine);
+            let (i, lanes) = (t * tile_step, set.lanes());
+            if lane_stride == 1 {
+                ctx.cast_tile::<A>(s, &set, &mut pixels[i..i + lanes], st, hint, engine);
+            } else {
+                ctx.cast_tile::<A>(s, &set, &mut values[..lanes], st, hint, engine);
+                for (j, &v) in values[..lanes].iter().enumerate() {
+                    pixels[i + j * lane_stride] = v;
+                }
+            }
             if let Some(a) = ahead {
                 set = a;
             }
         }
-    })
+    };
+    match along {
+        Along::U => each_row(geometry, out, control, run),
+        Along::V => {
+            let counter = RowCounter::new(control, m2);
+            out.par_chunks_mut(m1 * TILE)
+                .enumerate()
+                .map(|(band, pixels)| {
+                    let mut st = RayStats::default();
+                    if !control.cancelled() {
+                        run(band * TILE, pixels, &mut st, &mut SkipHint::default());
+                        for _ in 0..pixels.len() / m1 {
+                            counter.row_done();
+                        }
+                    }
+                    st
+                })
+                .reduce(RayStats::default, RayStats::merged)
+        }
+    }
 }
 
 #[cfg(test)]

@@ -81,6 +81,13 @@ pub(crate) struct Setup {
     far: [[f64; TILE]; 3],
 }
 
+impl Setup {
+    /// The lanes that hold rays.
+    pub fn lanes(&self) -> usize {
+        self.lanes
+    }
+}
+
 impl Ctx<'_> {
     /// A slab MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
     /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them
