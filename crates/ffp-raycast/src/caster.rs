@@ -489,8 +489,7 @@ fn tiled(
     if ctx.extent == Extent::Full {
         return None;
     }
-    let [_, b, c] = s.axes;
-    let engine = Engine::vector(ctx.vol.data.len(), [b, c].map(|a| ctx.vol.tap_stride[a]))?;
+    let engine = Engine::vector(ctx.vol.data.len())?;
     match method {
         RayMethod::Mip => Some(tile_rows::<MaxAcc>(engine, ctx, geometry, s, out, control)),
         RayMethod::Minip => Some(tile_rows::<MinAcc>(engine, ctx, geometry, s, out, control)),

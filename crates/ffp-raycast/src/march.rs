@@ -929,7 +929,7 @@ impl Ctx<'_> {
     /// Nodes `k0..=k1` (all in the centre box) into `acc`, skipping bricks where allowed.
     #[inline]
     #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
-    pub(crate) fn run<S: NodeSampler, A: Acc>(
+    fn run<S: NodeSampler, A: Acc>(
         &self,
         s: &S,
         p: &Prog,

@@ -1,43 +1,30 @@
 //! Slab MIP and MinIP a tile of rays at a time: the rays of [`Ctx::cast`], set up eight lanes at
 //! once, their chord ends looked up eight at once, and their nodes taken a slice at a time across
-//! the tile, eight lanes per AVX2 register (where the view's taps pair up; else ray by ray).
-//! x86-64 only: a scalar tile loop measured slower than the ray-by-ray one, so other CPUs (and
-//! CPUs without AVX2) go ray by ray.
+//! the tile, eight lanes per AVX2 register. x86-64 only: a scalar tile loop measured slower than
+//! the ray-by-ray one, so other CPUs (and CPUs without AVX2) go ray by ray.
 
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
 use crate::clip::{Direction, TOUCH_MM, greater, lesser};
 use crate::march::{
-    Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, NodeSampler, Prog, SkipHint, SliceNodes,
-    SweepRay, each3, fixed, snap,
+    Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, NodeSampler, SkipHint, SliceNodes, SweepRay,
+    each3, fixed, snap,
 };
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
 /// each slice.
 pub(crate) const TILE: usize = 8;
 
-/// The vector engine: proof that this CPU has AVX2 and that the engine serves the view.
+/// The vector engine: proof that this CPU has AVX2.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Engine {
-    proof: avx2::Avx2,
-    /// The taps are adjacent along an in-plane axis, so that the node kernel serves the view.
-    paired: bool,
-}
+pub(crate) struct Engine(avx2::Avx2);
 
 impl Engine {
     /// The vector engine, if this CPU runs it and voxel indices fit in 32 bits (a volume of
-    /// `len` voxels). Its node kernel serves views whose taps are adjacent along one of the
-    /// slices' in-plane axes (`tap_stride`), which it reads as pairs. In the other views (rays
-    /// mostly along the array's first axis) only the setup and the chord ends take the lanes,
-    /// and each ray's nodes go ray-major, reading consecutive voxels: a kernel of eight single
-    /// loads per tap, whose lanes read eight rows of the volume at once, measured 20% faster
-    /// at best on this machine's VM and up to 1.8 times slower at other times of the same day.
-    pub fn vector(len: usize, tap_stride: [usize; 2]) -> Option<Self> {
+    /// `len` voxels).
+    pub fn vector(len: usize) -> Option<Self> {
         let proof = avx2::Avx2::detect()?;
-        i32::try_from(len).is_ok().then_some(Self {
-            proof,
-            paired: tap_stride.contains(&1),
-        })
+        i32::try_from(len).is_ok().then_some(Self(proof))
     }
 }
 
@@ -69,10 +56,6 @@ pub(crate) struct Setup {
     /// Its first and last node ([`Ctx::interval_nodes`]), integers held in f64 (exact for any
     /// array), none if the first is past the last.
     k: [[f64; TILE]; 2],
-    /// Its node progression's starts on the two in-plane axes and depth of slice 0
-    /// ([`Ctx::prog`]).
-    a: [[f64; TILE]; 2],
-    t0: [f64; TILE],
     /// Its sweep's fixed-point starts on the two in-plane axes ([`SweepRay::new`]).
     q0: [[i64; TILE]; 2],
     /// Its chord ends ([`Ctx::point_at`] at `ta` and `tb`; the far one is the near one if the
@@ -153,14 +136,8 @@ impl Ctx<'_> {
                 })
             };
             (
-                careful(
-                    avx2::trilinear8(engine.proof, &self.vol, &set.near),
-                    &set.near,
-                ),
-                careful(
-                    avx2::trilinear8(engine.proof, &self.vol, &set.far),
-                    &set.far,
-                ),
+                careful(avx2::trilinear8(engine.0, &self.vol, &set.near), &set.near),
+                careful(avx2::trilinear8(engine.0, &self.vol, &set.far), &set.far),
             )
         } else {
             let (mut fa, mut fb) = ([0.0; TILE], [0.0; TILE]);
@@ -178,20 +155,9 @@ impl Ctx<'_> {
             tile.acc[j].add(fa[j]);
             tile.acc[j].add(fb[j]);
         }
-        // The node progression every ray of the view shares but for its starts.
-        let p = self.prog([0.0; 3]);
-        if engine.paired {
-            let r = SweepRay::new(s.axes, &self.vol, &p);
-            self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
-        } else {
-            let [ax, b, c] = s.axes;
-            for j in (0..lanes).filter(|&j| set.hit[j]) {
-                let mut lane = Prog { t0: set.t0[j], ..p };
-                (lane.a[ax], lane.a[b], lane.a[c]) = (0.0, set.a[0][j], set.a[1][j]);
-                let (k0, k1) = tile.range[j];
-                self.run::<SliceNodes, A>(s, &lane, k0, k1, &mut tile.acc[j], st, hint);
-            }
-        }
+        // The constants every ray of the view shares (all but the starts, which are the lanes').
+        let r = SweepRay::new(s.axes, &self.vol, &self.prog([0.0; 3]));
+        self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
         for (j, px) in out.iter_mut().enumerate() {
             #[allow(clippy::cast_possible_truncation)]
             let v = tile.acc[j].parts().0 as f32;
@@ -211,7 +177,7 @@ impl Ctx<'_> {
             Extent::Slab { lo, hi } => [lo, hi],
             Extent::Full => [f64::NEG_INFINITY, f64::INFINITY],
         };
-        let mut set = avx2::setup(engine.proof, self, s.axes, slab, &rays.x);
+        let mut set = avx2::setup(engine.0, self, s.axes, slab, &rays.x);
         set.lanes = rays.lanes;
         set
     }
@@ -342,8 +308,6 @@ impl Ctx<'_> {
             hit,
             two,
             k: [k0, k1],
-            a: [ab, ac],
-            t0: tz,
             q0,
             near,
             far,
@@ -380,7 +344,7 @@ impl Ctx<'_> {
             ..*r
         };
         // The lanes, kept from group to group (moved past skipped slices).
-        let mut vector = avx2::Lanes::new(engine.proof, d, r, tile, kmin, kmax);
+        let mut vector = avx2::Lanes::new(engine.0, d, r, tile, kmin, kmax);
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
@@ -448,7 +412,7 @@ mod avx2 {
         _mm256_cvttpd_epi32, _mm256_extracti128_si256, _mm256_loadu_pd, _mm256_loadu_ps,
         _mm256_loadu_si256, _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps,
         _mm256_mullo_epi32, _mm256_or_si256, _mm256_set_epi64x, _mm256_set_m128, _mm256_set_m128i,
-        _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_ps, _mm256_setzero_si256,
+        _mm256_set1_epi32, _mm256_set1_ps, _mm256_setr_ps, _mm256_setzero_ps, _mm256_setzero_si256,
         _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_ps, _mm256_storeu_si256,
         _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
     };
@@ -481,6 +445,34 @@ mod avx2 {
             (
                 _mm256_shuffle_ps::<0b10_00_10_00>(low, high),
                 _mm256_shuffle_ps::<0b11_01_11_01>(low, high),
+            )
+        }};
+    }
+
+    /// The taps at `at[pos] + offset`, position by position, as one register: for views whose
+    /// taps are adjacent along neither in-plane axis (rays mostly along the array's first axis),
+    /// where eight single loads beat both a gather and a ray-by-ray sweep on the CPU measured
+    /// (once the tile's lanes run along the image axis whose rays read nearby rows). The caller
+    /// has checked that every `at[pos] + offset` is below `d.len()`. A macro, as `pair_taps`.
+    macro_rules! single_taps {
+        ($d:expr, $at:expr, $offset:expr) => {{
+            let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
+            let tap = |pos: usize| -> f32 {
+                #[allow(clippy::cast_sign_loss)]
+                let i = at[pos] as usize + offset;
+                debug_assert!(i < d.len());
+                // SAFETY: `i < d.len()`, which the caller checked.
+                unsafe { *d.get_unchecked(i) }
+            };
+            _mm256_setr_ps(
+                tap(0),
+                tap(1),
+                tap(2),
+                tap(3),
+                tap(4),
+                tap(5),
+                tap(6),
+                tap(7),
             )
         }};
     }
@@ -581,7 +573,7 @@ mod avx2 {
         /// (`SweepRay::sweep`) takes them, bit for bit: the fixed-point coordinates as a
         /// 32-bit cell and a 32-bit fraction stepped with carry (the same integers), the cell
         /// and fraction clamped as `fixed_cell` does (the fraction converted with one rounding,
-        /// as the scalar `i64 as f32`), the four taps read as two pairs, the bilinear
+        /// as the scalar `i64 as f32`), the four taps read as two pairs (or one by one), the bilinear
         /// interpolant with the same products and sums in the same order (no fused
         /// multiply-add), and the extremum updated by the same strict comparison. A lane whose
         /// sample is NaN gets `masked(lane, node)`, as in the scalar loop.
@@ -596,7 +588,13 @@ mod avx2 {
             let masked = |pos: usize, node: i64| masked(LANE[pos], node);
             // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU; `new` checked
             // the taps of every slice up to its `last`, which bounds this one.
-            unsafe { run_avx2::<A>(self, d, r, last, &masked) };
+            unsafe {
+                match (r.tb == 1, r.tc == 1) {
+                    (true, _) => run_avx2::<A, PAIRS_B>(self, d, r, last, &masked),
+                    (false, true) => run_avx2::<A, PAIRS_C>(self, d, r, last, &masked),
+                    (false, false) => run_avx2::<A, SINGLES>(self, d, r, last, &masked),
+                }
+            };
         }
 
         /// The running values into a tile's first `lanes` values.
@@ -773,6 +771,13 @@ mod avx2 {
         (_mm256_sub_epi32(_mm256_add_epi32(hi, dhi), carry), sum)
     }
 
+    /// How [`run_avx2`] reads a node's four taps: as pairs adjacent along the first in-plane
+    /// axis, along the second, or one by one (rays mostly along the array's first axis). A
+    /// constant, so that each way has its own loop.
+    const PAIRS_B: u8 = 0;
+    const PAIRS_C: u8 = 1;
+    const SINGLES: u8 = 2;
+
     #[target_feature(enable = "avx2")]
     #[allow(
         clippy::too_many_arguments,
@@ -780,7 +785,7 @@ mod avx2 {
         clippy::cast_sign_loss,
         clippy::cast_possible_wrap
     )]
-    unsafe fn run_avx2<A: Extremum>(
+    unsafe fn run_avx2<A: Extremum, const TAPS: u8>(
         lanes: &mut Lanes,
         d: &[f32],
         r: &SweepRay,
@@ -802,9 +807,6 @@ mod avx2 {
         let (vsb, vsc) = (_mm256_set1_epi32(sb), _mm256_set1_epi32(sc));
         let ones = _mm256_cmpeq_epi32(k0, k0);
         let one = _mm256_set1_ps(1.0);
-        // Taps read as pairs where adjacent along the first in-plane axis, else along the second
-        // (`Engine::paired`).
-        let pair_b = r.tb == 1;
         // SAFETY: eight f32 in bounds.
         let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
         for node in first..=last {
@@ -821,14 +823,21 @@ mod avx2 {
             let mut at = [0i32; TILE];
             // SAFETY: eight i32 in bounds.
             unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
-            let [t00, t10, t01, t11] = if pair_b {
+            let [t00, t10, t01, t11] = if TAPS == PAIRS_B {
                 let (t00, t10) = pair_taps!(d, &at, 0);
                 let (t01, t11) = pair_taps!(d, &at, r.tc);
                 [t00, t10, t01, t11]
-            } else {
+            } else if TAPS == PAIRS_C {
                 let (t00, t01) = pair_taps!(d, &at, 0);
                 let (t10, t11) = pair_taps!(d, &at, r.tb);
                 [t00, t10, t01, t11]
+            } else {
+                [
+                    single_taps!(d, &at, 0),
+                    single_taps!(d, &at, r.tb),
+                    single_taps!(d, &at, r.tc),
+                    single_taps!(d, &at, r.tb + r.tc),
+                ]
             };
             let (gb, gc) = (_mm256_sub_ps(one, fb), _mm256_sub_ps(one, fc));
             let near = _mm256_add_ps(_mm256_mul_ps(t00, gb), _mm256_mul_ps(t10, fb));
