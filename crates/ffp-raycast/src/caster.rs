@@ -369,13 +369,14 @@ impl RayGeometry {
 
     /// The image axis along which a tile's neighbouring rays read the nearest voxels, so that
     /// its eight lanes share cache lines and pages: the one whose pixel step, projected along
-    /// the rays onto a slice of `axes[0]`, moves the fewest bytes in the array (`index_stride`).
-    /// A step along the array's third axis is a whole slice of it away (1 MiB at 512^3).
+    /// the rays onto a slice of `axes[0]`, moves the fewest elements in the array
+    /// (`index_stride`). A step along the array's third axis is a whole slice of it away (1 MiB
+    /// at 512^3).
     #[cfg(target_arch = "x86_64")]
     fn tile_axis(&self, ctx: &Ctx<'_>, [ax, b, c]: [usize; 3]) -> Along {
         let [p1, p2] = self.lattice.pixel_mm();
         let dir = ctx.direction.dir;
-        let bytes = |row: [f64; 3], p: f64| {
+        let elements = |row: [f64; 3], p: f64| {
             let d = each3(|a| row[a] * p / self.spacing[a]);
             [b, c]
                 .iter()
@@ -386,7 +387,7 @@ impl RayGeometry {
                 })
                 .sum::<f64>()
         };
-        if bytes(self.rows[1], p2) < bytes(self.rows[0], p1) {
+        if elements(self.rows[1], p2) < elements(self.rows[0], p1) {
             Along::V
         } else {
             Along::U
@@ -452,23 +453,37 @@ fn rows<S: NodeSampler, A: Acc>(
 }
 
 /// The rows of the image in parallel (rayon), each given its row index, pixels, counts and a
-/// fresh skip hint: each row first reads the cancel flag (one relaxed load per row is nothing
-/// beside a row of rays) and reports itself done.
+/// fresh skip hint ([`each_band`] of one row).
 fn each_row(
     geometry: &RayGeometry,
     out: &mut [f32],
     control: &RenderControl<'_>,
     row: impl Fn(usize, &mut [f32], &mut RayStats, &mut SkipHint) + Sync,
 ) -> RayStats {
+    each_band(geometry, out, control, 1, row)
+}
+
+/// Bands of `rows` rows of the image in parallel (rayon), each given its first row's index, its
+/// pixels, counts and a fresh skip hint: each band first reads the cancel flag (one relaxed load
+/// per band is nothing beside its rays) and reports its rows done.
+fn each_band(
+    geometry: &RayGeometry,
+    out: &mut [f32],
+    control: &RenderControl<'_>,
+    rows: usize,
+    band: impl Fn(usize, &mut [f32], &mut RayStats, &mut SkipHint) + Sync,
+) -> RayStats {
     let [m1, m2] = geometry.lattice.size();
     let counter = RowCounter::new(control, m2);
-    out.par_chunks_mut(m1)
+    out.par_chunks_mut(m1 * rows)
         .enumerate()
-        .map(|(v, pixels)| {
+        .map(|(i, pixels)| {
             let mut st = RayStats::default();
             if !control.cancelled() {
-                row(v, pixels, &mut st, &mut SkipHint::default());
-                counter.row_done();
+                band(i * rows, pixels, &mut st, &mut SkipHint::default());
+                for _ in 0..pixels.len() / m1 {
+                    counter.row_done();
+                }
             }
             st
         })
@@ -521,7 +536,7 @@ fn tile_rows<A: Extremum>(
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> RayStats {
-    let [m1, m2] = geometry.lattice.size();
+    let m1 = geometry.lattice.size()[0];
     let along = geometry.tile_axis(ctx, s.axes);
     // The tiles of a row (along u) or of a band of rows (along v), in order, each with its
     // pixels' places in `pixels`: lane `j` of the tile at `i` is pixel `i + j * lane_stride`.
@@ -560,25 +575,11 @@ fn tile_rows<A: Extremum>(
             }
         }
     };
-    match along {
-        Along::U => each_row(geometry, out, control, run),
-        Along::V => {
-            let counter = RowCounter::new(control, m2);
-            out.par_chunks_mut(m1 * TILE)
-                .enumerate()
-                .map(|(band, pixels)| {
-                    let mut st = RayStats::default();
-                    if !control.cancelled() {
-                        run(band * TILE, pixels, &mut st, &mut SkipHint::default());
-                        for _ in 0..pixels.len() / m1 {
-                            counter.row_done();
-                        }
-                    }
-                    st
-                })
-                .reduce(RayStats::default, RayStats::merged)
-        }
-    }
+    let rows = match along {
+        Along::U => 1,
+        Along::V => TILE,
+    };
+    each_band(geometry, out, control, rows, run)
 }
 
 #[cfg(test)]
