@@ -637,6 +637,9 @@ mod tests {
             let caster = RayCaster::new(&vol).unwrap();
             let angles = if case % 4 == 0 {
                 Angles::new(90.0 * f64::from(rng.random_range(0..4)), 0.0, 0.0)
+            } else if case % 10 == 3 {
+                // Direction components that are subnormal (so 0 for the clip) or tiny.
+                Angles::new(1e-310, rng.random_range(-1e-12..1e-12), 0.0)
             } else {
                 Angles::new(
                     rng.random_range(-180.0..180.0),
