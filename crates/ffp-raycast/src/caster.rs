@@ -320,7 +320,7 @@ impl<'v> RayCaster<'v> {
 /// Which loop order a render may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Order {
-    /// The fastest for the view: for slab MIP and MinIP on slices, tiles of rays a slice at a
+    /// The fastest for the view: for MIP and MinIP on slices, tiles of rays a slice at a
     /// time where the vector engine serves (`tiled`), else ray by ray.
     Fastest,
     /// Ray by ray ([`Ctx::cast`]) always: the twin the tiles are tested against.
@@ -490,8 +490,9 @@ fn each_band(
         .reduce(RayStats::default, RayStats::merged)
 }
 
-/// Slab MIP and MinIP on slices by [`tile_rows`] where this CPU has the vector engine
-/// ([`Engine::vector`]); `None` (nothing rendered) otherwise, for the ray-by-ray loop.
+/// MIP and MinIP on slices, of slabs and of whole rays, by [`tile_rows`] where this CPU has the
+/// vector engine ([`Engine::vector`]); `None` (nothing rendered) otherwise, for the ray-by-ray
+/// loop.
 #[cfg(target_arch = "x86_64")]
 fn tiled(
     ctx: &Ctx<'_>,
@@ -501,9 +502,6 @@ fn tiled(
     out: &mut [f32],
     control: &RenderControl<'_>,
 ) -> Option<RayStats> {
-    if ctx.extent == Extent::Full {
-        return None;
-    }
     let engine = Engine::vector(ctx.vol.data.len())?;
     match method {
         RayMethod::Mip => Some(tile_rows::<MaxAcc>(engine, ctx, geometry, s, out, control)),
@@ -522,7 +520,7 @@ enum Along {
     V,
 }
 
-/// [`rows`] for slab MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), the
+/// [`rows`] for MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), the
 /// tiles along the image axis whose neighbours read the nearest voxels (0,70,90 at 512^3: lanes a
 /// row apart read voxels a slice of the array apart). The next tile is set up while this one runs
 /// and its chord ends prefetched, as [`rows`] does for single rays: all eight rays' ends, since in
@@ -618,8 +616,9 @@ mod tests {
     }
 
     /// Tiles of rays a slice at a time give the ray-by-ray image bit for bit, and the same counts
-    /// of rays and of samples due, for slab MIP and MinIP, with and without skipping: on thin,
-    /// odd, anisotropic volumes, axis-aligned and oblique views, rows not a multiple of the tile.
+    /// of rays and of samples due, for MIP and MinIP of slabs and whole rays, with and without
+    /// skipping: on thin, odd, anisotropic volumes, axis-aligned and oblique views, rows not a
+    /// multiple of the tile.
     #[test]
     fn tiles_are_ray_by_ray_bit_for_bit() {
         let mut rng = StdRng::seed_from_u64(41);
@@ -652,9 +651,14 @@ mod tests {
             let pixel = [rng.random_range(0.4..1.5), rng.random_range(0.4..1.5)];
             let lattice = ImageLattice::covering(&vol, &rotation, Some(pixel)).unwrap();
             let lo = rng.random_range(-12.0..6.0);
-            let extent = Extent::Slab {
-                lo,
-                hi: lo + rng.random_range(0.0..20.0),
+            // Whole rays one case in five, slabs otherwise.
+            let extent = if case % 5 == 1 {
+                Extent::Full
+            } else {
+                Extent::Slab {
+                    lo,
+                    hi: lo + rng.random_range(0.0..20.0),
+                }
             };
             for method in [RayMethod::Mip, RayMethod::Minip] {
                 for skipping in [Skipping::Bricks, Skipping::Off] {

@@ -1,4 +1,4 @@
-//! Slab MIP and MinIP a tile of rays at a time: the rays of [`Ctx::cast`], set up eight lanes at
+//! MIP and MinIP (of slabs and of whole rays) a tile of rays at a time: the rays of [`Ctx::cast`], set up eight lanes at
 //! once, their chord ends looked up eight at once, and their nodes taken a slice at a time across
 //! the tile, eight lanes per AVX2 register. x86-64 only: a scalar tile loop measured slower than
 //! the ray-by-ray one, so other CPUs (and CPUs without AVX2) go ray by ray.
@@ -72,7 +72,7 @@ impl Setup {
 }
 
 impl Ctx<'_> {
-    /// A slab MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
+    /// A MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
     /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them
     /// ([`Ctx::tile_setup`]), then the tile's nodes a group of [`BRICK`] slices at a time, slice
     /// by slice across the lanes. The values are those of `cast`
@@ -193,8 +193,8 @@ impl Ctx<'_> {
     }
 
     /// [`Ctx::chord`], [`Ctx::interval_nodes`], the starts of [`SweepRay::new`] and the points of
-    /// [`Ctx::ends`] for a tile of slab MIP or MinIP rays on slices (`slab` is the extent's
-    /// `[lo, hi]`), lane by lane by the same operations in the same order: minima and maxima by
+    /// [`Ctx::ends`] for a tile of MIP or MinIP rays on slices (`slab` is the extent's `[lo, hi]`,
+    /// all depths for whole rays), lane by lane by the same operations in the same order: minima and maxima by
     /// [`lesser`] and [`greater`] as there, node indices as integers in f64. So each lane's
     /// results are the ray-by-ray ones bit for bit. Written without branches on lanes (a lane
     /// that misses computes along and is masked out), so that the compiler takes four lanes a
