@@ -372,7 +372,6 @@ impl RayGeometry {
     /// the rays onto a slice of `axes[0]`, moves the fewest elements in the array
     /// (`index_stride`). A step along the array's third axis is a whole slice of it away (1 MiB
     /// at 512^3).
-    #[cfg(target_arch = "x86_64")]
     fn tile_axis(&self, ctx: &Ctx<'_>, [ax, b, c]: [usize; 3]) -> Along {
         let [p1, p2] = self.lattice.pixel_mm();
         let dir = ctx.direction.dir;
@@ -422,8 +421,11 @@ fn dispatch<S: NodeSampler>(
 /// How many rays ahead a slab's chord ends are prefetched (2 to 16 measured alike).
 const PREFETCH_RAYS: usize = 8;
 
-/// Rows in parallel ([`each_row`]); each row's rays in order, so that neighbouring rays reuse the
-/// cache lines their predecessor loaded.
+/// Rows in parallel ([`each_band`]); each row's rays in order, so that neighbouring rays reuse
+/// the cache lines their predecessor loaded. Where a step along u moves the rays farther in the
+/// array than a step along v ([`RayGeometry::tile_axis`]), bands of [`BAND`] rows are taken
+/// column by column instead (`sum` through 512^3 at 0,70,90: rays a slice of the array apart
+/// made the view three times slower than at 30,20,10).
 ///
 /// A slab's rays are short, and a third of their time went to the first read of each ray, the
 /// trilinear lookup of its near chord end, waiting for memory; so the chord ends of the ray
@@ -437,31 +439,38 @@ fn rows<S: NodeSampler, A: Acc>(
     control: &RenderControl<'_>,
 ) -> RayStats {
     let m1 = geometry.lattice.size()[0];
-    each_row(geometry, out, control, |v, row, st, hint| {
-        for (u, px) in row.iter_mut().enumerate() {
+    let along = s.slice_axis().map_or(Along::U, |ax| {
+        geometry.tile_axis(ctx, [ax, (ax + 1) % 3, (ax + 2) % 3])
+    });
+    let band = match along {
+        Along::U => 1,
+        Along::V => BAND,
+    };
+    each_band(geometry, out, control, band, |v0, pixels, st, hint| {
+        let rows = pixels.len() / m1;
+        // Ray `i` of the band in order, as (u, row within the band).
+        let place = |i: usize| match along {
+            Along::U => (i, 0),
+            Along::V => (i / rows, i % rows),
+        };
+        for i in 0..pixels.len() {
+            let (u, r) = place(i);
             if let Extent::Slab { lo, hi } = ctx.extent
-                && u + PREFETCH_RAYS < m1
+                && i + PREFETCH_RAYS < pixels.len()
             {
-                let ahead = geometry.ray(u + PREFETCH_RAYS, v);
+                let (ua, ra) = place(i + PREFETCH_RAYS);
+                let ahead = geometry.ray(ua, v0 + ra);
                 for t in [lo, hi] {
                     ctx.vol.prefetch_trilinear(ctx.point_at(ahead, t));
                 }
             }
-            *px = ctx.cast::<S, A>(s, geometry.ray(u, v), st, hint);
+            pixels[r * m1 + u] = ctx.cast::<S, A>(s, geometry.ray(u, v0 + r), st, hint);
         }
     })
 }
 
-/// The rows of the image in parallel (rayon), each given its row index, pixels, counts and a
-/// fresh skip hint ([`each_band`] of one row).
-fn each_row(
-    geometry: &RayGeometry,
-    out: &mut [f32],
-    control: &RenderControl<'_>,
-    row: impl Fn(usize, &mut [f32], &mut RayStats, &mut SkipHint) + Sync,
-) -> RayStats {
-    each_band(geometry, out, control, 1, row)
-}
+/// Rows a band of [`rows`] along v holds.
+const BAND: usize = 8;
 
 /// Bands of `rows` rows of the image in parallel (rayon), each given its first row's index, its
 /// pixels, counts and a fresh skip hint: each band first reads the cancel flag (one relaxed load
@@ -510,8 +519,8 @@ fn tiled(
     }
 }
 
-/// Which image axis a tile's rays lie along ([`RayGeometry::tile_axis`]).
-#[cfg(target_arch = "x86_64")]
+/// Which image axis a tile's rays, or the successive rays of [`rows`], lie along
+/// ([`RayGeometry::tile_axis`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Along {
     /// A row's neighbours: tiles run along rows.
