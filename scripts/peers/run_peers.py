@@ -165,15 +165,24 @@ def vtk_slab_sum(vol, R, n, m, threads, h=1.0):
     return run
 
 
-def rtk_filters(vol, R, n, m, threads, kind):
+def rtk_volume(vol, n, m):
+    """The volume as RTK reads it (built once: a copy of the whole volume)."""
+    import itk
+    c, _ = geometry(n, m)
+    v = itk.image_from_array(np.ascontiguousarray(vol.transpose(2, 1, 0)).astype(np.float32))
+    v.SetSpacing([1.0, 1.0, 1.0])
+    v.SetOrigin([-float(c)] * 3)
+    return v
+
+
+def rtk_filters(vol, R, n, m, threads, kind, v=None):
     import itk
     from itk import RTK as rtk
     itk.MultiThreaderBase.SetGlobalDefaultNumberOfThreads(threads)
     c, f = geometry(n, m)
     image_type = itk.Image[itk.F, 3]
-    v = itk.image_from_array(np.ascontiguousarray(vol.transpose(2, 1, 0)).astype(np.float32))
-    v.SetSpacing([1.0, 1.0, 1.0])
-    v.SetOrigin([-float(c)] * 3)
+    if v is None:
+        v = rtk_volume(vol, n, m)
     V = np.asarray(R).T
     out_of_plane = math.degrees(math.asin(-V[1, 2]))
     in_plane = math.degrees(math.atan2(V[1, 0], V[1, 1]))
@@ -206,6 +215,21 @@ def rtk_filters(vol, R, n, m, threads, kind):
         return a / step if kind == "mip" else a
 
     return run
+
+
+def rtk_turntable_seconds(vol, n, threads, kind, frames):
+    """Median seconds per view of RTK over the views `ffp cine --frames FRAMES` renders from VIEW
+    (beta turned by 360/frames degrees a view), after the first (the warm-up), as our own times
+    are taken: the same views, since a view's cost depends on its angle for both."""
+    v = rtk_volume(vol, n, n)
+    times = []
+    for i in range(frames):
+        R = rotation(VIEW[0], VIEW[1] + i * 360.0 / frames, VIEW[2])
+        run = rtk_filters(vol, R, n, n, threads, kind, v)
+        t = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times[1:])
 
 
 def finufft_view(vol, R, n, m, eps, computed, threads):
@@ -337,6 +361,17 @@ def main():
                     notes.append(f"at {n}^3 ffp --tol {tol_arg} reached {err:.2e}, above RTK's {e:.2e}")
             add("RTK maximum intensity projection", "mip", args.threads,
                 rtk_filters(vol, R, n, n, args.threads, "mip"), "mip")
+            for kind, peer in (("sum", "RTK Joseph forward projector"),
+                               ("mip", "RTK maximum intensity projection")):
+                s = rtk_turntable_seconds(vol, n, args.threads, kind, TURNTABLE)
+                rows.append({"peer": f"{peer}, turntable", "kind": kind, "size": n,
+                             "image": [n, n], "threads": args.threads, "s_per_view": s,
+                             "compared_with": kind, "rel_l2_vs_ours": None,
+                             "rel_l2_vs_exact": None, "ffp_s_per_view": own_s["ffp"],
+                             "ratio": s / own_s["ffp"],
+                             "note": "median of the 24 turntable views our own times take"})
+                print(f"  {peer}, turntable: {s:.4f} s (ours {own_s[kind]:.4f} s)",
+                      file=sys.stderr)
         if have["vtk"]:
             add("VTK vtkImageReslice slab sum", "sum", args.threads,
                 vtk_slab_sum(vol, R, n, n, args.threads), "sum_step1",
