@@ -38,6 +38,9 @@ pub struct Document {
     pub headlines: Vec<String>,
 }
 
+/// The suffix `scripts/peers/run_peers.py` gives a peer's row timed over our turntable views.
+const TURNTABLE: &str = ", turntable";
+
 fn tradeoff_plot_name(phantom: &str, n: usize) -> String {
     format!("tradeoff-{phantom}-{n}.svg")
 }
@@ -328,11 +331,9 @@ pub fn markdown(
                 ratio(q)
             ));
         }
-        for row in p
-            .peers
-            .iter()
-            .filter(|x| x.peer.starts_with("RTK Joseph") && x.size >= 256)
-        {
+        for row in p.peers.iter().filter(|x| {
+            x.peer.starts_with("RTK Joseph") && !x.peer.ends_with(TURNTABLE) && x.size >= 256
+        }) {
             if let Some(q) = row.ratio {
                 headlines.push(format!(
                     "RTK's Joseph forward projector, {}^3: {} s per view, {} the time of `ffp --tol 1e-3` in the same run (images agree with our Joseph sum to {}).",
@@ -357,6 +358,40 @@ pub fn markdown(
                     sci(e),
                     ms(s),
                     ratio(q)
+                ));
+            }
+        }
+    }
+    if let Some(p) = &r.peers {
+        // Our ray caster against RTK over the same turntable views (medians).
+        let time = |peer: &str, size: usize| {
+            p.peers
+                .iter()
+                .find(|x| x.peer == peer && x.size == size)
+                .and_then(|x| x.s_per_view)
+        };
+        let mut sizes: Vec<usize> = p
+            .peers
+            .iter()
+            .map(|x| x.size)
+            .filter(|&n| n >= 256)
+            .collect();
+        sizes.dedup();
+        for n in sizes {
+            if let (Some(sum), Some(mip), Some(rtk_sum), Some(rtk_mip)) = (
+                time("ffp ray-cast sum (ours)", n),
+                time("ffp ray-cast mip (ours)", n),
+                time(&format!("RTK Joseph forward projector{TURNTABLE}"), n),
+                time(&format!("RTK maximum intensity projection{TURNTABLE}"), n),
+            ) {
+                headlines.push(format!(
+                    "Ray casting over the same 24 turntable views, {n}^3 (medians): our `sum` {} s and `mip` {} s per view against RTK's Joseph projector {} s ({}) and MIP filter {} s ({}).",
+                    ms(sum),
+                    ms(mip),
+                    ms(rtk_sum),
+                    ratio(rtk_sum / sum),
+                    ms(rtk_mip),
+                    ratio(rtk_mip / mip)
                 ));
             }
         }
