@@ -337,28 +337,21 @@ struct RayGeometry {
 }
 
 impl RayGeometry {
-    /// The rays of the tile of pixels from `(u0, v0)` on along `along` (those in the image), each
-    /// as [`RayGeometry::ray`] finds it: `u0 + j` as f64 is `u0 as f64 + j as f64` exactly.
+    /// The rays of the tile of pixels from `(u0, v0)` on along `along` (those in the image; the
+    /// columns past them hold rays beyond its edge, which the tile ignores), by [`RayGeometry::ray`].
     #[cfg(target_arch = "x86_64")]
     #[inline]
-    #[allow(clippy::cast_precision_loss)]
     fn tile(&self, u0: usize, v0: usize, along: Along) -> TileRays {
         let [m1, m2] = self.lattice.size();
-        let [c1, c2] = self.lattice.centre().map(|c| c as f64);
-        let [p1, p2] = self.lattice.pixel_mm();
         let (step, lanes) = match along {
-            Along::U => ([1.0, 0.0], m1 - u0),
-            Along::V => ([0.0, 1.0], m2 - v0),
+            Along::U => ([1, 0], m1 - u0),
+            Along::V => ([0, 1], m2 - v0),
         };
         let mut x = [[0.0; TILE]; 3];
-        for (a, row) in x.iter_mut().enumerate() {
-            for (j, xj) in row.iter_mut().enumerate() {
-                let s1 = (u0 as f64 + j as f64 * step[0] - c1) * p1;
-                let s2 = (v0 as f64 + j as f64 * step[1] - c2) * p2;
-                *xj = snap(
-                    self.centre[a]
-                        + (s1 * self.rows[0][a] + s2 * self.rows[1][a]) / self.spacing[a],
-                );
+        for j in 0..TILE {
+            let g = self.ray(u0 + j * step[0], v0 + j * step[1]);
+            for (a, row) in x.iter_mut().enumerate() {
+                row[j] = g[a];
             }
         }
         TileRays {
@@ -439,34 +432,37 @@ fn rows<S: NodeSampler, A: Acc>(
     control: &RenderControl<'_>,
 ) -> RayStats {
     let m1 = geometry.lattice.size()[0];
-    let along = s.slice_axis().map_or(Along::U, |ax| {
-        geometry.tile_axis(ctx, [ax, (ax + 1) % 3, (ax + 2) % 3])
-    });
-    let band = match along {
-        Along::U => 1,
-        Along::V => BAND,
+    let along = match ctx.lattice {
+        NodeLattice::Slices { axes } => geometry.tile_axis(ctx, axes),
+        NodeLattice::Step { .. } => Along::U,
     };
-    each_band(geometry, out, control, band, |v0, pixels, st, hint| {
-        let rows = pixels.len() / m1;
-        // Ray `i` of the band in order, as (u, row within the band).
-        let place = |i: usize| match along {
-            Along::U => (i, 0),
-            Along::V => (i / rows, i % rows),
-        };
-        for i in 0..pixels.len() {
-            let (u, r) = place(i);
-            if let Extent::Slab { lo, hi } = ctx.extent
-                && i + PREFETCH_RAYS < pixels.len()
-            {
-                let (ua, ra) = place(i + PREFETCH_RAYS);
-                let ahead = geometry.ray(ua, v0 + ra);
-                for t in [lo, hi] {
-                    ctx.vol.prefetch_trilinear(ctx.point_at(ahead, t));
+    each_band(
+        geometry,
+        out,
+        control,
+        along.rows(BAND),
+        |v0, pixels, st, hint| {
+            let rows = pixels.len() / m1;
+            // Ray `i` of the band in order, as (u, row within the band).
+            let place = |i: usize| match along {
+                Along::U => (i, 0),
+                Along::V => (i / rows, i % rows),
+            };
+            for i in 0..pixels.len() {
+                let (u, r) = place(i);
+                if let Extent::Slab { lo, hi } = ctx.extent
+                    && i + PREFETCH_RAYS < pixels.len()
+                {
+                    let (ua, ra) = place(i + PREFETCH_RAYS);
+                    let ahead = geometry.ray(ua, v0 + ra);
+                    for t in [lo, hi] {
+                        ctx.vol.prefetch_trilinear(ctx.point_at(ahead, t));
+                    }
                 }
+                pixels[r * m1 + u] = ctx.cast::<S, A>(s, geometry.ray(u, v0 + r), st, hint);
             }
-            pixels[r * m1 + u] = ctx.cast::<S, A>(s, geometry.ray(u, v0 + r), st, hint);
-        }
-    })
+        },
+    )
 }
 
 /// Rows a band of [`rows`] along v holds.
@@ -523,10 +519,20 @@ fn tiled(
 /// ([`RayGeometry::tile_axis`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Along {
-    /// A row's neighbours: tiles run along rows.
+    /// A row's neighbours: rows one by one.
     U,
-    /// A column's neighbours: tiles run along bands of [`TILE`] rows.
+    /// A column's neighbours: bands of rows, column by column.
     V,
+}
+
+impl Along {
+    /// The rows of one band ([`each_band`]) when a band along v has `band` rows.
+    fn rows(self, band: usize) -> usize {
+        match self {
+            Along::U => 1,
+            Along::V => band,
+        }
+    }
 }
 
 /// [`rows`] for MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), the
@@ -552,14 +558,7 @@ fn tile_rows<A: Extremum>(
             Along::U => (m1.div_ceil(TILE), TILE, 1),
             Along::V => (m1, 1, m1),
         };
-        let start = |t: usize| match along {
-            Along::U => (t * TILE, v0),
-            Along::V => (t, v0),
-        };
-        let setup = |t: usize| {
-            let (u, v) = start(t);
-            ctx.setup_tile(s, &geometry.tile(u, v, along), engine)
-        };
+        let setup = |t: usize| ctx.setup_tile(s, &geometry.tile(t * tile_step, v0, along), engine);
         let mut set = setup(0);
         let mut values = [0.0f32; TILE];
         for t in 0..count {
@@ -582,11 +581,7 @@ fn tile_rows<A: Extremum>(
             }
         }
     };
-    let rows = match along {
-        Along::U => 1,
-        Along::V => TILE,
-    };
-    each_band(geometry, out, control, rows, run)
+    each_band(geometry, out, control, along.rows(TILE), run)
 }
 
 #[cfg(test)]

@@ -177,9 +177,7 @@ impl Ctx<'_> {
             Extent::Slab { lo, hi } => [lo, hi],
             Extent::Full => [f64::NEG_INFINITY, f64::INFINITY],
         };
-        let mut set = avx2::setup(engine.0, self, s.axes, slab, &rays.x);
-        set.lanes = rays.lanes;
-        set
+        avx2::setup(engine.0, self, s.axes, slab, rays)
     }
 
     /// Asks the memory system for the cache lines a tile's chord-end lookups will read: the first
@@ -205,12 +203,8 @@ impl Ctx<'_> {
         clippy::cast_precision_loss,
         clippy::neg_cmp_op_on_partial_ord
     )]
-    fn tile_setup(
-        &self,
-        [ax, b, c]: [usize; 3],
-        [slo, shi]: [f64; 2],
-        x: &[[f64; TILE]; 3],
-    ) -> Setup {
+    fn tile_setup(&self, [ax, b, c]: [usize; 3], [slo, shi]: [f64; 2], rays: &TileRays) -> Setup {
+        let x = &rays.x;
         let Direction { dir, inv } = self.direction;
         // `clip` on the centre box, then the slab, as `Ctx::chord` for mip and minip.
         let (lo, hi) = self.centre_box();
@@ -304,7 +298,7 @@ impl Ctx<'_> {
             }
         }
         Setup {
-            lanes: TILE,
+            lanes: rays.lanes,
             hit,
             two,
             k: [k0, k1],
@@ -417,7 +411,7 @@ mod avx2 {
         _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
     };
 
-    use super::{FIXED_BITS, Setup, TILE, Tile};
+    use super::{FIXED_BITS, Setup, TILE, Tile, TileRays};
     use crate::march::{Ctx, Extremum, SweepRay};
     use crate::sampler::VolView;
 
@@ -648,9 +642,9 @@ mod avx2 {
         ctx: &Ctx<'_>,
         axes: [usize; 3],
         slab: [f64; 2],
-        x: &[[f64; TILE]; 3],
+        rays: &TileRays,
     ) -> Setup {
-        enabled(proof, || ctx.tile_setup(axes, slab, x))
+        enabled(proof, || ctx.tile_setup(axes, slab, rays))
     }
 
     /// [`VolView::trilinear`] at eight points (lane `j` in column `j` of `g`), bit for bit: the
