@@ -28,11 +28,41 @@ pub enum CoreError {
     #[error("voxel spacing {0:?} mm must be positive and finite")]
     BadSpacing([f64; 3]),
     /// The caller's argument: a pixel spacing that is not a positive finite number.
-    #[error("pixel spacing {0}x{1} mm must be positive and finite")]
+    #[error("pixel spacing {0:?}x{1:?} mm must be positive and finite")]
     BadPixelSpacing(f64, f64),
     /// The caller's argument: an image size of zero pixels.
     #[error("image size {0}x{1} must be at least 1x1")]
     BadImageSize(usize, usize),
+    /// The caller's argument: an image lattice with more pixels than any buffer should hold (pixels
+    /// far finer than the volume, or a huge size).
+    #[error(
+        "an image of {} x {} pixels is larger than the {limit} pixels allowed; ask for coarser pixels or fewer",
+        count(pixels[0]), count(pixels[1])
+    )]
+    ImageTooLarge {
+        /// `[M1, M2]` the request needs (as `f64`: it may exceed any integer type).
+        pixels: [f64; 2],
+        /// The most pixels a lattice may have.
+        limit: usize,
+    },
+    /// The caller's argument: a number that must be finite (a depth, a slab, a level) is not.
+    #[error("{what} must be a finite number, got {value:?}")]
+    NotFinite {
+        /// What the number is.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The caller's argument: an output buffer of the wrong length for its image.
+    #[error("the output buffer has {got} values but the {m1}x{m2} image needs {}", m1 * m2)]
+    OutputLength {
+        /// `M1`.
+        m1: usize,
+        /// `M2`.
+        m2: usize,
+        /// Values given.
+        got: usize,
+    },
     /// The caller's argument: data length disagrees with the dimensions.
     #[error("data has {got} elements but dimensions {dims:?} need {want}")]
     LengthMismatch {
@@ -59,6 +89,15 @@ pub enum CoreError {
     /// The caller's argument: a kernel parameter out of range.
     #[error("bad kernel: {0}")]
     BadKernel(String),
+}
+
+/// A count that may exceed every integer type, for messages: whole below `1e12`, else `1.23e15`.
+fn count(x: f64) -> String {
+    if x.is_finite() && x.abs() < 1e12 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.3e}")
+    }
 }
 
 /// Result alias for the core crate.

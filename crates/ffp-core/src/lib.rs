@@ -8,7 +8,7 @@
 //! let volume = Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| i[2] as f32)?;
 //! let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0)?);
 //! let lattice = ImageLattice::covering(&volume, &rotation, None)?;
-//! let slice = Mpr::new(&volume).render(&rotation, &lattice, &MprOptions::default());
+//! let slice = Mpr::new(&volume).render(&rotation, &lattice, &MprOptions::default())?;
 //! assert_eq!(slice.len(), lattice.len());
 //! # Ok::<(), ffp_core::CoreError>(())
 //! ```

@@ -5,8 +5,17 @@
 //! as CONVENTIONS.md fixes. NaN (missing) voxels that a point's nonzero taps touch make a NaN pixel:
 //! missing stays visibly missing.
 
+use crate::memory::try_alloc;
 use crate::resample::{Edge, Grid3, PlaneSampling, resample_plane};
-use crate::{ImageLattice, KernelSpec, Rotation, Volume};
+use crate::{CoreError, ImageLattice, KernelSpec, Result, Rotation, Volume};
+
+/// Points this far outside the box of voxel centres, relative to its extent in voxels, still belong
+/// to it (and take the edge voxel's value). Spacings read from files are float32 (NIfTI's `pixdim`):
+/// 0.7 mm is stored as 0.69999999, so a pixel of 0.7 mm puts the edge voxel's centre 1.7e-8 of its
+/// index outside the box, and without this slack the first column would take the fill value.
+/// `2^-20` is 16 times float32's rounding of a spacing; the interpolant moves by at most that
+/// fraction of a voxel step there.
+pub const DOMAIN_SLACK: f64 = 1.0 / 1_048_576.0;
 
 /// Options of an MPR slice.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,7 +81,10 @@ impl<'v> Mpr<'v> {
             step_v: [0, 1, 2].map(|a| snap(p2 * r2[a] / d[a])),
             size: lattice.size(),
             edges: [Edge::Clamp; 3],
-            domain: [0, 1, 2].map(|a| [0.0, (n[a] - 1) as f64]),
+            domain: [0, 1, 2].map(|a| {
+                let slack = DOMAIN_SLACK * n[a].max(2) as f64;
+                [-slack, (n[a] - 1) as f64 + slack]
+            }),
             fill: self.fill,
             hermitian_centre: None,
         }
@@ -80,15 +92,30 @@ impl<'v> Mpr<'v> {
 
     /// Renders a slice into `out` (row-major, `M2` rows of `M1`).
     ///
-    /// # Panics
-    /// If `out.len() != lattice.len()`.
+    /// # Errors
+    /// [`CoreError::NotFinite`] for a depth that is not finite, [`CoreError::OutputLength`] if
+    /// `out` is not one value a pixel.
     pub fn render_into(
         &self,
         rotation: &Rotation,
         lattice: &ImageLattice,
         options: &MprOptions,
         out: &mut [f32],
-    ) {
+    ) -> Result<()> {
+        if !options.depth_mm.is_finite() {
+            return Err(CoreError::NotFinite {
+                what: "the slice depth (mm)",
+                value: options.depth_mm,
+            });
+        }
+        if out.len() != lattice.len() {
+            let [m1, m2] = lattice.size();
+            return Err(CoreError::OutputLength {
+                m1,
+                m2,
+                got: out.len(),
+            });
+        }
         let grid = Grid3::new(self.volume.data(), self.volume.dims().get());
         resample_plane(
             &grid,
@@ -96,19 +123,22 @@ impl<'v> Mpr<'v> {
             &self.plane(rotation, lattice, options),
             out,
         );
+        Ok(())
     }
 
     /// Renders a slice.
-    #[must_use]
+    ///
+    /// # Errors
+    /// As [`Mpr::render_into`], and [`CoreError::TooMuchMemory`] if the image does not fit.
     pub fn render(
         &self,
         rotation: &Rotation,
         lattice: &ImageLattice,
         options: &MprOptions,
-    ) -> Vec<f32> {
-        let mut out = vec![0.0; lattice.len()];
-        self.render_into(rotation, lattice, options, &mut out);
-        out
+    ) -> Result<Vec<f32>> {
+        let mut out = try_alloc("the MPR image", lattice.len(), 0.0)?;
+        self.render_into(rotation, lattice, options, &mut out)?;
+        Ok(out)
     }
 }
 
@@ -148,11 +178,13 @@ mod tests {
                 #[allow(clippy::cast_precision_loss)]
                 let depth_mm = (k as f64 - c[2] as f64) * d[2];
                 for kernel in [KernelSpec::Nearest, KernelSpec::Linear, KernelSpec::Cubic] {
-                    let img = mpr.render(
-                        &Rotation::identity(),
-                        &lattice,
-                        &MprOptions { depth_mm, kernel },
-                    );
+                    let img = mpr
+                        .render(
+                            &Rotation::identity(),
+                            &lattice,
+                            &MprOptions { depth_mm, kernel },
+                        )
+                        .unwrap();
                     for i1 in 0..dims[1] {
                         for i0 in 0..dims[0] {
                             assert_eq!(
@@ -174,14 +206,16 @@ mod tests {
         let v = ramp([8, 8, 8], [1.0; 3]);
         let r = Rotation::from_angles(Angles::new(90.0, 0.0, 0.0).unwrap());
         let lattice = ImageLattice::new([8, 8], [1.0, 1.0]).unwrap();
-        let img = Mpr::new(&v).render(
-            &r,
-            &lattice,
-            &MprOptions {
-                depth_mm: -2.0,
-                ..MprOptions::default()
-            },
-        );
+        let img = Mpr::new(&v)
+            .render(
+                &r,
+                &lattice,
+                &MprOptions {
+                    depth_mm: -2.0,
+                    ..MprOptions::default()
+                },
+            )
+            .unwrap();
         // depth -2 along r3 = (0,-1,0) is x2 = +2 -> i2 = 6.
         for i3 in 0..8 {
             for i1 in 0..8 {
@@ -195,16 +229,91 @@ mod tests {
         let v = ramp([6, 6, 6], [1.0; 3]);
         let lattice = ImageLattice::new([20, 20], [1.0, 1.0]).unwrap();
         let mpr = Mpr::new(&v);
-        let img = mpr.render(&Rotation::identity(), &lattice, &MprOptions::default());
+        let img = mpr
+            .render(&Rotation::identity(), &lattice, &MprOptions::default())
+            .unwrap();
         assert_eq!(img[0], v.stats().min);
-        let far = mpr.render(
-            &Rotation::identity(),
-            &lattice,
-            &MprOptions {
-                depth_mm: 100.0,
-                ..MprOptions::default()
-            },
-        );
+        let far = mpr
+            .render(
+                &Rotation::identity(),
+                &lattice,
+                &MprOptions {
+                    depth_mm: 100.0,
+                    ..MprOptions::default()
+                },
+            )
+            .unwrap();
         assert!(far.iter().all(|&x| x == mpr.fill()));
+    }
+
+    #[test]
+    fn non_finite_depths_and_wrong_buffers_are_errors() {
+        let v = ramp([6, 6, 6], [1.0; 3]);
+        let lattice = ImageLattice::new([6, 6], [1.0, 1.0]).unwrap();
+        let mpr = Mpr::new(&v);
+        for depth_mm in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let opts = MprOptions {
+                depth_mm,
+                ..MprOptions::default()
+            };
+            let err = mpr
+                .render(&Rotation::identity(), &lattice, &opts)
+                .unwrap_err();
+            assert!(matches!(err, CoreError::NotFinite { .. }), "{err}");
+        }
+        let mut short = vec![0.0; 35];
+        let err = mpr
+            .render_into(
+                &Rotation::identity(),
+                &lattice,
+                &MprOptions::default(),
+                &mut short,
+            )
+            .unwrap_err();
+        assert!(
+            matches!(err, CoreError::OutputLength { got: 35, .. }),
+            "{err}"
+        );
+    }
+
+    /// A volume whose spacing came from a float32 header field (0.7 mm stored as 0.69999999),
+    /// sliced at the native size with pixels of exactly 0.7 mm: the edge voxels' centres land a
+    /// hair (1.7e-8 of their index) outside the box of centres, and must still be read, not
+    /// filled. Every edge column and row, at every kernel, with the decimal spacing on either side.
+    #[test]
+    fn points_within_rounding_of_the_box_belong_to_it() {
+        let d32 = f64::from(0.7f32);
+        for (d, p) in [(d32, 0.7), (0.7, d32), (f64::from(0.3f32), 0.3)] {
+            for n in [7, 8, 255, 256] {
+                let v = ramp([n, n, 3], [d, d, d]);
+                let lattice = ImageLattice::new([n, n], [p, p]).unwrap();
+                let mpr = Mpr::new(&v);
+                for kernel in [KernelSpec::Nearest, KernelSpec::Linear, KernelSpec::Cubic] {
+                    let opts = MprOptions {
+                        depth_mm: 0.0,
+                        kernel,
+                    };
+                    let img = mpr.render(&Rotation::identity(), &lattice, &opts).unwrap();
+                    for k in [0, n - 1] {
+                        for j in 0..n {
+                            // Column k and row k against the voxels; the ramp has no flat edges.
+                            for (idx, voxel) in [(k + n * j, [k, j, 1]), (j + n * k, [j, k, 1])] {
+                                let want = v.at(voxel);
+                                assert!(
+                                    // Interior points sit up to 2e-6 voxel off their voxels
+                                    // (the two spacings differ by 1.7e-8 relative), where the
+                                    // ramp's steps of up to 97 move them by 2e-4; the fill
+                                    // value (the minimum, -20) is far from every voxel here.
+                                    (img[idx] - want).abs() <= 1e-3 * want.abs().max(1.0),
+                                    "d {d} p {p} n {n} {} pixel {idx}: {} want {want}",
+                                    kernel.name(),
+                                    img[idx]
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 }

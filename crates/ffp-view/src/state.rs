@@ -661,7 +661,7 @@ pub fn base_lattice(volume: &Volume<f32>) -> Option<ImageLattice> {
         .sum::<f64>()
         .sqrt();
     let p = volume.spacing().min_mm();
-    let m = covering_size(-r, r, p);
+    let m = covering_size(-r, r, p).ok()?;
     ImageLattice::new([m, m], [p, p]).ok()
 }
 
