@@ -98,7 +98,7 @@ fn main() {
                     &AtomicBool::new(false),
                 )
                 .unwrap();
-                let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+                let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
                 let num: f64 = img
                     .iter()
                     .zip(&exact)
@@ -132,7 +132,7 @@ fn main() {
                 &AtomicBool::new(false),
             )
             .unwrap();
-            let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+            let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
             let num: f64 = img
                 .iter()
                 .zip(&exact)

@@ -32,7 +32,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(3);
     for _ in 0..views {
-        let rep = p.render(&r, &lattice, &mut out);
+        let rep = p.render(&r, &lattice, &mut out).unwrap();
         println!("{:.2} ms (extract {:.2})", rep.view_ms, rep.extract_ms);
     }
 }

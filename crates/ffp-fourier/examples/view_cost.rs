@@ -56,7 +56,7 @@ fn main() {
                     #[allow(clippy::cast_precision_loss)]
                     let beta = 20.0 + 360.0 * k as f64 / FRAMES as f64;
                     let r = Rotation::from_angles(Angles::new(30.0, beta, 10.0).unwrap());
-                    let (_, rep) = p.render_image(&r, &lattice);
+                    let (_, rep) = p.render_image(&r, &lattice).unwrap();
                     if k > 0 {
                         each.push(rep.view_ms);
                     }

@@ -102,7 +102,7 @@ fn main() {
         .unwrap();
         let prep = t.elapsed().as_secs_f64() * 1e3;
         let mut p = Projector::new(&s);
-        let _ = p.render_image(&r, &lattice);
+        let _ = p.render_image(&r, &lattice).unwrap();
         let mut best = f64::INFINITY;
         let mut ex = 0.0;
         let mut computed = [0, 0];
@@ -122,7 +122,7 @@ fn main() {
             } else {
                 r
             };
-            let (_, rep) = p.render_image(&rk, &lattice);
+            let (_, rep) = p.render_image(&rk, &lattice).unwrap();
             each.push(rep.view_ms);
             if rep.view_ms < best {
                 best = rep.view_ms;

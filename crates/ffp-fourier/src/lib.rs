@@ -34,13 +34,14 @@
 //! let spectrum = Spectrum::prepare(&v, &PrepareOptions::default(), &|_| {}, &AtomicBool::new(false))?;
 //! let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0)?);
 //! let lattice = ImageLattice::covering(&v, &r, None)?;
-//! let (image, _report) = Projector::new(&spectrum).render_image(&r, &lattice);
+//! let (image, _report) = Projector::new(&spectrum).render_image(&r, &lattice)?;
 //! let mass: f64 = image.iter().map(|&x| f64::from(x)).sum();
 //! assert!((mass - 512.0).abs() < 1e-3 * 512.0);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 pub mod accuracy;
+pub mod bandlimit;
 pub mod error;
 pub mod fft3;
 pub mod preprocess;

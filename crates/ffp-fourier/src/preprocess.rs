@@ -29,6 +29,28 @@ impl Preprocess {
         *self == Self::default()
     }
 
+    /// Checks that the threshold and the background level are finite numbers (a NaN threshold
+    /// would keep every voxel and a NaN background would zero them all, silently).
+    ///
+    /// # Errors
+    /// [`ffp_core::CoreError::NotFinite`] naming the option.
+    pub fn validate(&self) -> ffp_core::Result<()> {
+        for (what, value) in [
+            ("the threshold", self.threshold),
+            ("the background level", self.background),
+        ] {
+            if let Some(v) = value
+                && !v.is_finite()
+            {
+                return Err(ffp_core::CoreError::NotFinite {
+                    what,
+                    value: f64::from(v),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The value one voxel contributes to the transform.
     #[inline]
     #[must_use]

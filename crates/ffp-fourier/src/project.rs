@@ -9,9 +9,11 @@ use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::{Fft, FftPlanner};
 
 use ffp_core::lattice::covering_size;
+use ffp_core::memory::{check_memory, try_alloc};
 use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
 use ffp_core::{ImageLattice, Rotation};
 
+use crate::Result;
 use crate::fft3::C32;
 use crate::spectrum::Spectrum;
 
@@ -68,32 +70,55 @@ struct Planners {
 const WORKSPACES: usize = 8;
 
 impl Workspace {
-    fn new(size: [usize; 2], planners: &mut Planners) -> Self {
+    /// The bytes of the buffers of one image size (the FFT plans are small beside them).
+    fn bytes(size: [usize; 2], scratch_len: usize, widened: bool) -> u64 {
+        let [m1, m2] = size.map(|m| m as u64);
+        let m2h = m2 / 2 + 1;
+        let c = std::mem::size_of::<C32>() as u64;
+        let chunks = rayon::current_num_threads().max(1) as u64;
+        let complex = 2 * m1 * m2h + chunks * scratch_len as u64 + m1 + m2h + 2 * m2;
+        let real = m1 * m2 + m2 + if widened { m1 * m2 } else { 0 };
+        complex
+            .saturating_mul(c)
+            .saturating_add(real.saturating_mul(4))
+    }
+
+    fn new(size: [usize; 2], planners: &mut Planners, widened: bool) -> Result<Self> {
         let [m1, m2] = size;
         let m2h = m2 / 2 + 1;
+        // Every size reaching here is a validated lattice's (at most 2^28 pixels), so no product
+        // below overflows; the memory check comes before the plans, whose twiddles are O(M).
+        let before_plans = Self::bytes(size, 0, widened);
+        check_memory("the Fourier view buffers", before_plans)?;
         let ifft = planners.complex.plan_fft_inverse(m1);
         let c2r = planners.real.plan_fft_inverse(m2);
         let nyquist_fft = planners.complex.plan_fft_inverse(m2);
         let chunks = rayon::current_num_threads().max(1);
         let scratch_len = ifft.get_inplace_scratch_len().max(c2r.get_scratch_len());
-        Self {
+        check_memory(
+            "the Fourier view buffers",
+            Self::bytes(size, scratch_len, widened),
+        )?;
+        let what = "the Fourier view buffers";
+        let zero = C32::default();
+        Ok(Self {
             size,
-            half: vec![C32::default(); m1 * m2h],
-            trans: vec![C32::default(); m1 * m2h],
-            real: vec![0.0; m1 * m2],
+            half: try_alloc(what, m1 * m2h, zero)?,
+            trans: try_alloc(what, m1 * m2h, zero)?,
+            real: try_alloc(what, m1 * m2, 0.0)?,
             chunk_scratch: (0..chunks)
-                .map(|_| vec![C32::default(); scratch_len])
-                .collect(),
-            col_phase: vec![C32::default(); m1],
-            row_phase: vec![C32::default(); m2h],
+                .map(|_| try_alloc(what, scratch_len, zero))
+                .collect::<ffp_core::Result<_>>()?,
+            col_phase: try_alloc(what, m1, zero)?,
+            row_phase: try_alloc(what, m2h, zero)?,
             full: Vec::new(),
-            nyquist: vec![C32::default(); m2],
-            nyquist_scratch: vec![C32::default(); nyquist_fft.get_inplace_scratch_len()],
-            nyquist_real: vec![0.0; m2],
+            nyquist: try_alloc(what, m2, zero)?,
+            nyquist_scratch: try_alloc(what, nyquist_fft.get_inplace_scratch_len(), zero)?,
+            nyquist_real: try_alloc(what, m2, 0.0)?,
             nyquist_fft,
             ifft,
             c2r,
-        }
+        })
     }
 }
 
@@ -125,13 +150,17 @@ impl<'s> Projector<'s> {
     /// The projected support is the shadow of the support's outer bricks, each widened by a voxel,
     /// not of its bounding box, whose corners a round object leaves empty (a ball's box casts a
     /// shadow up to 1.7 times as wide as the ball's).
-    #[must_use]
-    pub fn computed_size(&self, rotation: &Rotation, lattice: &ImageLattice) -> [usize; 2] {
+    ///
+    /// # Errors
+    /// [`ffp_core::CoreError::ImageTooLarge`] if the widened image would have more than
+    /// [`ffp_core::lattice::MAX_IMAGE_PIXELS`] pixels (pixels far finer than the voxels).
+    pub fn computed_size(&self, rotation: &Rotation, lattice: &ImageLattice) -> Result<[usize; 2]> {
         let s = self.spectrum;
         let req = lattice.size();
         let pixel = lattice.pixel_mm();
         let axes = [rotation.u_axis(), rotation.v_axis()];
-        [0, 1].map(|axis| {
+        let mut size = req;
+        for (axis, m) in size.iter_mut().enumerate() {
             let r = axes[axis];
             let (lo, hi) =
                 s.shell
@@ -141,44 +170,54 @@ impl<'s> Projector<'s> {
                         let half = r[0].abs() * h[0] + r[1].abs() * h[1] + r[2].abs() * h[2];
                         (lo.min(mid - half), hi.max(mid + half))
                     });
-            req[axis].max(covering_size(lo, hi, pixel[axis]))
-        })
+            *m = (*m).max(covering_size(lo, hi, pixel[axis])?);
+        }
+        // Validates the product against the pixel limit.
+        ImageLattice::new(size, pixel)?;
+        Ok(size)
     }
 
     /// Renders the transparent projection of `rotation` on `lattice` into `out` (row-major, `M2`
     /// rows of `M1`, value x mm).
     ///
-    /// # Panics
-    /// If `out.len() != lattice.len()`.
+    /// # Errors
+    /// [`ffp_core::CoreError::OutputLength`] if `out.len() != lattice.len()`,
+    /// [`ffp_core::CoreError::ImageTooLarge`] (see [`Projector::computed_size`]) and
+    /// [`ffp_core::CoreError::TooMuchMemory`] if the view's buffers do not fit.
     pub fn render(
         &mut self,
         rotation: &Rotation,
         lattice: &ImageLattice,
         out: &mut [f32],
-    ) -> ViewReport {
-        assert_eq!(
-            out.len(),
-            lattice.len(),
-            "output length must match the lattice"
-        );
+    ) -> Result<ViewReport> {
+        if out.len() != lattice.len() {
+            let [m1, m2] = lattice.size();
+            return Err(ffp_core::CoreError::OutputLength {
+                m1,
+                m2,
+                got: out.len(),
+            }
+            .into());
+        }
         let start = Instant::now();
-        let size = self.computed_size(rotation, lattice);
+        let size = self.computed_size(rotation, lattice)?;
+        let widened = size != lattice.size();
         match self.workspaces.iter().position(|w| w.size == size) {
             Some(i) => self.workspaces[..=i].rotate_right(1),
             None => {
                 self.workspaces.truncate(WORKSPACES - 1);
-                let ws = Workspace::new(size, &mut self.planners);
+                let ws = Workspace::new(size, &mut self.planners, widened)?;
                 self.workspaces.insert(0, ws);
             }
         }
         let spectrum = self.spectrum;
         let ws = &mut self.workspaces[0];
-        let computed = ImageLattice::new(size, lattice.pixel_mm()).unwrap_or(*lattice);
-        let mut report = if size == lattice.size() {
-            render_full(spectrum, rotation, &computed, ws, out)
-        } else {
+        let computed = ImageLattice::new(size, lattice.pixel_mm())?;
+        let mut report = if widened {
             let mut full = std::mem::take(&mut ws.full);
-            full.resize(computed.len(), 0.0);
+            if full.len() != computed.len() {
+                full = try_alloc("the Fourier view buffers", computed.len(), 0.0)?;
+            }
             let r = render_full(spectrum, rotation, &computed, ws, &mut full);
             let [m1, m2] = lattice.size();
             let off = [size[0] / 2 - m1 / 2, size[1] / 2 - m2 / 2];
@@ -188,21 +227,28 @@ impl<'s> Projector<'s> {
             });
             ws.full = full;
             r
+        } else {
+            render_full(spectrum, rotation, &computed, ws, out)
         };
         report.view_ms = start.elapsed().as_secs_f64() * 1e3;
-        report
+        Ok(report)
     }
 
     /// Renders into a new image.
-    #[must_use]
+    ///
+    /// # Errors
+    /// As [`Projector::render`].
     pub fn render_image(
         &mut self,
         rotation: &Rotation,
         lattice: &ImageLattice,
-    ) -> (Vec<f32>, ViewReport) {
-        let mut out = vec![0.0; lattice.len()];
-        let r = self.render(rotation, lattice, &mut out);
-        (out, r)
+    ) -> Result<(Vec<f32>, ViewReport)> {
+        // A view that cannot be computed fails before the image is allocated (the check is a
+        // pass over the support's few outer bricks).
+        self.computed_size(rotation, lattice)?;
+        let mut out = try_alloc("the Fourier projection image", lattice.len(), 0.0)?;
+        let r = self.render(rotation, lattice, &mut out)?;
+        Ok((out, r))
     }
 }
 
@@ -287,7 +333,14 @@ fn render_full(
     let alpha = (r1[0] * c[0] + r1[1] * c[1] + r1[2] * c[2]) / (m1 as f64 * p1);
     let beta = (r2[0] * c[0] + r2[1] * c[1] + r2[2] * c[2]) / (m2 as f64 * p2);
     let (shift_a, shift_b) = (f1 as f64 / m1 as f64, f2 as f64 / m2 as f64);
-    let scale = s.spacing.voxel_volume_mm3() / (m1 as f64 * p1 * m2 as f64 * p2);
+    // The normalization is split into a power of two, applied in f64 at the very end together
+    // with the spectrum's prescale, and a factor in [1, 2) that rides on the phase ramp. For
+    // spacings of 1e24 mm the normalization alone is ~1e21, and on top of the prescaled spectrum
+    // (~2^60) it overflowed float32 inside the FFT. Scaling by a power of two commutes with every
+    // rounding in between, so for ordinary spacings the image is the same bit for bit.
+    let scale_full = s.spacing.voxel_volume_mm3() / (m1 as f64 * p1 * m2 as f64 * p2);
+    let scale_exp = scale_full.log2().floor().clamp(-1000.0, 1000.0) as i32;
+    let scale = scale_full / 2f64.powi(scale_exp);
     let tau = -2.0 * std::f64::consts::PI;
     for (i, ph) in ws.col_phase.iter_mut().enumerate() {
         let z = Complex::from_polar(1.0, tau * (i as f64 - f1 as f64) * (alpha + shift_a));
@@ -367,15 +420,18 @@ fn render_full(
 
     // Transpose to rows of constant v: the phase ramps above already put pixel (u, v) at (u, v).
     let (real, nyquist) = (&ws.real, &ws.nyquist_real);
+    // A power of two (both factors are), applied in f64: exact wherever the pixel is a normal
+    // float32, which the preparation's range checks make sure of.
+    let unscale = 2f64.powi(scale_exp) / s.prescale;
     #[allow(clippy::cast_possible_truncation)]
-    let unscale = (1.0 / s.prescale) as f32;
+    let apply = |x: f32| (f64::from(x) * unscale) as f32;
     out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
         for (x, column) in row.iter_mut().zip(real.chunks_exact(m2)) {
-            *x = column[v] * unscale;
+            *x = apply(column[v]);
         }
         if even_m1 {
             // exp(2 pi i (-M1/2) (u - f1) / M1) = (-1)^(u - f1), and f1 = M1/2.
-            let y = nyquist[v] * unscale;
+            let y = apply(nyquist[v]);
             for (u, x) in row.iter_mut().enumerate() {
                 *x += if (u + f1) % 2 == 0 { y } else { -y };
             }

@@ -124,7 +124,8 @@ pub fn transformed_box(m: [usize; 3], sigma: f64) -> [usize; 3] {
     m.map(|x| x + 2 * guard_for(sigma))
 }
 
-/// Padded sizes for a box of `m` voxels at oversampling `sigma` (exactly `m` at `sigma = 1`).
+/// Padded sizes for a box of `m` voxels at oversampling `sigma` (exactly `m` at `sigma = 1`;
+/// `usize::MAX` for an axis beyond [`ffp_core::lattice::MAX_FFT_SIZE`], which no memory holds).
 #[must_use]
 #[allow(
     clippy::cast_precision_loss,
@@ -136,7 +137,8 @@ pub fn padded_sizes(m: [usize; 3], sigma: f64) -> [usize; 3] {
         if sigma <= 1.0 {
             x
         } else {
-            next_fft_size((sigma * x as f64).ceil() as usize).max(x)
+            // Beyond any FFT size: saturate, and the memory check that follows refuses it.
+            next_fft_size((sigma * x as f64).ceil() as usize).map_or(usize::MAX, |l| l.max(x))
         }
     })
 }
@@ -153,8 +155,10 @@ impl Spectrum {
     ///
     /// # Errors
     /// [`FourierError::Core`] with [`CoreError::TooMuchMemory`] (naming the bytes) before anything
-    /// large is allocated; [`FourierError::BadTolerance`] and friends for bad requests;
-    /// [`FourierError::Cancelled`].
+    /// large is allocated; [`FourierError::BadTolerance`] and friends for bad requests, and
+    /// [`CoreError::NotFinite`] for a threshold or background that is not a number;
+    /// [`FourierError::Overflow`] and [`FourierError::Underflow`] for volumes whose projections
+    /// float32 cannot hold; [`FourierError::Cancelled`].
     pub fn prepare(
         volume: &Volume<f32>,
         options: &PrepareOptions,
@@ -165,6 +169,7 @@ impl Spectrum {
         let dims = volume.dims();
         let n = dims.get();
         let pre = options.preprocess;
+        pre.validate()?;
         let crop = if options.crop_to_support {
             support(volume, &pre)
         } else {
@@ -243,6 +248,17 @@ impl Spectrum {
             .sqrt();
         if max_abs * diagonal_mm >= f64::from(f32::MAX) {
             return Err(FourierError::Overflow {
+                max_abs,
+                bound: max_abs * diagonal_mm,
+            });
+        }
+        // At the other end, a volume whose brightest possible pixel lies within 2^8 of float32's
+        // smallest normal number (a spacing of 1e-40 mm) would come out in subnormals, whose
+        // absolute rounding (2^-149) is then no longer small against the pixels, or as zeros:
+        // refuse rather than give that picture. (Above it the image keeps float32's precision:
+        // views are computed prescaled and unscaled in f64.)
+        if max_abs > 0.0 && max_abs * diagonal_mm < f64::from(f32::MIN_POSITIVE) * 256.0 {
+            return Err(FourierError::Underflow {
                 max_abs,
                 bound: max_abs * diagonal_mm,
             });

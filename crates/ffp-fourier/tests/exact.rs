@@ -63,7 +63,7 @@ fn render(
     let s = Spectrum::prepare(v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
     let r = Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
     let lattice = ImageLattice::covering(v, &r, pixel).unwrap();
-    let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+    let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
     (img, exact_projection(v, &r, &lattice))
 }
 
@@ -156,7 +156,7 @@ fn axis_aligned_view_is_the_plain_sum() {
         ..PrepareOptions::default()
     };
     let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
-    let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+    let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
     let want: Vec<f64> = (0..n[0] * n[1])
         .map(|k| {
             (0..n[2])
@@ -218,7 +218,7 @@ fn a_sphere_looks_the_same_from_everywhere() {
     };
     let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
     let mut p = Projector::new(&s);
-    let (front, _) = p.render_image(&Rotation::identity(), &lattice);
+    let (front, _) = p.render_image(&Rotation::identity(), &lattice).unwrap();
     let front64: Vec<f64> = front.iter().map(|&x| f64::from(x)).collect();
     for angles in [
         [37.0, 0.0, 0.0],
@@ -227,7 +227,7 @@ fn a_sphere_looks_the_same_from_everywhere() {
         [90.0, 90.0, 90.0],
     ] {
         let r = Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
-        let (img, _) = p.render_image(&r, &lattice);
+        let (img, _) = p.render_image(&r, &lattice).unwrap();
         let (err, _) = rel_l2(&img, &front64);
         // A Gaussian of sigma 2 voxels is band-limited to about 1e-4 at the voxels' Nyquist frequency,
         // so its interpolant differs from a rotated copy by about that much.
@@ -284,7 +284,7 @@ fn zoomed_view_does_not_wrap() {
     )
     .unwrap();
     let mut p = Projector::new(&s);
-    let (img, report) = p.render_image(&r, &small);
+    let (img, report) = p.render_image(&r, &small).unwrap();
     assert!(report.computed_size[0] > 12);
     // The same pixels of a covering image computed directly.
     let big = ImageLattice::new(report.computed_size, [0.5, 0.5]).unwrap();
@@ -320,7 +320,7 @@ fn plane_points_on_the_nyquist_box_boundary_are_kept() {
     };
     let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
     assert_eq!(s.report().padded[0], 24);
-    let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+    let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
     let (err, _) = rel_l2(&img, &exact_projection(&v, &r, &lattice));
     assert!(err <= 1e-4, "{err:.3e}");
 }
@@ -345,7 +345,7 @@ fn huge_and_tiny_values_are_scaled_not_overflowed() {
             ..PrepareOptions::default()
         };
         let s = Spectrum::prepare(&scaled, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
-        let (img, _) = Projector::new(&s).render_image(&r, &lattice);
+        let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
         assert!(
             img.iter().all(|x| x.is_finite()),
             "scale {scale:e}: non-finite pixels"
@@ -393,7 +393,7 @@ fn a_projector_reused_across_sizes_gives_fresh_results() {
     let mut shared = Projector::new(&s);
     let sizes: std::collections::BTreeSet<[usize; 2]> = views
         .iter()
-        .map(|r| shared.computed_size(r, &lattice))
+        .map(|r| shared.computed_size(r, &lattice).unwrap())
         .collect();
     assert!(
         sizes.len() > 1,
@@ -401,8 +401,8 @@ fn a_projector_reused_across_sizes_gives_fresh_results() {
     );
     for round in 0..2 {
         for r in &views {
-            let (got, _) = shared.render_image(r, &lattice);
-            let (fresh, _) = Projector::new(&s).render_image(r, &lattice);
+            let (got, _) = shared.render_image(r, &lattice).unwrap();
+            let (fresh, _) = Projector::new(&s).render_image(r, &lattice).unwrap();
             assert!(
                 got.iter()
                     .zip(&fresh)
