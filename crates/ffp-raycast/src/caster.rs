@@ -24,6 +24,14 @@ use crate::{
 /// a render would never end).
 pub const MAX_SAMPLES_PER_RAY: f64 = 1e8;
 
+/// The most voxel reads (samples times their interpolation taps: 4 for Joseph's slices, 8 for a
+/// trilinear step, 16 or 64 cubic) one image may take, some tens of seconds of this caster's work
+/// on two cores: a guard against requests (a tiny step, pixels far finer than the voxels) whose
+/// every ray is allowed but whose image would take hours. Estimated before any ray runs, from the
+/// rays and the chords the volume box gives them (see [`RayCaster::estimated_samples`]); a
+/// 2048^3 volume at the default image takes 3.4e10.
+pub const MAX_TAPS_PER_RENDER: f64 = 4e10;
+
 /// A ray caster prepared for one volume: its value range (for the miss values) and its min/max
 /// bricks, computed once so that views cost only their rays.
 #[derive(Debug, Clone)]
@@ -59,6 +67,71 @@ impl<'v> RayCaster<'v> {
     #[must_use]
     pub fn volume(&self) -> &'v Volume<f32> {
         self.volume
+    }
+
+    /// An estimate (within a small factor, never far below) of the samples an image of `lattice`
+    /// seen with `rotation` takes at node spacing `dt_mm` along its rays: each ray's chord through
+    /// the support box over `dt_mm`, plus its two ends. The rays' chords add up to the box's volume
+    /// over the pixel area where the image covers the box's shadow, and to at most the rays times
+    /// the box's diagonal where it does not.
+    #[must_use]
+    #[allow(clippy::cast_precision_loss)]
+    pub fn estimated_samples(&self, lattice: &ImageLattice, dt_mm: f64) -> f64 {
+        let n = self.volume.dims().get();
+        let d = self.volume.spacing().mm();
+        let extent = [0, 1, 2].map(|a| (n[a] + 3) as f64 * d[a]);
+        let diagonal = extent.iter().map(|e| e * e).sum::<f64>().sqrt();
+        let box_volume: f64 = extent.iter().product();
+        let [p1, p2] = lattice.pixel_mm();
+        let rays = lattice.len() as f64;
+        let chords = (box_volume / (p1 * p2)).min(rays * diagonal);
+        chords / dt_mm + 2.0 * rays
+    }
+
+    /// Refuses requests whose image would take more than [`MAX_TAPS_PER_RENDER`] voxel reads, and
+    /// sums that float32 cannot hold: the largest voxel magnitude times the longest path a ray
+    /// sums over (the support's diagonal, or a thinner slab) must stay below `f32::MAX`.
+    fn check_request(
+        &self,
+        lattice: &ImageLattice,
+        (dt_mm, taps): (f64, u32),
+        method: RayMethod,
+        extent: Extent,
+    ) -> Result<()> {
+        let samples = self.estimated_samples(lattice, dt_mm);
+        let reads = samples * f64::from(taps);
+        if reads.is_nan() || reads > MAX_TAPS_PER_RENDER {
+            return Err(RaycastError::TooMuchWork {
+                samples,
+                taps,
+                rays: lattice.len(),
+                limit: MAX_TAPS_PER_RENDER,
+            });
+        }
+        if method == RayMethod::Sum {
+            let n = self.volume.dims().get();
+            let d = self.volume.spacing().mm();
+            #[allow(clippy::cast_precision_loss)]
+            let diagonal = (0..3)
+                .map(|a| ((n[a] + 3) as f64 * d[a]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let path = match extent {
+                Extent::Full => diagonal,
+                Extent::Slab { lo, hi } => (hi - lo).min(diagonal),
+            };
+            let max_abs = f64::from(self.min.abs().max(self.max.abs()));
+            let bound = max_abs * path;
+            if bound >= f64::from(f32::MAX) {
+                return Err(RaycastError::Overflow { max_abs, bound });
+            }
+            // Sums whose largest possible value lies within 2^8 of float32's smallest normal
+            // (spacings of 1e-40 mm) would come out in subnormals or as zeros.
+            if max_abs > 0.0 && path > 0.0 && bound < f64::from(f32::MIN_POSITIVE) * 256.0 {
+                return Err(RaycastError::Underflow { max_abs, bound });
+            }
+        }
+        Ok(())
     }
 
     /// The value of a ray that misses the volume (or whose every sample is missing): 0 for `sum` and
@@ -266,6 +339,13 @@ impl<'v> RayCaster<'v> {
             }
         };
         let cubic = sampling.interpolation == Interpolation::Cubic;
+        let (dt_mm, taps) = match node_lattice {
+            NodeLattice::Slices { axes } => {
+                (d[axes[0]] / r[2][axes[0]].abs(), if cubic { 16 } else { 4 })
+            }
+            NodeLattice::Step { h } => (h, if cubic { 64 } else { 8 }),
+        };
+        self.check_request(lattice, (dt_mm, taps), method, extent)?;
         let reach = if cubic { 2.0 } else { 1.0 };
         let ctx = Ctx {
             vol: VolView::new(self.volume.data(), n),
@@ -283,6 +363,17 @@ impl<'v> RayCaster<'v> {
             rows: [r[0].to_array(), r[1].to_array()],
             centre: c.map(|x| x as f64),
             spacing: d,
+            faces: each3(|a| {
+                // Rays along a face of the box of voxel centres: within the slack of it, they
+                // run on it (see `RayGeometry::ray`).
+                let parallel = r[2][a].abs() <= PARALLEL;
+                let slack = ffp_core::mpr::DOMAIN_SLACK * n[a].max(2) as f64;
+                (
+                    parallel,
+                    (n[a] - 1) as f64,
+                    if parallel { slack } else { 0.0 },
+                )
+            }),
         };
         let rule = if method == RayMethod::Sum {
             TapRule::ZeroPadded
@@ -334,7 +425,15 @@ struct RayGeometry {
     rows: [[f64; 3]; 2],
     centre: [f64; 3],
     spacing: [f64; 3],
+    /// Per array axis: whether the rays run parallel to its faces, the last voxel centre's index,
+    /// and how far outside the box of centres (in voxels) a parallel ray still belongs to it.
+    faces: [(bool, f64, f64); 3],
 }
+
+/// A viewing direction component at most this large (of a unit vector) counts as parallel to
+/// the array axis's faces: `cos 90deg` is `6e-17` in floating point, and over the longest chord
+/// of any volume that moves a ray by less than a millionth of a voxel.
+const PARALLEL: f64 = 1e-12;
 
 impl RayGeometry {
     /// The rays of the tile of pixels from `(u0, v0)` on along `along` (those in the image; the
@@ -387,10 +486,27 @@ impl RayGeometry {
     }
 
     #[inline]
+    ///
+    /// A ray parallel to a face of the box of voxel centres and within
+    /// [`ffp_core::mpr::DOMAIN_SLACK`] of the box's extent outside it runs on the face: spacings
+    /// read from files are float32 (0.7 mm is stored as 0.69999999), and with pixels of exactly
+    /// 0.7 mm the edge column's rays would otherwise pass 3e-7 voxel outside and miss the volume.
     fn ray(&self, u: usize, v: usize) -> [f64; 3] {
         let [s1, s2] = self.lattice.position_mm(u, v);
         each3(|a| {
-            snap(self.centre[a] + (s1 * self.rows[0][a] + s2 * self.rows[1][a]) / self.spacing[a])
+            let g = snap(
+                self.centre[a] + (s1 * self.rows[0][a] + s2 * self.rows[1][a]) / self.spacing[a],
+            );
+            let (parallel, hi, slack) = self.faces[a];
+            if !parallel {
+                g
+            } else if g < 0.0 && g >= -slack {
+                0.0
+            } else if g > hi && g <= hi + slack {
+                hi
+            } else {
+                g
+            }
         })
     }
 }

@@ -26,7 +26,10 @@
 //! `(s1, s2)`, slice `k`'s term is `d_a` times the integral of its bilinear interpolant over the plane,
 //! which is `d_a d_b d_c sum(slice k)`. On a pixel lattice the same holds up to the lattice's aliasing
 //! of the projected voxel footprints, which vanishes for smooth (near band-limited) volumes.
-//! [`Sampling::StepMm`] samples trilinearly at `t = j h` instead.
+//! [`Sampling::StepMm`] samples trilinearly at `t = j h` instead, and its `sum` weighs those nodes and
+//! the chord's two ends by the trapezoid rule on the chord, so that it is the integral over the path
+//! inside the volume whatever the step (a step longer than the chord gives the trapezoid of its ends
+//! and the one node between them, not one sample times the step).
 //!
 //! `mip`, `minip`, `mean` and slabs that cut the support use the same nodes inside their interval
 //! `[ta, tb]` plus the interval's two ends; `mean` and slab `sum` weigh them by the trapezoid rule on

@@ -7,11 +7,12 @@
 //!   `a_axis = 0` and the node's axis coordinate is the integer `k` exactly; `|dt| = 1 / |dir_axis|`.
 //! - `Step(h)`: `t_k = k h`, so `c = h dir`.
 //!
-//! Whole-ray `sum` integrates the zero-padded interpolant, which vanishes continuously at its
-//! support's faces, with the uniform rule `|dt| sum_k f(g_k)` over every node (the trapezoid rule on
-//! the whole line; with `Slices` this is Joseph's projector). Everything else (mip, minip, mean and
-//! slabs that cut the support) works on a closed interval `[ta, tb]`: the nodes inside it plus the
-//! two ends, with trapezoid weights on that non-uniform partition.
+//! Whole-ray `sum` with `Slices` integrates the zero-padded interpolant, which vanishes continuously
+//! at its support's faces, with the uniform rule `|dt| sum_k f(g_k)` over every node (the trapezoid
+//! rule on the whole line: Joseph's projector). Everything else (mip, minip, mean, slabs that cut
+//! the support, and every `Step` sum, whose step may be longer than the chord) works on a closed
+//! interval `[ta, tb]`: the nodes inside it plus the two ends, with trapezoid weights on that
+//! non-uniform partition.
 
 use ffp_core::kernel::{Cubic, Linear};
 
@@ -1100,15 +1101,20 @@ impl Ctx<'_> {
             st.rays_missed += 1;
             return None;
         };
+        // The uniform rule needs nodes no farther apart than the voxel planes, where the
+        // interpolant is piecewise linear between them; a step-sampled sum takes the trapezoid
+        // rule on its chord instead, which stays the integral over the path inside the volume
+        // whatever the step (a step of 100 mm through a 30 mm chord weighed one sample by 100).
+        let slices = matches!(self.lattice, NodeLattice::Slices { .. });
         let (ta, tb, uniform) = match self.extent {
-            Extent::Full => (c0, c1, is_sum),
+            Extent::Full => (c0, c1, is_sum && slices),
             Extent::Slab { lo, hi } => {
                 let (ta, tb) = (greater(c0, lo), lesser(c1, hi));
                 if ta > tb {
                     st.rays_missed += 1;
                     return None;
                 }
-                (ta, tb, is_sum && lo <= c0 && hi >= c1)
+                (ta, tb, is_sum && slices && lo <= c0 && hi >= c1)
             }
         };
         Some(Chord {
@@ -1186,6 +1192,11 @@ impl Ctx<'_> {
             return (self.run_sum(s, &p, ray, klo, khi, st, hint) * step) as f32;
         }
 
+        if is_sum && self.extent == Extent::Full {
+            // Only step sampling gets here (see `chord`).
+            return self.step_sum::<S>(s, ray, &chord, st, hint);
+        }
+
         // Interval methods: the nodes in [ta, tb], plus the two ends.
         let (k0, k1) = self.interval_nodes::<A>(&chord);
         let (fa, fb) = self.ends::<S, A>(s, ray, &chord, st);
@@ -1251,6 +1262,45 @@ impl Ctx<'_> {
         } else {
             self.miss
         }
+    }
+
+    /// The whole-ray `sum` of step sampling: each node stands for the part of the chord
+    /// `[ta, tb]` nearest to it (half a step either side, the first and last taking the chord's
+    /// remainders up to its ends), so the weights add up to the chord's length whatever the step.
+    /// A chord holding no node takes its midpoint's value over its whole length. Inside the
+    /// volume this is the uniform rule `h sum f`; only the end nodes' weights differ, where the
+    /// zero-padded interpolant is nearly 0.
+    #[allow(clippy::cast_possible_truncation)]
+    fn step_sum<S: NodeSampler>(
+        &self,
+        s: &S,
+        ray: [f64; 3],
+        chord: &Chord,
+        st: &mut RayStats,
+        hint: &mut SkipHint,
+    ) -> f32 {
+        let Chord { p, ta, tb, .. } = *chord;
+        let step = p.dt.abs();
+        let (k0, k1) = self.interval_nodes::<SumAcc>(chord);
+        if k0 > k1 {
+            let mid = self.point::<S, SumAcc>(s, self.point_at(ray, 0.5 * (ta + tb)));
+            st.samples += 1;
+            return (f64::from(mid) * (tb - ta)) as f32;
+        }
+        if k0 == k1 {
+            st.samples += 1;
+            return (f64::from(self.node_value::<S, SumAcc>(s, &p, k0)) * (tb - ta)) as f32;
+        }
+        // ka is the node nearest ta, kb the one nearest tb.
+        let (ka, kb) = if p.dt > 0.0 { (k0, k1) } else { (k1, k0) };
+        let wa = (p.t(ka) + 0.5 * step - ta).max(0.0);
+        let wb = (tb - (p.t(kb) - 0.5 * step)).max(0.0);
+        let fa = f64::from(self.node_value::<S, SumAcc>(s, &p, ka));
+        let fb = f64::from(self.node_value::<S, SumAcc>(s, &p, kb));
+        st.samples += 2;
+        let total =
+            step * self.run_sum(s, &p, ray, k0, k1, st, hint) + (wa - step) * fa + (wb - step) * fb;
+        total as f32
     }
 
     /// Node `k` as the node loops see it: careful beyond the centre box for `sum`.

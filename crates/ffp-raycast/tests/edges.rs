@@ -175,14 +175,16 @@ fn thin_slab_is_mpr() {
     let r = rotation([30.0, 20.0, 10.0]);
     let lattice = ImageLattice::covering(&vol, &r, None).unwrap();
     for depth_mm in [0.0, 3.3, -5.0] {
-        let mpr = Mpr::new(&vol).render(
-            &r,
-            &lattice,
-            &MprOptions {
-                depth_mm,
-                kernel: KernelSpec::Linear,
-            },
-        );
+        let mpr = Mpr::new(&vol)
+            .render(
+                &r,
+                &lattice,
+                &MprOptions {
+                    depth_mm,
+                    kernel: KernelSpec::Linear,
+                },
+            )
+            .unwrap();
         let slab = caster
             .render_slab(
                 &r,
@@ -379,4 +381,45 @@ fn bad_arguments_are_errors() {
         .render_into(&r, &lattice, &RayOptions::default(), &mut short)
         .unwrap_err();
     assert_eq!(e, RaycastError::OutputLength { want: 16, got: 3 });
+}
+
+/// A volume whose spacing came from a float32 header field (0.7 mm stored as 0.69999999), seen
+/// along an array axis at its native size with pixels of exactly 0.7 mm: the edge rays run a hair
+/// (1.7e-8 of their index) outside the box of centres and must still read the edge voxels, for
+/// every method, along each of the three axes (and for the decimal spacing on either side).
+#[test]
+fn rays_within_rounding_of_a_face_belong_to_the_box() {
+    let d32 = f64::from(0.7f32);
+    for (d, p) in [(d32, 0.7), (0.7, d32), (f64::from(0.3f32), 0.3)] {
+        for n in [8, 9, 255] {
+            let dims = [n, n - 1, 5];
+            let vol = Volume::from_fn(
+                Dims::new(dims).unwrap(),
+                Spacing::new([d; 3]).unwrap(),
+                |i| (1 + (i[0] * 7 + i[1] * 13 + i[2] * 29) % 31) as f32,
+            )
+            .unwrap();
+            let caster = RayCaster::new(&vol).unwrap();
+            // Rays along axis 3 (identity), axis 1 (beta = 90) and axis 2 (alpha = 90).
+            for (angles, image_axes) in [
+                ([0.0, 0.0, 0.0], [0, 1]),
+                ([0.0, 90.0, 0.0], [2, 1]),
+                ([90.0, 0.0, 0.0], [0, 2]),
+            ] {
+                let r = rotation(angles);
+                let size = image_axes.map(|a| dims[a]);
+                let lattice = ImageLattice::new(size, [p, p]).unwrap();
+                for method in [RayMethod::Mip, RayMethod::Minip, RayMethod::Mean] {
+                    let img = caster
+                        .render(&r, &lattice, &RayOptions::new(method))
+                        .unwrap();
+                    assert_eq!(
+                        img.stats.rays_missed, 0,
+                        "d {d} p {p} dims {dims:?} view {angles:?} {method}: {} rays missed",
+                        img.stats.rays_missed
+                    );
+                }
+            }
+        }
+    }
 }
