@@ -62,13 +62,21 @@ fn bench(c: &mut Criterion) {
             let mut out = vec![0.0f32; lattice.len()];
             group.throughput(Throughput::Elements(lattice.len() as u64));
             group.bench_function(BenchmarkId::new(format!("view/{n}"), name), |b| {
-                b.iter(|| projector.render(&rotation, &lattice, &mut out));
+                b.iter(|| {
+                    projector
+                        .render(&rotation, &lattice, &mut out)
+                        .expect("view")
+                });
             });
             let mut small = vec![0.0f32; preview.len()];
             let mut preview_projector = Projector::new(&spectrum);
             group.throughput(Throughput::Elements(preview.len() as u64));
             group.bench_function(BenchmarkId::new(format!("preview/{n}"), name), |b| {
-                b.iter(|| preview_projector.render(&rotation, &preview, &mut small));
+                b.iter(|| {
+                    preview_projector
+                        .render(&rotation, &preview, &mut small)
+                        .expect("preview")
+                });
             });
         }
         group.finish();

@@ -92,7 +92,7 @@ pub(crate) fn resolve_window(
         Err(IoError::bad_argument(
             path,
             format!(
-                "window center {} width {} must be finite with width >= 0",
+                "window center {:e} width {:e} must be finite with width >= 0",
                 window.center, window.width
             ),
         ))

@@ -146,8 +146,10 @@ pub fn measure(
             )?;
             let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
             let mut projector = Projector::new(&spectrum);
+            // One checked view first: the timed ones repeat it exactly and cannot fail differently.
+            projector.render(rotation, lattice, &mut image)?;
             let view_ms = time_view(repeats, || {
-                projector.render(rotation, lattice, &mut image);
+                let _ = projector.render(rotation, lattice, &mut image);
             });
             let r = spectrum.report();
             Ok(Measured {

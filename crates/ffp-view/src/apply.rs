@@ -905,6 +905,19 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
                     for k in [JobKind::Live, JobKind::Refine, JobKind::Mpr] {
                         cancel_into(state, k, fx);
                     }
+                    if state.base_lattice().is_none() {
+                        // Spacings so far apart (1e10 x 1e-30 mm) that no image of the smallest
+                        // one covers the volume: say so instead of showing nothing.
+                        let s = state.volume().map(|v| v.spacing().mm()).unwrap_or_default();
+                        state.say(
+                            Level::Error,
+                            format!(
+                                "cannot show this volume: an image of pixels of its smallest spacing ({:?} mm) covering it would have more than {} pixels",
+                                s.iter().copied().fold(f64::INFINITY, f64::min),
+                                ffp_core::lattice::MAX_IMAGE_PIXELS
+                            ),
+                        );
+                    }
                     request_prepare(state, fx);
                     request_live(state, fx);
                     request_mpr(state, fx);

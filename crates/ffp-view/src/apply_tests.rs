@@ -126,6 +126,33 @@ fn a_failed_load_is_a_message_not_a_crash() {
     assert!(s.messages.last().unwrap().text.contains("file.nii"));
 }
 
+/// A volume whose spacings lie so far apart that no image of its smallest spacing covers it
+/// loads, says why nothing is shown, and asks for no view (it once searched for an FFT size
+/// forever).
+#[test]
+fn a_volume_no_image_can_cover_is_a_message() {
+    let mut s = State::default();
+    let fx = apply(
+        &mut s,
+        Command::Open(Source::parse("phantom:blobs:8:1e10x1e-30x1")),
+    );
+    let Effect::Load { generation, source } = &fx[0] else {
+        panic!("{fx:?}")
+    };
+    let loaded = load(source, &|_| {}).unwrap();
+    let fx = apply(
+        &mut s,
+        Command::Job(JobEvent::Loaded {
+            generation: *generation,
+            result: Ok(loaded),
+        }),
+    );
+    assert!(s.base_lattice().is_none());
+    assert!(project_generation(&fx).is_none());
+    let last = &s.messages.last().unwrap().text;
+    assert!(last.contains("more than 268435456 pixels"), "{last}");
+}
+
 #[test]
 fn dragging_previews_and_release_renders_full_quality() {
     let (mut s, _) = ready_state();

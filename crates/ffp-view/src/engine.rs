@@ -474,9 +474,9 @@ fn ffp_frame(
     rotation: &Rotation,
     lattice: &ImageLattice,
     preview: bool,
-) -> Frame {
-    let (image, r) = projector.render_image(rotation, lattice);
-    frame(
+) -> Result<Frame, ViewError> {
+    let (image, r) = projector.render_image(rotation, lattice)?;
+    Ok(frame(
         image,
         *lattice,
         *rotation,
@@ -485,7 +485,7 @@ fn ffp_frame(
         r.view_ms,
         preview,
         ffp_skipped(&r),
-    )
+    ))
 }
 
 fn same_renderer(a: &Renderer, b: &Renderer) -> bool {
@@ -511,10 +511,11 @@ fn live_worker(mb: &Mailbox<LiveJob>, out: &Outbox) {
                         .views
                         .iter()
                         .map(|r| ffp_frame(p, r, &job.lattice, job.preview))
-                        .collect();
+                        .collect::<Result<Vec<_>, _>>()
+                        .map_err(Arc::new);
                     out.send(JobEvent::Projected {
                         generation: job.generation,
-                        result: Ok(frames),
+                        result: frames,
                     });
                     let Some(next) = mb.take() else { return };
                     job = next;
@@ -656,7 +657,7 @@ fn mpr_panes<'v>(
                     depth_mm: p.depth_mm,
                     kernel: KernelSpec::Linear,
                 };
-                let data = mpr.render(&p.rotation, &job.lattice, &opts);
+                let data = mpr.render(&p.rotation, &job.lattice, &opts)?;
                 frame(
                     data,
                     job.lattice,
@@ -728,7 +729,7 @@ fn cine_job(
                 if cancel.load(Ordering::Relaxed) {
                     return Err(ViewError::Cancelled);
                 }
-                push(p.render_image(r, lattice).0, k)?;
+                push(p.render_image(r, lattice)?.0, k)?;
             }
         }
         Renderer::Ray(volume, method) => {
