@@ -22,7 +22,7 @@ fn ffp_view(v: &ffp_core::Volume<f32>, tol: f64, r: &Rotation, l: &ImageLattice)
         ..PrepareOptions::default()
     };
     let s = Spectrum::prepare(v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
-    Projector::new(&s).render_image(r, l).0
+    Projector::new(&s).render_image(r, l).unwrap().0
 }
 
 #[test]
@@ -93,4 +93,44 @@ fn transparent_projections_conserve_mass_on_shepp_logan() {
         "sum {} vs {mass}",
         total(&ray.data)
     );
+}
+
+/// At pixels coarser than the voxels Fourier projection gives the band-limited projection and
+/// the ray caster point-samples: they differ by aliasing, not by either's error. Band-limited,
+/// the ray-cast sum meets the Fourier view again, within the two interpolants' difference.
+#[test]
+fn band_limited_ray_sum_matches_ffp_at_coarse_pixels() {
+    // The blobs of `ray_sum_and_ffp_agree_on_band_limited_blobs`, whose bound this shares.
+    let s = scene("blobs", "128", [1.0, 1.0, 1.0]);
+    let v = s.generate().unwrap();
+    let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+    let caster = RayCaster::new(&v).unwrap();
+    let options = RayOptions::new(RayMethod::Sum);
+    for pixel in [4.0, 2.5] {
+        let l = ImageLattice::covering(&v, &r, Some([pixel, pixel])).unwrap();
+        let ffp: Vec<f64> = ffp_view(&v, 1e-5, &r, &l)
+            .iter()
+            .map(|&x| f64::from(x))
+            .collect();
+        let point = caster.render(&r, &l, &options).unwrap().data;
+        let (banded, report) = ffp_fourier::bandlimit::band_limited(
+            &v,
+            &r,
+            &l,
+            |fine| -> Result<Vec<f32>, Box<dyn std::error::Error>> {
+                Ok(caster.render(&r, fine, &options)?.data)
+            },
+        )
+        .unwrap();
+        assert!(report.factor.iter().all(|&k| k >= 3), "{report:?}");
+        let aliased = rel_l2(&point, &ffp);
+        let err = rel_l2(&banded, &ffp);
+        // The same bound as at fine pixels (the trilinear footprints' blur, at most 3.4 %), and
+        // far below the point-sampled image's aliasing.
+        assert!(err < 3.4e-2, "pixel {pixel}: band-limited {err:.3e}");
+        assert!(
+            aliased > 10.0 * err,
+            "pixel {pixel}: point-sampled {aliased:.3e}, band-limited {err:.3e}"
+        );
+    }
 }

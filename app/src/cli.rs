@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+use crate::parse;
+
 /// ffp: fast views of 3D medical volumes by Fourier projection, ray casting and MPR.
 #[derive(Debug, Parser)]
 #[command(name = "ffp", version, about, long_about = None, arg_required_else_help = false)]
@@ -138,14 +140,15 @@ pub struct ViewArgs {
     #[arg(long, value_name = "M1xM2")]
     pub size: Option<String>,
     /// Pixel spacing P1xP2 (or P) in mm (default: the smallest voxel spacing).
-    #[arg(long, value_name = "P1xP2")]
+    #[arg(long, value_name = "P1xP2", allow_hyphen_values = true)]
     pub pixel: Option<String>,
     /// Depth of the MPR plane (or the slab's centre) along the viewing direction, mm.
     #[arg(
         long,
         value_name = "T",
         default_value_t = 0.0,
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = parse::finite_f64
     )]
     pub depth: f64,
 }
@@ -157,7 +160,7 @@ pub struct MethodArgs {
     #[arg(long, value_enum, default_value = "ffp")]
     pub method: Method,
     /// ffp: relative L2 error allowed against the exact discrete answer (1e-1 down to 5e-7).
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", allow_hyphen_values = true, value_parser = parse::positive_f64)]
     pub tol: Option<f64>,
     /// ffp: k-space kernel overriding --tol's choice.
     #[arg(long, value_enum)]
@@ -166,7 +169,7 @@ pub struct MethodArgs {
     #[arg(long, value_name = "W")]
     pub width: Option<usize>,
     /// ffp: oversampling factor (1 to 4) overriding --tol's choice.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = parse::finite_f64)]
     pub oversample: Option<f64>,
     /// ffp: do not divide the volume by the kernel's Fourier transform (with --kernel).
     #[arg(long)]
@@ -175,10 +178,10 @@ pub struct MethodArgs {
     #[arg(long)]
     pub no_crop: bool,
     /// ffp: values below this become 0 before the transform.
-    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    #[arg(long, value_name = "V", allow_hyphen_values = true, value_parser = parse::finite_f32)]
     pub threshold: Option<f32>,
     /// ffp: subtract this background level (negative results become 0) before the transform.
-    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    #[arg(long, value_name = "V", allow_hyphen_values = true, value_parser = parse::finite_f32)]
     pub background: Option<f32>,
     /// ffp: map Hounsfield units to attenuation (air and scanner padding to 0, water to 1).
     #[arg(long)]
@@ -190,14 +193,19 @@ pub struct MethodArgs {
     #[arg(long, value_enum, default_value = "linear")]
     pub interp: Interp,
     /// mpr: a thick slab of this many mm centred on the slice plane (see --slab-mode).
-    #[arg(long, value_name = "MM")]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true, value_parser = parse::non_negative_f64)]
     pub slab: Option<f64>,
     /// mpr with --slab: how the slab is combined.
     #[arg(long, value_enum, default_value = "mip")]
     pub slab_mode: SlabMode,
     /// sum, mip, minip, mean: sample every MM along the ray (default: once per crossed voxel slice, Joseph's scheme).
-    #[arg(long, value_name = "MM")]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true, value_parser = parse::positive_f64)]
     pub ray_step: Option<f64>,
+    /// sum: band-limit the ray-cast image to the pixels, as ffp's image is: render on pixels no
+    /// coarser than the voxels, then keep only the frequencies the image's pixels can hold (at
+    /// pixels coarser than the voxels, a point-sampled sum aliases the finer detail).
+    #[arg(long)]
+    pub band_limit: bool,
     /// sum, mip, minip, mean: do not skip bricks that cannot change the result (same image, slower).
     #[arg(long)]
     pub no_skip: bool,
@@ -270,7 +278,7 @@ pub struct CineArgs {
     #[arg(long, value_name = "1|2|3", default_value_t = 2)]
     pub axis: u8,
     /// Degrees between views (default 360/K).
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true, value_parser = parse::finite_f64)]
     pub step: Option<f64>,
     /// Delay between GIF frames, ms.
     #[arg(long, value_name = "MS", default_value_t = 100)]

@@ -237,7 +237,11 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         println!("format     {} ({})", input.format, input.dtype);
         println!("dims       {} x {} x {}", d[0], d[1], d[2]);
         println!("spacing    {} x {} x {} mm", s[0], s[1], s[2]);
-        println!("range      {} .. {}", st.min, st.max);
+        if st.min <= st.max {
+            println!("range      {} .. {}", st.min, st.max);
+        } else {
+            println!("range      none (every voxel is NaN)");
+        }
         println!("missing    {} NaN voxels", st.nan_count);
         if let Some(o) = input.orientation {
             println!("affine     {o:?}");

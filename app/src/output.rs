@@ -17,7 +17,12 @@ pub fn picture_options(args: &PictureArgs, frame_delay_ms: u32) -> Result<ImageW
         if width <= 0.0 {
             anyhow::bail!("--window '{w}': the width must be positive");
         }
-        WindowChoice::Fixed(Window::from_range(c - 0.5 * width, c + 0.5 * width))
+        if !((c - 0.5 * width).is_finite() && (c + 0.5 * width).is_finite()) {
+            anyhow::bail!("--window '{w}': the window's ends CENTER -+ WIDTH/2 must be finite");
+        }
+        // The centre and width as given: `from_range` would add the two ends, which overflows
+        // for a centre and width near 1e308.
+        WindowChoice::Fixed(Window { center: c, width })
     } else if let Some(p) = &args.percentiles {
         let [lo, hi] = parse::pair(p, "--percentiles")?;
         if !(0.0..=100.0).contains(&lo) || !(0.0..=100.0).contains(&hi) || lo >= hi {

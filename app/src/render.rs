@@ -26,8 +26,8 @@ pub enum Prepared<'v> {
     Mpr(Mpr<'v>, Box<MprOptions>),
     /// A Fourier spectrum.
     Ffp(Box<Spectrum>),
-    /// A ray caster for whole rays.
-    Ray(RayCaster<'v>, RayOptions),
+    /// A ray caster for whole rays (and whether to band-limit its image to the pixels).
+    Ray(RayCaster<'v>, RayOptions, bool),
     /// A ray caster for a thick slab (MPR with `--slab`).
     Slab(RayCaster<'v>, SlabOptions, SamplingOptions),
 }
@@ -135,6 +135,9 @@ pub fn prepare<'v>(
         bail!(
             "--ray-step and --no-skip apply to the ray caster (--method sum, mip, minip, mean, or mpr with --slab)"
         );
+    }
+    if args.band_limit && args.method != Method::Sum {
+        bail!("--band-limit applies to --method sum (a transparent projection, as ffp's)");
     }
     if args.slab.is_some() && args.method != Method::Mpr {
         bail!("--slab applies to --method mpr");
@@ -250,9 +253,10 @@ pub fn prepare<'v>(
                     Sampling::StepMm(h) => format!("step {h} mm"),
                 },
                 "skipping": options.sampling.skipping == Skipping::Bricks,
+                "band_limit": args.band_limit,
             });
             Ok((
-                Prepared::Ray(caster, options),
+                Prepared::Ray(caster, options, args.band_limit),
                 start.elapsed().as_secs_f64() * 1e3,
                 details,
             ))
@@ -314,12 +318,36 @@ impl Active<'_, '_> {
     pub fn render(&mut self, rotation: &Rotation, lattice: &ImageLattice) -> Result<View> {
         let start = Instant::now();
         Ok(match self {
-            Self::Ray(Prepared::Ray(caster, options)) => {
+            Self::Ray(Prepared::Ray(caster, options, false)) => {
                 let img = caster.render(rotation, lattice, options)?;
                 View {
                     image: img.data,
                     view_ms: start.elapsed().as_secs_f64() * 1e3,
                     details: ray_details(&img.stats),
+                }
+            }
+            Self::Ray(Prepared::Ray(caster, options, true)) => {
+                let mut stats = RayStats::default();
+                let (image, report) = ffp_fourier::bandlimit::band_limited(
+                    caster.volume(),
+                    rotation,
+                    lattice,
+                    |fine| -> Result<Vec<f32>> {
+                        let img = caster.render(rotation, fine, options)?;
+                        stats = img.stats;
+                        Ok(img.data)
+                    },
+                )?;
+                let mut details = ray_details(&stats);
+                details["band_limit"] = json!({
+                    "factor": report.factor,
+                    "computed_size": report.computed_size,
+                    "rendered_size": report.rendered_size,
+                });
+                View {
+                    image,
+                    view_ms: start.elapsed().as_secs_f64() * 1e3,
+                    details,
                 }
             }
             Self::Ray(Prepared::Slab(caster, slab, sampling)) => {
@@ -332,7 +360,7 @@ impl Active<'_, '_> {
             }
             Self::Ray(_) => bail!("internal: a ray renderer over a non-ray preparation"),
             Self::Mpr(m, o) => {
-                let image = m.render(rotation, lattice, o);
+                let image = m.render(rotation, lattice, o)?;
                 View {
                     image,
                     view_ms: start.elapsed().as_secs_f64() * 1e3,
@@ -340,7 +368,7 @@ impl Active<'_, '_> {
                 }
             }
             Self::Ffp(p) => {
-                let (image, r) = p.render_image(rotation, lattice);
+                let (image, r) = p.render_image(rotation, lattice)?;
                 View {
                     image,
                     view_ms: r.view_ms,
