@@ -7,19 +7,24 @@ use thiserror::Error;
 
 /// Everything that can go wrong reading a volume or writing an image. Each variant says whose fault
 /// it is, and every message is one line that starts with the file's name.
+///
+/// A message is complete on its own: it already prints the operating system's or the core crate's
+/// error it wraps, so [`std::error::Error::source`] is `None` for every variant. (Returning the
+/// cause as well made reports that walk the chain, like `anyhow`'s `{:#}`, print it twice:
+/// "x.nii: cannot open: No such file or directory (os error 2): No such file or directory (os
+/// error 2)".) The wrapped error itself stays available in the variant's `error` field.
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum IoError {
     /// The file system: the file could not be opened, read, created or written.
-    #[error("{}: {action}: {source}", .path.display())]
+    #[error("{}: {action}: {error}", .path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// What was being done ("cannot open", "cannot write", ...).
         action: &'static str,
-        /// The operating system's error.
-        #[source]
-        source: std::io::Error,
+        /// The operating system's error (printed in the message, not returned as the source).
+        error: std::io::Error,
     },
     /// The input file: it is malformed (wrong magic, truncated, inconsistent header, corrupt
     /// compressed data, infinite values).
@@ -57,13 +62,13 @@ pub enum IoError {
         supported: &'static str,
     },
     /// A resource limit: the data does not fit in the memory allowed (the message gives the bytes).
-    #[error("{}: {source}", .path.display())]
+    #[error("{}: {error}", .path.display())]
     TooLarge {
         /// The file.
         path: PathBuf,
-        /// The core crate's memory error, with the bytes needed and the limit.
-        #[source]
-        source: CoreError,
+        /// The core crate's memory error, with the bytes needed and the limit (printed in the
+        /// message, not returned as the source).
+        error: CoreError,
     },
 }
 
@@ -81,11 +86,11 @@ impl IoError {
         }
     }
 
-    pub(crate) fn io(path: &Path, action: &'static str, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: &Path, action: &'static str, error: std::io::Error) -> Self {
         Self::Io {
             path: path.to_owned(),
             action,
-            source,
+            error,
         }
     }
 
@@ -116,7 +121,7 @@ impl IoError {
         match e {
             CoreError::TooMuchMemory { .. } => Self::TooLarge {
                 path: path.to_owned(),
-                source: e,
+                error: e,
             },
             other => Self::bad_file(path, other.to_string()),
         }
@@ -127,7 +132,7 @@ impl IoError {
         match e {
             CoreError::TooMuchMemory { .. } => Self::TooLarge {
                 path: path.to_owned(),
-                source: e,
+                error: e,
             },
             other => Self::bad_argument(path, other.to_string()),
         }
@@ -136,3 +141,35 @@ impl IoError {
 
 /// Result alias for the I/O crate.
 pub type Result<T, E = IoError> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What `anyhow`'s `{:#}` prints: the message, then each source's, joined by ": ".
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            text.push_str(": ");
+            text.push_str(&c.to_string());
+            cause = c.source();
+        }
+        text
+    }
+
+    #[test]
+    fn each_cause_is_printed_once() {
+        let missing = std::fs::File::open("/nonexistent/ffp-io/x.nii").unwrap_err();
+        let e = IoError::io(Path::new("x.nii"), "cannot open", missing);
+        let text = chain(&e);
+        assert_eq!(text.matches("os error 2").count(), 1, "{text}");
+        assert!(text.starts_with("x.nii: cannot open: "), "{text}");
+
+        let refused = ffp_core::memory::check_memory("volume", u64::MAX).unwrap_err();
+        let e = IoError::from_core_in_file(Path::new("big.nii"), refused);
+        assert!(matches!(e, IoError::TooLarge { .. }), "{e}");
+        let text = chain(&e);
+        assert_eq!(text.matches("volume needs").count(), 1, "{text}");
+    }
+}
