@@ -9,6 +9,11 @@
 //! from `SliceThickness`. Gaps and uneven steps are reported in the notes; slices of different
 //! sizes, orientations or pixel spacings, and two slices at one position, are errors.
 //!
+//! Damaged files are skipped with a note naming each, as files that are not DICOM are: a file
+//! with the `DICM` magic whose header does not parse, and a slice whose pixel data do not decode
+//! (the gap it leaves is then reported like any missing slice). The folder fails only when no
+//! readable slice remains.
+//!
 //! Axes: `i1` is the column (along a row, the first orientation vector), `i2` the row, `i3` the
 //! slice, so `d1` is the second `PixelSpacing` value and `d2` the first.
 
@@ -69,8 +74,9 @@ fn has_dicm_magic(path: &Path) -> bool {
 
 /// Reads the header of one file (up to the pixel data). Files without the DICOM magic, and
 /// DICOM files that are not images (DICOMDIR, reports), give `Ok(None)`: folders hold them beside
-/// the slices. A file with the magic that does not parse is an error, so a damaged slice cannot
-/// silently drop out of a series.
+/// the slices. A file with the magic that does not parse is an error: a series read skips it
+/// with a note naming it (so a damaged slice never drops out silently), and opening that one
+/// file fails.
 fn slice_info(path: &Path) -> Result<Option<SliceInfo>> {
     let magic = has_dicm_magic(path);
     let obj = match OpenFileOptions::new()
@@ -165,17 +171,29 @@ pub fn read_dicom_series(
 ) -> Result<LoadedVolume> {
     let files = list_files(dir)?;
     let mut slices = Vec::new();
+    // Files with the DICOM magic that do not parse: skipped with a note, like files that are not
+    // DICOM images, so one damaged file does not cost the whole folder.
+    let mut corrupt = Vec::new();
     for p in &files {
-        if let Some(s) = slice_info(p)? {
-            slices.push(s);
+        match slice_info(p) {
+            Ok(Some(s)) => slices.push(s),
+            Ok(None) => {}
+            Err(e) => corrupt.push(e),
         }
     }
-    let skipped = files.len() - slices.len();
+    let skipped = files.len() - slices.len() - corrupt.len();
     if slices.is_empty() {
+        let why = match corrupt.first() {
+            Some(e) => format!(
+                "; {} of them are corrupt DICOM files, the first {e}",
+                corrupt.len()
+            ),
+            None => String::new(),
+        };
         return Err(IoError::bad_file(
             dir,
             format!(
-                "no DICOM images among the {} files of this folder",
+                "no readable DICOM images among the {} files of this folder{why}",
                 files.len()
             ),
         ));
@@ -189,6 +207,9 @@ pub fn read_dicom_series(
         notes.push(format!(
             "{skipped} files that are not DICOM images were skipped"
         ));
+    }
+    if !corrupt.is_empty() {
+        notes.push(skipped_note("corrupt DICOM files", &corrupt));
     }
     let chosen = match series {
         Some(uid) => uid.to_owned(),
@@ -272,8 +293,7 @@ pub fn read_dicom_series(
     let normal = cross(row_dir, col_dir);
     slices.sort_by(|a, b| dot(a.position, normal).total_cmp(&dot(b.position, normal)));
     let depth: Vec<f64> = slices.iter().map(|s| dot(s.position, normal)).collect();
-    let steps: Vec<f64> = depth.windows(2).map(|w| w[1] - w[0]).collect();
-    if let Some(k) = steps.iter().position(|s| s.abs() < 1e-6) {
+    if let Some(k) = depth.windows(2).position(|w| (w[1] - w[0]).abs() < 1e-6) {
         return Err(IoError::bad_file(
             dir,
             format!(
@@ -282,6 +302,72 @@ pub fn read_dicom_series(
             ),
         ));
     }
+    let dtype = match (first.bits, first.signed) {
+        (8, false) => DataType::U8,
+        (8, true) => DataType::I8,
+        (16, false) => DataType::U16,
+        (16, true) => DataType::I16,
+        (32, false) => DataType::U32,
+        (32, true) => DataType::I32,
+        (b, _) => {
+            return Err(IoError::unsupported(
+                dir,
+                format!("DICOM BitsAllocated {b}"),
+            ));
+        }
+    };
+    let (n1, n2) = (first.columns as usize, first.rows as usize);
+    let count = header_dims(dir, [n1, n2, slices.len()])?.len();
+    let mut data = ffp_core::memory::try_alloc("volume", count, 0.0_f32)
+        .map_err(|e| IoError::from_core_in_file(dir, e))?;
+    let per_slice = n1 * n2;
+    progress(0.0);
+    // Slices whose pixel data fail are skipped with a note, as corrupt headers are; only when
+    // none decodes is the series an error (then the first slice's: an unsupported transfer
+    // syntax, say, fails them all).
+    let mut failed = Vec::new();
+    let mut good = Vec::with_capacity(slices.len());
+    for (k, (s, out)) in slices
+        .iter()
+        .zip(data.chunks_exact_mut(per_slice))
+        .enumerate()
+    {
+        match decode_slice(s, per_slice) {
+            Ok(values) => {
+                out.copy_from_slice(&values);
+                good.push(true);
+            }
+            Err(e) => {
+                failed.push(e);
+                good.push(false);
+            }
+        }
+        #[allow(clippy::cast_precision_loss)]
+        progress((k + 1) as f32 / slices.len() as f32);
+    }
+    if !failed.is_empty() {
+        if failed.len() == slices.len() {
+            return Err(failed.swap_remove(0));
+        }
+        notes.push(skipped_note(
+            "slices whose pixel data do not decode",
+            &failed,
+        ));
+        // Close the ranks: the good slices' samples move down over the failed ones, in order.
+        let mut kept = 0;
+        for (k, &ok) in good.iter().enumerate() {
+            if ok {
+                data.copy_within(k * per_slice..(k + 1) * per_slice, kept * per_slice);
+                kept += 1;
+            }
+        }
+        data.truncate(kept * per_slice);
+        let mut flags = good.iter();
+        slices.retain(|_| flags.next().copied().unwrap_or(false));
+    }
+
+    let depth: Vec<f64> = slices.iter().map(|s| dot(s.position, normal)).collect();
+    let steps: Vec<f64> = depth.windows(2).map(|w| w[1] - w[0]).collect();
     let step = if steps.is_empty() {
         notes.push("a single slice: slice spacing set to 1 mm".to_owned());
         1.0
@@ -316,57 +402,10 @@ pub fn read_dicom_series(
             median
         }
     };
-    let (n1, n2, n3) = (first.columns as usize, first.rows as usize, slices.len());
-    let dims = header_dims(dir, [n1, n2, n3])?;
+    let dims = header_dims(dir, [n1, n2, slices.len()])?;
     let spacing = header_spacing([pixel_spacing[1], pixel_spacing[0], step], &mut notes);
-    let dtype = match (first.bits, first.signed) {
-        (8, false) => DataType::U8,
-        (8, true) => DataType::I8,
-        (16, false) => DataType::U16,
-        (16, true) => DataType::I16,
-        (32, false) => DataType::U32,
-        (32, true) => DataType::I32,
-        (b, _) => {
-            return Err(IoError::unsupported(
-                dir,
-                format!("DICOM BitsAllocated {b}"),
-            ));
-        }
-    };
-    let count = dims.len();
-    let mut data = ffp_core::memory::try_alloc("volume", count, 0.0_f32)
-        .map_err(|e| IoError::from_core_in_file(dir, e))?;
-    let per_slice = n1 * n2;
-    progress(0.0);
-    for (k, (s, out)) in slices
-        .iter()
-        .zip(data.chunks_exact_mut(per_slice))
-        .enumerate()
-    {
-        let obj = OpenFileOptions::new()
-            .open_file(&s.path)
-            .map_err(|e| IoError::bad_file(&s.path, format!("DICOM: {}", one_line(&e))))?;
-        let decoded = obj.decode_pixel_data().map_err(|e| {
-            IoError::unsupported(&s.path, format!("DICOM pixel data: {}", one_line(&e)))
-        })?;
-        if decoded.samples_per_pixel() != 1 {
-            return Err(IoError::unsupported(&s.path, "colour DICOM images"));
-        }
-        let values: Vec<f32> = decoded.to_vec::<f32>().map_err(|e| {
-            IoError::bad_file(&s.path, format!("DICOM pixel data: {}", one_line(&e)))
-        })?;
-        if values.len() != per_slice {
-            return Err(IoError::bad_file(
-                &s.path,
-                format!("{} pixels, the series needs {per_slice}", values.len()),
-            ));
-        }
-        out.copy_from_slice(&values);
-        #[allow(clippy::cast_precision_loss)]
-        progress((k + 1) as f32 / n3 as f32);
-    }
     let d = spacing.mm();
-    let origin = if first.position.iter().all(|x| x.is_finite()) {
+    let origin = if slices[0].position.iter().all(|x| x.is_finite()) {
         slices[0].position
     } else {
         [0.0; 3]
@@ -387,6 +426,40 @@ pub fn read_dicom_series(
         orientation: Some(ras_from_lps(m)),
         notes,
     })
+}
+
+/// One slice's pixel values after the modality LUT (HU for CT), `per_slice` of them.
+fn decode_slice(s: &SliceInfo, per_slice: usize) -> Result<Vec<f32>> {
+    let obj = OpenFileOptions::new()
+        .open_file(&s.path)
+        .map_err(|e| IoError::bad_file(&s.path, format!("DICOM: {}", one_line(&e))))?;
+    let decoded = obj.decode_pixel_data().map_err(|e| {
+        IoError::unsupported(&s.path, format!("DICOM pixel data: {}", one_line(&e)))
+    })?;
+    if decoded.samples_per_pixel() != 1 {
+        return Err(IoError::unsupported(&s.path, "colour DICOM images"));
+    }
+    let values: Vec<f32> = decoded
+        .to_vec::<f32>()
+        .map_err(|e| IoError::bad_file(&s.path, format!("DICOM pixel data: {}", one_line(&e))))?;
+    if values.len() != per_slice {
+        return Err(IoError::bad_file(
+            &s.path,
+            format!("{} pixels, the series needs {per_slice}", values.len()),
+        ));
+    }
+    Ok(values)
+}
+
+/// The note for files skipped with errors: how many, and the first few errors (each names its
+/// file), on one line.
+fn skipped_note(what: &str, errors: &[IoError]) -> String {
+    const SHOWN: usize = 3;
+    let mut list: Vec<String> = errors.iter().take(SHOWN).map(ToString::to_string).collect();
+    if errors.len() > SHOWN {
+        list.push(format!("and {} more", errors.len() - SHOWN));
+    }
+    format!("{what} skipped ({}): {}", errors.len(), list.join("; "))
 }
 
 /// Reads the series that the DICOM file `path` belongs to, from the folder that holds it.
