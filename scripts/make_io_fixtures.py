@@ -7,6 +7,12 @@ Run once, commit the output (a few KB):
     python3 -m venv /work/venv && /work/venv/bin/pip install numpy nibabel pynrrd SimpleITK pydicom
     /work/venv/bin/python scripts/make_io_fixtures.py
 
+A full run rewrites the good fixtures too, and pynrrd stamps its files with the date; to add
+broken files, rebuild only tests/data/bad from the committed fixtures, which reproduces every
+existing broken file byte for byte:
+
+    /work/venv/bin/python scripts/make_io_fixtures.py --bad-only
+
 Each fixture holds v[i1, i2, i3] = i1 + 10 i2 + 100 i3 (minus an offset for signed types), so any
 axis mix-up shows. `tests/data/fixtures/manifest.json` records what each tool says about its file:
 dimensions, spacing (mm), the stored sample type, every voxel value after scaling (first index
@@ -14,11 +20,14 @@ fastest), and the world_from_voxel affine in RAS+ mm (ITK's and NRRD's LPS conve
 x and y), which ffp-io's test `fixtures.rs` compares against.
 """
 
+import gzip
 import json
 import os
 import pathlib
 import shutil
 import struct
+import sys
+import zlib
 
 import nibabel as nib
 import nrrd
@@ -28,7 +37,11 @@ import pydicom.dataset
 import pydicom.uid
 import SimpleITK as sitk
 
-OUT = pathlib.Path(__file__).resolve().parent.parent / "tests" / "data" / "fixtures"
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+OUT = ROOT / "tests" / "data" / "fixtures"
+# DICOM UIDs are hashed from each file's path. The committed files were made in a checkout at
+# /work/main; hashing that path wherever the script runs keeps reruns byte for byte the same.
+UID_ROOT = pathlib.PurePosixPath("/work/main")
 DIMS = (5, 4, 3)
 manifest = {}
 
@@ -221,7 +234,8 @@ def dicom_slice(path, series_uid, study_uid, pixels, position, orientation, spac
     """One CT slice: `pixels` indexed [row, column], int16 stored, HU = stored * slope + intercept."""
     meta = pydicom.dataset.FileMetaDataset()
     meta.MediaStorageSOPClassUID = pydicom.uid.CTImageStorage
-    meta.MediaStorageSOPInstanceUID = pydicom.uid.generate_uid(entropy_srcs=[str(path)])
+    uid_path = str(UID_ROOT / pathlib.Path(path).resolve().relative_to(ROOT).as_posix())
+    meta.MediaStorageSOPInstanceUID = pydicom.uid.generate_uid(entropy_srcs=[uid_path])
     meta.TransferSyntaxUID = pydicom.uid.ExplicitVRLittleEndian
     ds = pydicom.dataset.FileDataset(str(path), {}, file_meta=meta, preamble=b"\0" * 128)
     ds.SOPClassUID = meta.MediaStorageSOPClassUID
@@ -401,21 +415,135 @@ def bad_fixtures():
                     [0, 0, z], [1, 0, 0, 0, 1, 0], (1, 1), k + 1)
     (BAD / "dicom_empty" / "notes.txt").write_text("no DICOM here\n")
 
+    compressed_fixtures(put, expect)
+
+
     (BAD / "expected.txt").write_text(
         "# file, then the kind of error ffp-io must give: file | unsupported | limit | io | unknown\n"
         + "".join(f"{k} {v}\n" for k, v in sorted(expect.items())))
 
 
+def gzip_header_len(b):
+    """Length of the gzip member header at the start of `b` (RFC 1952, section 2.3)."""
+    flg, k = b[3], 10
+    if flg & 4:
+        k += 2 + b[k] + 256 * b[k + 1]
+    if flg & 8:
+        k = b.index(0, k) + 1
+    if flg & 16:
+        k = b.index(0, k) + 1
+    if flg & 2:
+        k += 2
+    return k
+
+
+def silent_flip(stream, lo, hi):
+    """`stream` with one bit flipped in its raw deflate data `stream[lo:hi]`, chosen (the first
+    from the middle on) so that the data still inflate, completely and to as many bytes, but to
+    different ones: damage that only the checksum (CRC-32 or Adler-32) can reveal."""
+    good = zlib.decompress(stream[lo:hi], -15)
+    for k in range(lo + (hi - lo) // 2, hi):
+        for bit in range(8):
+            b = bytearray(stream)
+            b[k] ^= 1 << bit
+            d = zlib.decompressobj(-15)
+            try:
+                out = d.decompress(bytes(b[lo:hi])) + d.flush()
+            except zlib.error:
+                continue
+            if d.eof and not d.unused_data and len(out) == len(good) and out != good:
+                return bytes(b)
+    raise SystemExit("no silent flip found")
+
+
+def stored_gzip(data):
+    """A gzip member of stored (uncompressed) blocks: the same bytes with any zlib."""
+    return gzip.compress(data, compresslevel=0, mtime=0)
+
+
+def sub(data, old, new):
+    """`data` with `old` replaced, which must occur."""
+    assert old in data, old
+    return data.replace(old, new)
+
+
+def compressed_fixtures(put, expect):
+    """Damaged gzip (NIfTI, NRRD) and zlib (MetaImage) data, files that declare more than they can
+    hold, and data files outside the header's folder. All are the file's fault."""
+    gz = (OUT / "nifti1_4d.nii.gz").read_bytes()
+    raw = gzip.decompress(gz)
+    h = gzip_header_len(gz)
+    put("crc_only.nii.gz", silent_flip(gz, h, len(gz) - 8), "file")
+    flip = bytearray(gz)
+    flip[-8] ^= 0x10
+    put("bad_crc.nii.gz", bytes(flip), "file")
+    flip = bytearray(gz)
+    flip[-4] ^= 0x01
+    put("bad_isize.nii.gz", bytes(flip), "file")
+    put("truncated_trailer.nii.gz", gz[:-3], "file")
+    put("trailing_garbage.nii.gz", gz + b"garbage\n", "file")
+    # Valid gzip, every CRC right, but more or fewer bytes than the header declares.
+    put("extra_data.nii.gz", gz + stored_gzip(b"\0\0\0\0"), "file")
+    put("short_stream.nii.gz", stored_gzip(raw[:-8]), "file")
+    # A plain 4D file whose second volume is cut short.
+    put("truncated_volume2.nii", raw[:-8], "file")
+    # A tiny file declaring 200^3 f32 (32 MB): more than deflate can expand its bytes to.
+    big = bytearray(raw[:352])
+    struct.pack_into("<5h", big, 40, 3, 200, 200, 200, 1)
+    put("huge_declared.nii.gz", stored_gzip(bytes(big) + raw[352:]), "file")
+
+    nr = (OUT / "nrrd_gzip_be_f32.nrrd").read_bytes()
+    start = nr.index(b"\n\n") + 2
+    head, body = nr[:start], nr[start:]
+    h = gzip_header_len(body)
+    put("crc_only.nrrd", head + silent_flip(body, h, len(body) - 8), "file")
+    put("trailing_garbage.nrrd", nr + b"\0\0", "file")
+    put("extra_data.nrrd", nr + stored_gzip(b"\0\0\0\0"), "file")
+    put("truncated_trailer.nrrd", nr[:-3], "file")
+    put("huge_declared.nrrd", sub(head, b"sizes: 5 4 3", b"sizes: 200 200 200") + body, "file")
+    detached = (OUT / "nrrd_detached_u8.nhdr").read_bytes()
+    put("outside_data_file.nhdr",
+        sub(detached, b"data file: nrrd_detached_u8.raw", b"data file: ../fixtures/nrrd_detached_u8.raw"),
+        "file")
+    put("absolute_data_file.nhdr",
+        sub(detached, b"data file: nrrd_detached_u8.raw", b"data file: /etc/passwd"), "file")
+
+    mha = (OUT / "meta_i16_compressed.mha").read_bytes()
+    start = mha.index(b"ElementDataFile = LOCAL\n") + len(b"ElementDataFile = LOCAL\n")
+    head, body = mha[:start], mha[start:]
+    put("adler_only.mha", head + silent_flip(body, 2, len(body) - 4), "file")
+    flip = bytearray(mha)
+    flip[-1] ^= 0x01
+    put("bad_adler.mha", bytes(flip), "file")
+    put("trailing_garbage.mha", mha + b"\n", "file")
+    put("extra_data.mha", head + zlib.compress(zlib.decompress(body) + b"\0\0", 0), "file")
+    put("truncated_zlib.mha", mha[:-2], "file")
+    dims = next(line for line in head.split(b"\n") if line.startswith(b"DimSize"))
+    put("huge_declared.mha", sub(head, dims, b"DimSize = 200 200 200") + body, "file")
+    mhd = (OUT / "meta_u8.mhd").read_bytes()
+    put("outside_data_file.mhd", sub(mhd, b"meta_u8.raw", b"../fixtures/meta_u8.raw"), "file")
+    put("absolute_data_file.mhd", sub(mhd, b"meta_u8.raw", b"/etc/passwd"), "file")
+
+    # A folder whose only DICOM files are cut inside their headers: nothing readable remains.
+    (BAD / "dicom_all_corrupt").mkdir()
+    expect["dicom_all_corrupt"] = "file"
+    slice_bytes = (BAD / "dicom_mixed_sizes" / "S0").read_bytes()
+    (BAD / "dicom_all_corrupt" / "S0").write_bytes(slice_bytes[:300])
+    (BAD / "dicom_all_corrupt" / "S1").write_bytes(slice_bytes[:180])
+
+
 def main():
-    for d in (OUT, BAD):
+    bad_only = "--bad-only" in sys.argv[1:]
+    for d in (BAD,) if bad_only else (OUT, BAD):
         if d.exists():
             shutil.rmtree(d)
         d.mkdir(parents=True)
-    nifti_fixtures()
-    nrrd_fixtures()
-    metaimage_fixtures()
-    dicom_fixtures()
-    (OUT / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
+    if not bad_only:
+        nifti_fixtures()
+        nrrd_fixtures()
+        metaimage_fixtures()
+        dicom_fixtures()
+        (OUT / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     bad_fixtures()
     for d in (OUT, BAD):
         total = sum(p.stat().st_size for p in d.rglob("*") if p.is_file())

@@ -121,6 +121,10 @@ pub struct InputArgs {
     /// DICOM folder with several series: the SeriesInstanceUID to open (default: the largest).
     #[arg(long, value_name = "UID")]
     pub series: Option<String>,
+    /// Let a NRRD `data file` or MetaImage `ElementDataFile` lie outside the header's folder
+    /// (refused by default: a header from elsewhere could name any file on the machine).
+    #[arg(long)]
+    pub allow_outside_data: bool,
 }
 
 /// View geometry and image lattice.

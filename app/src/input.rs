@@ -56,6 +56,7 @@ pub fn load(args: &InputArgs) -> Result<Input> {
     let opts = ReadOptions {
         raw,
         series: args.series.clone(),
+        allow_outside_data: args.allow_outside_data,
     };
     let bar = progress_bar("reading");
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]

@@ -44,6 +44,7 @@ pub mod dicom;
 pub mod error;
 mod file;
 pub mod image;
+mod inflate;
 pub mod metaimage;
 pub mod nifti;
 pub mod nifti_write;

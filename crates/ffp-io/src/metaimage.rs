@@ -6,11 +6,10 @@
 use std::io::{BufRead, Read};
 use std::path::Path;
 
-use flate2::read::ZlibDecoder;
-
+use crate::inflate::{self, Format, Inflate, check_ratio};
 use crate::read::{
-    LoadedVolume, affine_from, file_len, header_dims, header_spacing, make_volume, open,
-    open_data_file, precision_note, ras_from_lps,
+    LoadedVolume, ReadOptions, affine_from, file_len, header_dims, header_spacing, make_volume,
+    open, open_data_file, precision_note, ras_from_lps,
 };
 use crate::sample::{DataType, Decode, Endian, read_samples, skip};
 use crate::{IoError, Result};
@@ -51,12 +50,22 @@ fn boolean(v: &str) -> bool {
     matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "1" | "yes")
 }
 
-/// Reads a MetaImage volume.
+/// Reads a MetaImage volume with the default [`ReadOptions`]: an `ElementDataFile` outside the
+/// header's folder is refused.
 ///
 /// # Errors
 /// See [`crate::read_volume`].
-#[allow(clippy::too_many_lines)]
 pub fn read_metaimage(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
+    read(path, &ReadOptions::default(), progress)
+}
+
+/// [`read_metaimage`] with options (`allow_outside_data`).
+#[allow(clippy::too_many_lines)]
+pub(crate) fn read(
+    path: &Path,
+    opts: &ReadOptions,
+    progress: &dyn Fn(f32),
+) -> Result<LoadedVolume> {
     let bad = |m: String| IoError::bad_file(path, m);
     let mut r = open(path)?;
     let mut fields: Vec<(String, String)> = Vec::new();
@@ -221,7 +230,18 @@ pub fn read_metaimage(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolum
     let count = dims.len();
     ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
-    let data_bytes = (count as u64).saturating_mul(dtype.size() as u64);
+    let overflow = || bad("DimSize overflows the byte count".to_owned());
+    let volume_bytes = (count as u64)
+        .checked_mul(dtype.size() as u64)
+        .ok_or_else(overflow)?;
+    // A 4D file holds every volume, one after the other, though only the first is read.
+    let volumes = if ndim == 4 { sizes[3] as u64 } else { 1 };
+    let all_bytes = volume_bytes.checked_mul(volumes).ok_or_else(overflow)?;
+    let volumes_note = if volumes > 1 {
+        format!(" = {volumes} volumes of {volume_bytes}")
+    } else {
+        String::new()
+    };
     let data_file = need("elementdatafile", "ElementDataFile")?;
     let header_size: i64 = get("headersize")
         .map_or(Ok(0), str::parse)
@@ -230,69 +250,67 @@ pub fn read_metaimage(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolum
         if data_file.eq_ignore_ascii_case("local") {
             (path.to_owned(), Box::new(r), header_bytes)
         } else if data_file.to_ascii_uppercase().starts_with("LIST") || data_file.contains('%') {
+            // Not read, so no names to check: the forms that list or generate several files.
             return Err(IoError::unsupported(
                 path,
                 format!("MetaImage data split over several files ('{data_file}')"),
             ));
         } else {
-            let p = path.parent().unwrap_or(Path::new(".")).join(data_file);
-            (p.clone(), Box::new(open_data_file(path, &p)?), 0)
+            let (p, data) = open_data_file(path, data_file, opts.allow_outside_data)?;
+            (p, Box::new(data), 0)
         };
+    let len = file_len(&data_path)?;
+    let decode = Decode {
+        dtype,
+        endian,
+        scale: None,
+        compressed,
+    };
     let samples = if compressed {
-        let mut z = ZlibDecoder::new(reader);
-        skip(
-            &data_path,
-            &mut z,
-            u64::try_from(header_size.max(0)).unwrap_or(0),
-            true,
-        )?;
-        read_samples(
-            &data_path,
-            z,
-            Decode {
-                dtype,
-                endian,
-                scale: None,
-                compressed: true,
-            },
-            count,
-            progress,
-        )?
+        // HeaderSize counts decompressed bytes here, as the reader always did; -1 is for raw
+        // data only.
+        let skip_bytes = u64::try_from(header_size).map_err(|_| {
+            bad(format!(
+                "HeaderSize {header_size} with CompressedData (-1 is for raw data only)"
+            ))
+        })?;
+        let declared = skip_bytes.checked_add(all_bytes).ok_or_else(overflow)?;
+        let detail = format!(" (HeaderSize {skip_bytes} + {all_bytes}{volumes_note})");
+        // Before inflating anything: the compressed bytes must be able to hold the data.
+        check_ratio(&data_path, declared, &detail, len.saturating_sub(start))?;
+        let mut z = Inflate::new(Format::Zlib, reader);
+        skip(&data_path, &mut z, skip_bytes, true)?;
+        let samples = read_samples(&data_path, &mut z, decode, count, progress)?;
+        inflate::finish(&data_path, &mut z, declared, &detail)?;
+        samples
     } else {
-        let len = file_len(&data_path)?;
         let skip_bytes = if header_size == -1 {
-            len.checked_sub(start.saturating_add(data_bytes))
+            // -1: the data are the last bytes of the file, whatever precedes them.
+            len.checked_sub(start.saturating_add(all_bytes))
                 .ok_or_else(|| {
                     IoError::bad_file(
                         &data_path,
-                        format!("truncated: the file has {len} bytes, the data need {data_bytes}"),
+                        format!(
+                            "truncated: the file has {len} bytes, the header declares \
+                             {all_bytes}{volumes_note} after {start}"
+                        ),
                     )
                 })?
         } else {
             u64::try_from(header_size).map_err(|_| bad(format!("bad HeaderSize {header_size}")))?
         };
-        if len < start.saturating_add(skip_bytes).saturating_add(data_bytes) {
+        let declared = start.saturating_add(skip_bytes).saturating_add(all_bytes);
+        if len < declared {
             return Err(IoError::bad_file(
                 &data_path,
                 format!(
-                    "truncated: {} bytes of voxel data, the header needs {data_bytes}",
-                    len.saturating_sub(start.saturating_add(skip_bytes))
+                    "truncated: the file has {len} bytes, the header declares {declared} \
+                     ({start} before the data + HeaderSize {skip_bytes} + {all_bytes}{volumes_note})"
                 ),
             ));
         }
         skip(&data_path, &mut reader, skip_bytes, false)?;
-        read_samples(
-            &data_path,
-            reader,
-            Decode {
-                dtype,
-                endian,
-                scale: None,
-                compressed: false,
-            },
-            count,
-            progress,
-        )?
+        read_samples(&data_path, reader, decode, count, progress)?
     };
     let volume = make_volume(path, dims, spacing, samples)?;
     Ok(LoadedVolume {

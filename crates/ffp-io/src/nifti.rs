@@ -5,12 +5,12 @@
 //! samples is checked before it is allocated, and the samples are streamed through the one decoder
 //! in `sample.rs` with progress.
 
-use std::io::Read;
+use std::fs::File;
+use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use flate2::read::MultiGzDecoder;
-
 use crate::file::lower_name;
+use crate::inflate::{self, Format, Inflate, check_ratio};
 use crate::read::{
     LoadedVolume, file_len, header_dims, header_spacing, make_volume, open, precision_note,
     read_up_to,
@@ -292,12 +292,51 @@ fn is_gzip(path: &Path) -> Result<bool> {
     Ok(n == 2 && magic == [0x1f, 0x8b])
 }
 
-fn reader_for(path: &Path) -> Result<(Box<dyn Read>, bool)> {
-    let f = open(path)?;
-    if is_gzip(path)? {
-        Ok((Box::new(MultiGzDecoder::new(f)), true))
+/// A NIfTI file's bytes: as stored, or inflated from gzip (detected by its magic, whatever the
+/// name says).
+enum Stream {
+    Plain(BufReader<File>),
+    Gzip(Inflate<BufReader<File>>),
+}
+
+impl Stream {
+    fn open(path: &Path) -> Result<Self> {
+        let f = open(path)?;
+        Ok(if is_gzip(path)? {
+            Self::Gzip(Inflate::new(Format::Gzip, f))
+        } else {
+            Self::Plain(f)
+        })
+    }
+
+    fn compressed(&self) -> bool {
+        matches!(self, Self::Gzip(_))
+    }
+}
+
+impl Read for Stream {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        match self {
+            Self::Plain(r) => r.read(buf),
+            Self::Gzip(r) => r.read(buf),
+        }
+    }
+}
+
+/// Checks, before anything is inflated or allocated, that the data file `data_path` can hold the
+/// `declared` bytes its header describes (`detail` says how they add up): a plain file must be
+/// that long, a gzip one must not need more than deflate's largest expansion of its length.
+fn check_data_size(data_path: &Path, stream: &Stream, declared: u64, detail: &str) -> Result<()> {
+    let len = file_len(data_path)?;
+    if stream.compressed() {
+        check_ratio(data_path, declared, detail, len)
+    } else if len < declared {
+        Err(IoError::bad_file(
+            data_path,
+            format!("truncated: the file has {len} bytes, the header declares {declared}{detail}"),
+        ))
     } else {
-        Ok((Box::new(f), false))
+        Ok(())
     }
 }
 
@@ -308,7 +347,7 @@ fn reader_for(path: &Path) -> Result<(Box<dyn Read>, bool)> {
 /// # Errors
 /// See [`crate::read_volume`].
 pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
-    let (mut r, compressed) = reader_for(path)?;
+    let mut r = Stream::open(path)?;
     let mut head = vec![0u8; 540];
     let got = read_up_to(path, &mut r, &mut head[..348])?;
     let mut header_len = got;
@@ -340,7 +379,9 @@ pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
             n[k - 1] =
                 usize::try_from(v).map_err(|_| bad(format!("dim[{k}] = {v} is too large")))?;
         } else {
-            extra_volumes = extra_volumes.saturating_mul(v);
+            extra_volumes = extra_volumes
+                .checked_mul(v)
+                .ok_or_else(|| bad("the header's dimensions overflow the byte count".to_owned()))?;
         }
     }
     if extra_volumes > 1 {
@@ -410,20 +451,38 @@ pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
     });
 
     let count = dims.len();
-    let data_bytes = u64::try_from(count)
+    let overflow = || bad("the header's dimensions overflow the byte count".to_owned());
+    let volume_bytes = u64::try_from(count)
         .ok()
         .and_then(|c| c.checked_mul(dtype.size() as u64))
-        .ok_or_else(|| bad("the header's dimensions overflow the byte count".to_owned()))?;
+        .ok_or_else(overflow)?;
+    // The file holds every volume, though only the first is read: a plain file must be long
+    // enough for all, and a compressed one is inflated to its end to check its CRC.
+    let all_bytes = volume_bytes
+        .checked_mul(extra_volumes)
+        .ok_or_else(overflow)?;
+    let volumes = if extra_volumes > 1 {
+        format!(" = {extra_volumes} volumes of {volume_bytes}")
+    } else {
+        String::new()
+    };
     // Memory first: a header asking for more than fits is refused before anything else is read.
     ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
 
-    let (data_path, mut data, data_compressed, offset) = if h.pair {
+    // `offset`: where the data start in the data stream, which is the `.img` of a pair, else
+    // this file after its header (already read).
+    let (data_path, mut data, offset) = if h.pair {
+        // A pair's header may be gzipped, with extensions after it: read it to its end so its
+        // CRC is checked too (extensions are small; 64 MiB bounds the work).
+        if let Stream::Gzip(z) = &mut r {
+            inflate::drain(path, z, 64 << 20)?;
+        }
         let img = pair_data_file(path)?;
-        let (r, c) = reader_for(&img)?;
+        let data = Stream::open(&img)?;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let offset = h.vox_offset.max(0.0) as u64;
-        (img, r, c, offset)
+        (img, data, offset)
     } else {
         if !h.vox_offset.is_finite() || h.vox_offset < hdr_bytes as f64 {
             return Err(bad(format!(
@@ -433,22 +492,15 @@ pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
         }
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let offset = h.vox_offset as u64;
-        (path.to_owned(), r, compressed, offset - hdr_bytes)
+        (path.to_owned(), r, offset)
     };
-    if !data_compressed {
-        let start = if h.pair { offset } else { offset + hdr_bytes };
-        let len = file_len(&data_path)?;
-        if len < start.saturating_add(data_bytes) {
-            return Err(IoError::bad_file(
-                &data_path,
-                format!(
-                    "truncated: {} bytes of voxel data, the header needs {data_bytes}",
-                    len.saturating_sub(start)
-                ),
-            ));
-        }
-    }
-    skip(&data_path, &mut data, offset, data_compressed)?;
+    let declared = offset.checked_add(all_bytes).ok_or_else(overflow)?;
+    let detail = format!(" (vox_offset {offset} + {all_bytes}{volumes})");
+    check_data_size(&data_path, &data, declared, &detail)?;
+    let data_compressed = data.compressed();
+    // Extensions and padding up to vox_offset are skipped (a pair's `.img` starts at byte 0).
+    let at = if h.pair { 0 } else { hdr_bytes };
+    skip(&data_path, &mut data, offset - at, data_compressed)?;
     let decode = Decode {
         dtype,
         endian: h.endian,
@@ -456,6 +508,11 @@ pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
         compressed: data_compressed,
     };
     let samples = read_samples(&data_path, &mut data, decode, count, progress)?;
+    // Nothing may follow the last volume in a compressed stream: more data than the header
+    // declares means the header is wrong (a plain file's extra bytes are left unread).
+    if let Stream::Gzip(z) = &mut data {
+        inflate::finish(&data_path, z, declared, &detail)?;
+    }
     let volume = make_volume(path, dims, spacing, samples)?;
     Ok(LoadedVolume {
         volume,

@@ -7,11 +7,10 @@
 use std::io::{BufRead, Read};
 use std::path::Path;
 
-use flate2::read::MultiGzDecoder;
-
+use crate::inflate::{self, Format, Inflate, check_ratio};
 use crate::read::{
-    LoadedVolume, affine_from, file_len, header_dims, header_spacing, make_volume, open,
-    open_data_file, precision_note, ras_from_lps,
+    LoadedVolume, ReadOptions, affine_from, file_len, header_dims, header_spacing, make_volume,
+    open, open_data_file, precision_note, ras_from_lps,
 };
 use crate::sample::{DataType, Decode, Endian, read_samples, skip};
 use crate::{IoError, Result};
@@ -94,12 +93,22 @@ fn parse_directions(s: &str) -> Option<Vec<Option<[f64; 3]>>> {
     Some(out)
 }
 
-/// Reads a NRRD volume (`.nrrd` or `.nhdr` with its data file).
+/// Reads a NRRD volume (`.nrrd` or `.nhdr` with its data file) with the default
+/// [`ReadOptions`]: a `data file` outside the header's folder is refused.
 ///
 /// # Errors
 /// See [`crate::read_volume`].
-#[allow(clippy::too_many_lines)]
 pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
+    read(path, &ReadOptions::default(), progress)
+}
+
+/// [`read_nrrd`] with options (`allow_outside_data`).
+#[allow(clippy::too_many_lines)]
+pub(crate) fn read(
+    path: &Path,
+    opts: &ReadOptions,
+    progress: &dyn Fn(f32),
+) -> Result<LoadedVolume> {
     let bad = |m: String| IoError::bad_file(path, m);
     let mut r = open(path)?;
     let mut line = Vec::new();
@@ -284,12 +293,24 @@ pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
     let count = dims.len();
     ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
-    let data_bytes = (count as u64).saturating_mul(dtype.size() as u64);
+    let overflow = || bad("the header's sizes overflow the byte count".to_owned());
+    let volume_bytes = (count as u64)
+        .checked_mul(dtype.size() as u64)
+        .ok_or_else(overflow)?;
+    // A 4D file holds every volume, one after the other, though only the first is read.
+    let volumes = if ndim == 4 { sizes[3] as u64 } else { 1 };
+    let all_bytes = volume_bytes.checked_mul(volumes).ok_or_else(overflow)?;
+    let volumes_note = if volumes > 1 {
+        format!(" = {volumes} volumes of {volume_bytes}")
+    } else {
+        String::new()
+    };
 
     let data_file = get("data file").or_else(|| get("datafile"));
     let (data_path, mut reader, start): (std::path::PathBuf, Box<dyn BufRead>, u64) =
         match data_file {
             None => (path.to_owned(), Box::new(r), header_bytes),
+            // Not read, so no names to check: every form that lists or generates several files.
             Some(f)
                 if f.starts_with("LIST") || f.contains('%') || f.split_whitespace().count() > 1 =>
             {
@@ -299,8 +320,8 @@ pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
                 ));
             }
             Some(f) => {
-                let p = path.parent().unwrap_or(Path::new(".")).join(f);
-                (p.clone(), Box::new(open_data_file(path, &p)?), 0)
+                let (p, data) = open_data_file(path, f, opts.allow_outside_data)?;
+                (p, Box::new(data), 0)
             }
         };
     for _ in 0..line_skip {
@@ -312,48 +333,64 @@ pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
             ));
         }
     }
-    let mut decode = Decode {
+    let decode = Decode {
         dtype,
         endian,
         scale: None,
         compressed,
     };
+    let len = file_len(&data_path)?;
     let samples = if text {
-        read_text_samples(&data_path, reader, count, progress)?
-    } else if compressed {
-        let mut gz = MultiGzDecoder::new(reader);
-        skip(
+        read_text_samples(
             &data_path,
-            &mut gz,
-            u64::try_from(byte_skip.max(0)).unwrap_or(0),
-            true,
-        )?;
-        read_samples(&data_path, gz, decode, count, progress)?
+            reader,
+            count,
+            len.saturating_sub(start),
+            progress,
+        )?
+    } else if compressed {
+        // 'byte skip' counts decompressed bytes here; -1 (data at the end) is for raw data only.
+        let skip_bytes = u64::try_from(byte_skip).map_err(|_| {
+            bad(format!(
+                "'byte skip: {byte_skip}' with {encoding} encoding (-1 is for raw data only)"
+            ))
+        })?;
+        let declared = skip_bytes.checked_add(all_bytes).ok_or_else(overflow)?;
+        let detail = format!(" (byte skip {skip_bytes} + {all_bytes}{volumes_note})");
+        // Before inflating anything: the compressed bytes must be able to hold the data.
+        check_ratio(&data_path, declared, &detail, len.saturating_sub(start))?;
+        let mut gz = Inflate::new(Format::Gzip, reader);
+        skip(&data_path, &mut gz, skip_bytes, true)?;
+        let samples = read_samples(&data_path, &mut gz, decode, count, progress)?;
+        inflate::finish(&data_path, &mut gz, declared, &detail)?;
+        samples
     } else {
-        let len = file_len(&data_path)?;
         let skip_bytes = if byte_skip == -1 {
             // "-1": the data are the last bytes of the file, whatever precedes them.
-            len.checked_sub(data_bytes.saturating_add(start))
+            len.checked_sub(all_bytes.saturating_add(start))
                 .ok_or_else(|| {
                     IoError::bad_file(
                         &data_path,
-                        format!("truncated: the file has {len} bytes, the data need {data_bytes}"),
+                        format!(
+                            "truncated: the file has {len} bytes, the header declares \
+                             {all_bytes}{volumes_note} after {start}"
+                        ),
                     )
                 })?
         } else {
             u64::try_from(byte_skip).map_err(|_| bad(format!("bad 'byte skip: {byte_skip}'")))?
         };
-        if len < start.saturating_add(skip_bytes).saturating_add(data_bytes) {
+        let declared = start.saturating_add(skip_bytes).saturating_add(all_bytes);
+        if len < declared {
             return Err(IoError::bad_file(
                 &data_path,
                 format!(
-                    "truncated: {} bytes of voxel data, the header needs {data_bytes}",
-                    len.saturating_sub(start.saturating_add(skip_bytes))
+                    "truncated: the file has {len} bytes, the header declares {declared} \
+                     ({start} before the data + byte skip {skip_bytes} + {all_bytes}{volumes_note})"
                 ),
             ));
         }
         skip(&data_path, &mut reader, skip_bytes, false)?;
-        decode.compressed = false;
         read_samples(&data_path, reader, decode, count, progress)?
     };
     let volume = make_volume(path, dims, spacing, samples)?;
@@ -366,29 +403,78 @@ pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
     })
 }
 
-/// Reads whitespace-separated numbers (NRRD `text` encoding). The text is read first, so the
-/// samples are allocated only as far as the file holds numbers.
-fn read_text_samples<R: Read>(
+/// Reads whitespace-separated numbers (NRRD `text` encoding), streaming: the text is never held
+/// whole. `available` is the file's length from the data on; each value needs a character and a
+/// separator (the last none), so a file too short for `count` values is refused before the
+/// samples are allocated.
+fn read_text_samples<R: BufRead>(
     path: &Path,
     mut r: R,
     count: usize,
+    available: u64,
     progress: &dyn Fn(f32),
 ) -> Result<Vec<f32>> {
-    let mut text = String::new();
-    r.read_to_string(&mut text)
-        .map_err(|e| IoError::bad_file(path, format!("text data unreadable: {e}")))?;
-    let mut out = Vec::with_capacity(count.min(text.len() / 2 + 1));
-    #[allow(clippy::cast_possible_truncation)]
-    for tok in text
-        .split(|c: char| c.is_whitespace() || c == ',')
-        .filter(|t| !t.is_empty())
-        .take(count)
-    {
-        let v = tok
-            .parse::<f64>()
-            .map_err(|_| IoError::bad_file(path, format!("text data: '{tok}' is not a number")))?;
-        out.push(v as f32);
+    let least = (count as u64).saturating_mul(2).saturating_sub(1);
+    if available < least {
+        return Err(IoError::bad_file(
+            path,
+            format!(
+                "truncated: {available} bytes of text cannot hold the {count} values the header \
+                 declares (at least {least} bytes)"
+            ),
+        ));
     }
+    let mut out = Vec::new();
+    out.try_reserve_exact(count).map_err(|_| {
+        let needed = ffp_core::memory::bytes_for::<f32>(count);
+        IoError::from_core_in_file(
+            path,
+            ffp_core::CoreError::TooMuchMemory {
+                what: "volume".to_owned(),
+                needed,
+                needed_h: ffp_core::memory::human_bytes(needed),
+                limit_h: "memory the allocator could give".to_owned(),
+            },
+        )
+    })?;
+    let mut token = Vec::new();
+    let push = |token: &mut Vec<u8>, out: &mut Vec<f32>| -> Result<()> {
+        if token.is_empty() || out.len() == count {
+            token.clear();
+            return Ok(());
+        }
+        let text = String::from_utf8_lossy(token);
+        let v = text
+            .parse::<f64>()
+            .map_err(|_| IoError::bad_file(path, format!("text data: '{text}' is not a number")))?;
+        #[allow(clippy::cast_possible_truncation)]
+        out.push(v as f32);
+        token.clear();
+        Ok(())
+    };
+    while out.len() < count {
+        let buf = r
+            .fill_buf()
+            .map_err(|e| IoError::bad_file(path, format!("text data unreadable: {e}")))?;
+        if buf.is_empty() {
+            break;
+        }
+        let n = buf.len();
+        for &b in buf {
+            if b.is_ascii_whitespace() || b == b',' {
+                push(&mut token, &mut out)?;
+            } else if token.len() < 64 {
+                token.push(b);
+            } else {
+                return Err(IoError::bad_file(
+                    path,
+                    "text data: a value longer than 64 characters",
+                ));
+            }
+        }
+        r.consume(n);
+    }
+    push(&mut token, &mut out)?;
     if out.len() < count {
         return Err(IoError::bad_file(
             path,

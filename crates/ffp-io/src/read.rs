@@ -2,7 +2,7 @@
 
 use std::fs::File;
 use std::io::{BufReader, Read};
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 use ffp_core::{Dims, Spacing, Volume};
 
@@ -49,6 +49,10 @@ pub struct ReadOptions {
     pub raw: Option<RawOptions>,
     /// For a DICOM folder: the `SeriesInstanceUID` to open (default: the series with most slices).
     pub series: Option<String>,
+    /// Let a header's data file (NRRD `data file`, MetaImage `ElementDataFile`) lie outside the
+    /// header's folder. Off by default: a header from elsewhere could otherwise name
+    /// `/etc/shadow` or `../../private.raw` and show that file's bytes as an image.
+    pub allow_outside_data: bool,
 }
 
 /// Extensions and inputs [`read_volume`] accepts.
@@ -104,8 +108,8 @@ pub fn read_volume(
     };
     match kind {
         Kind::Nifti => nifti::read_nifti(path, progress),
-        Kind::Nrrd => nrrd::read_nrrd(path, progress),
-        Kind::Meta => metaimage::read_metaimage(path, progress),
+        Kind::Nrrd => nrrd::read(path, opts, progress),
+        Kind::Meta => metaimage::read(path, opts, progress),
         #[cfg(feature = "dicom")]
         Kind::DicomFile => crate::dicom::read_dicom_file_series(path, progress),
         #[cfg(not(feature = "dicom"))]
@@ -160,21 +164,101 @@ pub(crate) fn open(path: &Path) -> Result<BufReader<File>> {
         .map_err(|e| IoError::io(path, "cannot open", e))
 }
 
-/// Opens the data file that the header `header` names; a missing one is the header's fault (the
-/// file set is incomplete), so the error names both.
-pub(crate) fn open_data_file(header: &Path, data: &Path) -> Result<BufReader<File>> {
-    File::open(data)
-        .map(|f| BufReader::with_capacity(1 << 16, f))
-        .map_err(|e| {
+/// The error for a data file that the header `header` names but that does not exist: the file
+/// set is incomplete, the header's fault, so the error names both.
+fn missing_data_file(header: &Path, data: &Path) -> IoError {
+    IoError::bad_file(
+        header,
+        format!("its data file {} is missing", data.display()),
+    )
+}
+
+/// Resolves the data file `name` that the header `header` names (NRRD `data file`, MetaImage
+/// `ElementDataFile`) against the header's folder, and opens it.
+///
+/// Unless `allow_outside` is set, the file must lie inside that folder: `name` may not be
+/// absolute or climb out with `..`, and after resolving symbolic links (`canonicalize`) the file
+/// must still be under the folder's own resolved path. A header is data, often from elsewhere;
+/// without this rule it could name `/etc/shadow` and have its bytes shown as an image.
+///
+/// # Errors
+/// [`IoError::BadFile`] naming the header when the file is outside the folder (saying which path
+/// was refused and how to allow it) or missing; [`IoError::Io`] when it cannot be opened.
+pub(crate) fn open_data_file(
+    header: &Path,
+    name: &str,
+    allow_outside: bool,
+) -> Result<(PathBuf, BufReader<File>)> {
+    let folder = match header.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let joined = folder.join(name);
+    let refuse = |shown: &Path| {
+        IoError::bad_file(
+            header,
+            format!(
+                "refused to read its data file {}: it lies outside the header's folder {} \
+                 (allow it with --allow-outside-data)",
+                shown.display(),
+                folder.display()
+            ),
+        )
+    };
+    let path = if allow_outside {
+        joined
+    } else {
+        // Lexically first, so a path outside is refused without even looking at it.
+        if climbs_out(Path::new(name)) {
+            return Err(refuse(&joined));
+        }
+        let root =
+            std::fs::canonicalize(folder).map_err(|e| IoError::io(folder, "cannot open", e))?;
+        let real = std::fs::canonicalize(&joined).map_err(|e| {
             if e.kind() == std::io::ErrorKind::NotFound {
-                IoError::bad_file(
-                    header,
-                    format!("its data file {} is missing", data.display()),
-                )
+                missing_data_file(header, &joined)
             } else {
-                IoError::io(data, "cannot open", e)
+                IoError::io(&joined, "cannot open", e)
             }
-        })
+        })?;
+        // A symbolic link inside the folder may still point out of it.
+        if !real.starts_with(&root) {
+            return Err(refuse(&real));
+        }
+        real
+    };
+    if path.is_dir() {
+        return Err(IoError::bad_file(
+            header,
+            format!("its data file {} is a folder", path.display()),
+        ));
+    }
+    let f = File::open(&path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            missing_data_file(header, &path)
+        } else {
+            IoError::io(&path, "cannot open", e)
+        }
+    })?;
+    Ok((path, BufReader::with_capacity(1 << 16, f)))
+}
+
+/// Whether a relative path names something outside the folder it is relative to: absolute, or
+/// more `..` than names before them at some point.
+fn climbs_out(name: &Path) -> bool {
+    let mut depth = 0usize;
+    for c in name.components() {
+        match c {
+            Component::Prefix(_) | Component::RootDir => return true,
+            Component::CurDir => {}
+            Component::ParentDir => match depth.checked_sub(1) {
+                Some(d) => depth = d,
+                None => return true,
+            },
+            Component::Normal(_) => depth += 1,
+        }
+    }
+    false
 }
 
 /// The length of a file in bytes.
@@ -192,16 +276,8 @@ pub(crate) fn read_up_to<R: Read>(path: &Path, r: &mut R, buf: &mut [u8]) -> Res
             Ok(0) => break,
             Ok(n) => filled += n,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e)
-                if e.kind() == std::io::ErrorKind::InvalidData
-                    || e.kind() == std::io::ErrorKind::InvalidInput =>
-            {
-                return Err(IoError::bad_file(
-                    path,
-                    format!("corrupt compressed data: {e}"),
-                ));
-            }
-            Err(e) => return Err(IoError::io(path, "cannot read", e)),
+            // Corrupt or truncated compressed data are the file's fault, the rest the disk's.
+            Err(e) => return Err(crate::inflate::read_error(path, e)),
         }
     }
     Ok(filled)

@@ -197,7 +197,7 @@ pub(crate) fn read_samples<R: Read>(
         let want = n * size;
         let filled = read_full(&mut reader, &mut buf[..want]).map_err(|e| {
             if decode.compressed {
-                IoError::bad_file(path, format!("corrupt compressed data: {e}"))
+                crate::inflate::read_error(path, e)
             } else {
                 IoError::io(path, "cannot read", e)
             }
@@ -251,7 +251,7 @@ fn read_full<R: Read>(reader: &mut R, buf: &mut [u8]) -> std::io::Result<usize> 
 pub(crate) fn skip<R: Read>(path: &Path, reader: &mut R, n: u64, compressed: bool) -> Result<()> {
     let skipped = std::io::copy(&mut reader.take(n), &mut std::io::sink()).map_err(|e| {
         if compressed {
-            IoError::bad_file(path, format!("corrupt compressed data: {e}"))
+            crate::inflate::read_error(path, e)
         } else {
             IoError::io(path, "cannot read", e)
         }
