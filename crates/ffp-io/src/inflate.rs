@@ -7,9 +7,12 @@
 //! declares beyond the samples (later volumes), then requires the compressed data to end exactly
 //! there, at the end of the last gzip member or of the zlib stream, and the file to end with them.
 //!
-//! Before anything is inflated, [`check_ratio`] compares what the header declares with what the
-//! file could hold: deflate expands at most 1032:1, so a tiny file declaring gigabytes is refused
-//! at once instead of after inflating gigabytes.
+//! Before the samples are allocated, [`check_before_inflating`] compares what the header declares
+//! with what the file could hold: deflate expands at most 1032:1, so a tiny file declaring
+//! gigabytes is refused at once instead of after inflating gigabytes. A file that could hold its
+//! data only at a ratio real volumes seldom reach (above 64:1) is first inflated once to its end
+//! without keeping anything, so that one whose data end early or fail a checksum is refused
+//! before gigabytes are allocated for it.
 
 use std::io::{BufRead, ErrorKind, Read};
 use std::path::Path;
@@ -41,13 +44,27 @@ impl Format {
     }
 }
 
-/// Refuses a header that declares more bytes (`declared`, everything the decompressed stream
-/// must hold; `detail` says how they add up) than `compressed` bytes of deflate data can expand
-/// to. Runs before anything is inflated or allocated.
+/// Declared-to-compressed ratios above this are rare in real volumes (CT and MR compress about
+/// 2-10:1, label maps and masks up to a few hundred): such a stream is verified before its samples
+/// are allocated. Streams this compressible inflate fast, so the extra pass costs little.
+pub(crate) const VERIFY_FIRST_RATIO: u64 = 64;
+
+/// Checks, before the samples are allocated, that `compressed` bytes of deflate data can hold the
+/// `declared` bytes the header describes (everything the decompressed stream must hold; `detail`
+/// says how they add up). Where they could only at a ratio above [`VERIFY_FIRST_RATIO`], the
+/// stream is inflated once to its end from `fresh()` (a new reader at the first compressed
+/// byte), keeping nothing, and must hold exactly `declared` bytes with good checksums.
 ///
 /// # Errors
-/// [`IoError::BadFile`] naming both byte counts.
-pub(crate) fn check_ratio(path: &Path, declared: u64, detail: &str, compressed: u64) -> Result<()> {
+/// [`IoError::BadFile`] naming both byte counts, or what [`finish`] finds wrong.
+pub(crate) fn check_before_inflating<R: BufRead>(
+    path: &Path,
+    format: Format,
+    declared: u64,
+    detail: &str,
+    compressed: u64,
+    fresh: impl FnOnce() -> Result<R>,
+) -> Result<()> {
     let most = compressed.saturating_mul(DEFLATE_MAX_RATIO);
     if declared > most {
         return Err(IoError::bad_file(
@@ -57,6 +74,9 @@ pub(crate) fn check_ratio(path: &Path, declared: u64, detail: &str, compressed: 
                  can hold at most {most} (deflate expands at most {DEFLATE_MAX_RATIO}:1)"
             ),
         ));
+    }
+    if declared > compressed.saturating_mul(VERIFY_FIRST_RATIO) {
+        finish(path, &mut Inflate::new(format, fresh()?), declared, detail)?;
     }
     Ok(())
 }
@@ -320,15 +340,34 @@ mod tests {
         assert!(e.to_string().contains("more than the 299 bytes"), "{e}");
     }
 
+    fn check(declared: u64, compressed: &[u8]) -> Result<()> {
+        let len = compressed.len() as u64;
+        check_before_inflating(Path::new("t.gz"), Format::Gzip, declared, "", len, || {
+            Ok(compressed)
+        })
+    }
+
     #[test]
     fn ratio_bound() {
         let p = Path::new("t.nii.gz");
-        assert!(check_ratio(p, 1032 * 20, "", 20).is_ok());
-        let e = check_ratio(p, 1032 * 20 + 1, "", 20).unwrap_err();
+        let never = || -> Result<&[u8]> { panic!("no verification below 64:1") };
+        assert!(check_before_inflating(p, Format::Gzip, 64 * 20, "", 20, never).is_ok());
+        let e = check_before_inflating(p, Format::Gzip, 1032 * 20 + 1, "", 20, never).unwrap_err();
         assert!(e.to_string().contains("at most 20640"), "{e}");
-        // Real deflate stays below the bound even on the most compressible input.
+        // Real deflate stays below the bound even on the most compressible input, and such a
+        // stream is verified whole first.
         let zeros = vec![0u8; 1 << 22];
         let z = gzip(&zeros);
-        assert!(check_ratio(p, zeros.len() as u64, "", z.len() as u64).is_ok());
+        assert!(zeros.len() > 64 * z.len());
+        check(zeros.len() as u64, &z).unwrap();
+        let e = check(zeros.len() as u64 + 1, &z).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+        let e = check(zeros.len() as u64 - 1, &z).unwrap_err();
+        assert!(e.to_string().contains("hold more"), "{e}");
+        let mut bad = z.clone();
+        let crc_at = bad.len() - 8;
+        bad[crc_at] ^= 1;
+        let e = check(zeros.len() as u64, &bad).unwrap_err();
+        assert!(e.to_string().contains("checksum"), "{e}");
     }
 }

@@ -6,7 +6,7 @@
 use std::io::{BufRead, Read};
 use std::path::Path;
 
-use crate::inflate::{self, Format, Inflate, check_ratio};
+use crate::inflate::{self, Format, Inflate, check_before_inflating};
 use crate::read::{
     LoadedVolume, ReadOptions, affine_from, file_len, header_dims, header_spacing, make_volume,
     open, open_data_file, precision_note, ras_from_lps,
@@ -276,8 +276,21 @@ pub(crate) fn read(
         })?;
         let declared = skip_bytes.checked_add(all_bytes).ok_or_else(overflow)?;
         let detail = format!(" (HeaderSize {skip_bytes} + {all_bytes}{volumes_note})");
-        // Before inflating anything: the compressed bytes must be able to hold the data.
-        check_ratio(&data_path, declared, &detail, len.saturating_sub(start))?;
+        // Before the samples are allocated: the compressed bytes must be able to hold the data.
+        let fresh = || {
+            let mut f = open(&data_path)?;
+            skip(&data_path, &mut f, start, false)?;
+            Ok(f)
+        };
+        let compressed_len = len.saturating_sub(start);
+        check_before_inflating(
+            &data_path,
+            Format::Zlib,
+            declared,
+            &detail,
+            compressed_len,
+            fresh,
+        )?;
         let mut z = Inflate::new(Format::Zlib, reader);
         skip(&data_path, &mut z, skip_bytes, true)?;
         let samples = read_samples(&data_path, &mut z, decode, count, progress)?;

@@ -10,7 +10,7 @@ use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use crate::file::lower_name;
-use crate::inflate::{self, Format, Inflate, check_ratio};
+use crate::inflate::{self, Format, Inflate, check_before_inflating};
 use crate::read::{
     LoadedVolume, file_len, header_dims, header_spacing, make_volume, open, precision_note,
     read_up_to,
@@ -323,13 +323,15 @@ impl Read for Stream {
     }
 }
 
-/// Checks, before anything is inflated or allocated, that the data file `data_path` can hold the
+/// Checks, before the samples are allocated, that the data file `data_path` can hold the
 /// `declared` bytes its header describes (`detail` says how they add up): a plain file must be
-/// that long, a gzip one must not need more than deflate's largest expansion of its length.
+/// that long, a gzip one must pass [`inflate::check_before_inflating`].
 fn check_data_size(data_path: &Path, stream: &Stream, declared: u64, detail: &str) -> Result<()> {
     let len = file_len(data_path)?;
     if stream.compressed() {
-        check_ratio(data_path, declared, detail, len)
+        check_before_inflating(data_path, Format::Gzip, declared, detail, len, || {
+            open(data_path)
+        })
     } else if len < declared {
         Err(IoError::bad_file(
             data_path,

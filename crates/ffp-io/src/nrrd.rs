@@ -7,7 +7,7 @@
 use std::io::{BufRead, Read};
 use std::path::Path;
 
-use crate::inflate::{self, Format, Inflate, check_ratio};
+use crate::inflate::{self, Format, Inflate, check_before_inflating};
 use crate::read::{
     LoadedVolume, ReadOptions, affine_from, file_len, header_dims, header_spacing, make_volume,
     open, open_data_file, precision_note, ras_from_lps,
@@ -357,8 +357,24 @@ pub(crate) fn read(
         })?;
         let declared = skip_bytes.checked_add(all_bytes).ok_or_else(overflow)?;
         let detail = format!(" (byte skip {skip_bytes} + {all_bytes}{volumes_note})");
-        // Before inflating anything: the compressed bytes must be able to hold the data.
-        check_ratio(&data_path, declared, &detail, len.saturating_sub(start))?;
+        // Before the samples are allocated: the compressed bytes must be able to hold the data.
+        let fresh = || {
+            let mut f = open(&data_path)?;
+            skip(&data_path, &mut f, start, false)?;
+            for _ in 0..line_skip {
+                read_line(&data_path, &mut f, &mut Vec::new())?;
+            }
+            Ok(f)
+        };
+        let compressed_len = len.saturating_sub(start);
+        check_before_inflating(
+            &data_path,
+            Format::Gzip,
+            declared,
+            &detail,
+            compressed_len,
+            fresh,
+        )?;
         let mut gz = Inflate::new(Format::Gzip, reader);
         skip(&data_path, &mut gz, skip_bytes, true)?;
         let samples = read_samples(&data_path, &mut gz, decode, count, progress)?;
