@@ -7,7 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use ffp_core::Volume;
 use ffp_io::{DataType, Endian, RawOptions, ReadOptions};
-use ffp_phantom::PhantomSpec;
+use ffp_phantom::{PhantomError, PhantomSpec};
 
 use crate::cli::InputArgs;
 
@@ -81,7 +81,14 @@ fn raw_options(args: &InputArgs) -> Result<Option<RawOptions>> {
         }
         return Ok(None);
     };
-    let dims = ffp_phantom::spec::parse_size(dims_text)?.get();
+    // The phantom size syntax, N1xN2xN3 or N, with errors that name the option.
+    let dims = match ffp_phantom::spec::parse_size(dims_text) {
+        Ok(d) => d.get(),
+        Err(PhantomError::BadSize { text, reason }) => {
+            bail!("--raw-dims '{text}': {reason} (expected N1xN2xN3 or N, positive whole numbers)")
+        }
+        Err(e) => return Err(e).context("--raw-dims"),
+    };
     let Some(type_text) = &args.raw_type else {
         bail!("--raw-dims needs --raw-type (u8, i8, u16, i16, u32, i32, f32, f64)")
     };
@@ -89,7 +96,9 @@ fn raw_options(args: &InputArgs) -> Result<Option<RawOptions>> {
         format!("unknown --raw-type '{type_text}' (u8, i8, u16, i16, u32, i32, f32, f64)")
     })?;
     let spacing_mm = match &args.raw_spacing {
-        Some(t) => ffp_phantom::spec::parse_spacing(t)?.mm(),
+        Some(t) => ffp_phantom::spec::parse_spacing(t)
+            .context("--raw-spacing")?
+            .mm(),
         None => [1.0; 3],
     };
     let endian = match args.raw_endian.as_deref() {
@@ -104,4 +113,79 @@ fn raw_options(args: &InputArgs) -> Result<Option<RawOptions>> {
         endian,
         header_bytes: 0,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(input: &str) -> InputArgs {
+        InputArgs {
+            input: input.to_owned(),
+            raw_dims: None,
+            raw_type: None,
+            raw_spacing: None,
+            raw_endian: None,
+            series: None,
+            allow_outside_data: false,
+        }
+    }
+
+    /// What `main` prints after "ffp: error: ".
+    fn message(a: &InputArgs) -> String {
+        match load(a) {
+            Ok(_) => panic!("{} loaded", a.input),
+            Err(e) => format!("{e:#}"),
+        }
+    }
+
+    #[test]
+    fn a_missing_file_names_its_cause_once() {
+        let msg = message(&args("/nonexistent/ffp-app/x.nii"));
+        assert_eq!(msg.matches("os error 2").count(), 1, "{msg}");
+        assert!(msg.contains("/nonexistent/ffp-app/x.nii"), "{msg}");
+    }
+
+    #[test]
+    fn raw_option_errors_name_the_option() {
+        for (dims, reason) in [("5x0x3", "a size of 0"), ("5xax3", "'a'"), ("1x2", "")] {
+            let mut a = args("/nonexistent/x.raw");
+            a.raw_dims = Some(dims.to_owned());
+            a.raw_type = Some("u8".to_owned());
+            let msg = message(&a);
+            assert!(msg.starts_with(&format!("--raw-dims '{dims}'")), "{msg}");
+            assert!(msg.contains(reason) && !msg.contains("phantom"), "{msg}");
+        }
+        let mut a = args("/nonexistent/x.raw");
+        a.raw_dims = Some("4".to_owned());
+        a.raw_type = Some("u8".to_owned());
+        a.raw_spacing = Some("0".to_owned());
+        let msg = message(&a);
+        assert!(msg.starts_with("--raw-spacing: "), "{msg}");
+    }
+
+    #[test]
+    fn allow_outside_data_reaches_the_reader() {
+        let dir = std::env::temp_dir().join(format!("ffp-app-outside-{}", std::process::id()));
+        let headers = dir.join("headers");
+        std::fs::create_dir_all(&headers).unwrap();
+        std::fs::write(dir.join("outside.raw"), [1u8, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+        let mhd = headers.join("v.mhd");
+        std::fs::write(
+            &mhd,
+            "ObjectType = Image\nNDims = 3\nDimSize = 2 2 2\nElementType = MET_UCHAR\n\
+             ElementDataFile = ../outside.raw\n",
+        )
+        .unwrap();
+        let mut a = args(&mhd.to_string_lossy());
+        let msg = message(&a);
+        assert!(
+            msg.contains("refused") && msg.contains("--allow-outside-data"),
+            "{msg}"
+        );
+        a.allow_outside_data = true;
+        let input = load(&a).unwrap();
+        assert_eq!(input.volume.at([1, 1, 1]), 8.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
