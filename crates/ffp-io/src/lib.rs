@@ -16,6 +16,19 @@
 //! ([`IoError::TooLarge`] gives the bytes), and every failure is a one-line [`IoError`] naming
 //! the file.
 //!
+//! Headers are not trusted (see the crate's `README.md`, "What the readers check"):
+//! - a plain file must be as long as the data its header declares, and compressed data may not
+//!   declare more than deflate's largest expansion (1032:1) of their length; both are checked
+//!   before anything is inflated or allocated, and data declared at over 64:1 are verified whole
+//!   before their samples are allocated;
+//! - compressed data (gzip, zlib) are read to their end, so every checksum (CRC-32 and length,
+//!   Adler-32) is verified, and they must hold exactly what the header declares, with nothing
+//!   after them in the file: for NIfTI, everything up to `vox_offset` and then every volume;
+//! - a NRRD `data file` or MetaImage `ElementDataFile` must lie inside the header's folder, after
+//!   `..` and symbolic links are resolved, unless [`ReadOptions::allow_outside_data`] is set;
+//! - in a DICOM folder, damaged files and slices are skipped with a note naming each; the folder
+//!   fails only when no readable slice remains.
+//!
 //! Pictures (PNG, GIF) map values through a [`Window`] (default: [`Window::auto`], min..max of the
 //! finite values) and a [`Lut`]; NaN pixels become black and are counted in the returned
 //! [`WriteSummary`]. Float files keep NaN as NaN.
