@@ -1,22 +1,10 @@
-//! Opening and creating files with errors that name them.
+//! Writing bytes with errors that name the file. Files are created through
+//! [`OutputFile`](crate::output::OutputFile), which makes every output atomic.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 
 use crate::{IoError, Result};
-
-/// Creates `path` for writing, buffered.
-pub(crate) fn create(path: &Path) -> Result<BufWriter<File>> {
-    File::create(path)
-        .map(|f| BufWriter::with_capacity(1 << 16, f))
-        .map_err(|e| IoError::io(path, "cannot create", e))
-}
-
-/// Flushes a buffered writer, reporting the error against `path`.
-pub(crate) fn finish<W: Write>(path: &Path, mut w: W) -> Result<()> {
-    w.flush().map_err(|e| IoError::io(path, "cannot write", e))
-}
 
 /// Writes all of `bytes`, reporting the error against `path`.
 pub(crate) fn write_all<W: Write>(path: &Path, w: &mut W, bytes: &[u8]) -> Result<()> {

@@ -16,6 +16,12 @@
 //! ([`IoError::TooLarge`] gives the bytes), and every failure is a one-line [`IoError`] naming
 //! the file.
 //!
+//! Every writer is atomic ([`OutputFile`]): it writes a temporary file in the target's folder,
+//! `fsync`s it and renames it over the target, so a failed or interrupted write (disk full, a
+//! file-size limit, an error, a panic) leaves a previous file byte for byte as it was and no
+//! temporary behind; only a process killed outright leaves its `.<name>.ffp-tmp-<pid>-<n>`, which
+//! a later write to the same target removes.
+//!
 //! Pictures (PNG, GIF) map values through a [`Window`] (default: [`Window::auto`], min..max of the
 //! finite values) and a [`Lut`]; NaN pixels become black and are counted in the returned
 //! [`WriteSummary`]. Float files keep NaN as NaN.
@@ -49,6 +55,7 @@ pub mod nifti;
 pub mod nifti_write;
 pub mod npy;
 pub mod nrrd;
+pub mod output;
 pub mod picture;
 pub mod raw;
 pub mod read;
@@ -62,6 +69,7 @@ use ffp_core::Volume;
 
 pub use error::{IoError, Result};
 pub use image::ImageF32;
+pub use output::{OutputFile, write_file};
 pub use picture::{ImageWriteOptions, PngDepth, WriteSummary};
 pub use read::{LoadedVolume, RawOptions, ReadOptions, VOLUME_IN_EXTENSIONS, read_volume};
 pub use sample::{DataType, Endian};

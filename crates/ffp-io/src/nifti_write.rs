@@ -11,7 +11,8 @@ use std::path::Path;
 use ffp_core::Volume;
 use flate2::{Compression, write::GzEncoder};
 
-use crate::file::{create, finish, lower_name, write_all, write_f32_le};
+use crate::file::{lower_name, write_all, write_f32_le};
+use crate::output::OutputFile;
 use crate::{IoError, Result};
 
 /// `NIFTI_TYPE_FLOAT32`.
@@ -95,25 +96,23 @@ pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
     Ok(h)
 }
 
-/// Writes a volume as NIfTI-1 float32, gzip-compressed if `path` ends with `.gz`.
+/// Writes a volume as NIfTI-1 float32, gzip-compressed if `path` ends with `.gz`, atomically
+/// (see [`OutputFile`]).
 ///
 /// # Errors
 /// [`IoError::Io`] on write failure, [`IoError::Unsupported`] for dimensions above 32767.
 pub fn write_nifti(path: &Path, volume: &Volume<f32>) -> Result<()> {
     let header = nifti1_header(path, volume)?;
-    let w = create(path)?;
+    let mut w = OutputFile::create(path)?;
     if lower_name(path).ends_with(".gz") {
-        let mut gz = GzEncoder::new(w, Compression::new(6));
+        let mut gz = GzEncoder::new(&mut w, Compression::new(6));
         write_body(path, &mut gz, &header, volume)?;
-        let w = gz
-            .finish()
+        gz.finish()
             .map_err(|e| IoError::io(path, "cannot write", e))?;
-        finish(path, w)
     } else {
-        let mut w = w;
         write_body(path, &mut w, &header, volume)?;
-        finish(path, w)
     }
+    w.commit()
 }
 
 fn write_body<W: Write>(path: &Path, w: &mut W, header: &[u8], volume: &Volume<f32>) -> Result<()> {

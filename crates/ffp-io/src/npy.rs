@@ -8,7 +8,8 @@
 
 use std::path::Path;
 
-use crate::file::{create, finish, write_all, write_f32_le};
+use crate::file::{write_all, write_f32_le};
+use crate::output::OutputFile;
 use crate::{IoError, Result};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
@@ -46,7 +47,8 @@ pub fn npy_header_f32(shape: &[usize]) -> Vec<u8> {
     out
 }
 
-/// Writes `data` as a float32 `.npy` array of `shape` (C order: the last index varies fastest).
+/// Writes `data` as a float32 `.npy` array of `shape` (C order: the last index varies fastest),
+/// atomically (see [`OutputFile`]).
 ///
 /// # Errors
 /// [`IoError::BadArgument`] if `data.len()` is not the product of `shape`; [`IoError::Io`] if the
@@ -65,10 +67,10 @@ pub fn write_npy_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
             ),
         ));
     }
-    let mut w = create(path)?;
+    let mut w = OutputFile::create(path)?;
     write_all(path, &mut w, &npy_header_f32(shape))?;
     write_f32_le(path, &mut w, data)?;
-    finish(path, w)
+    w.commit()
 }
 
 /// A `.npy` array read back as `f32`.

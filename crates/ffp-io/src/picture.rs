@@ -5,8 +5,8 @@ use std::path::Path;
 
 use image::{ExtendedColorType, ImageEncoder, codecs::png::PngEncoder};
 
-use crate::file::{create, finish};
 use crate::image::{ImageF32, check_size_fits, check_stack};
+use crate::output::OutputFile;
 use crate::window::{Lut, Window, WindowChoice, to_u8, to_u16};
 use crate::{IoError, Result};
 
@@ -99,7 +99,8 @@ pub(crate) fn resolve_window(
     }
 }
 
-/// Writes one image as PNG, row 0 at the top: 8- or 16-bit gray, or 8-bit RGB with a colour LUT.
+/// Writes one image as PNG, row 0 at the top: 8- or 16-bit gray, or 8-bit RGB with a colour LUT;
+/// atomically (see [`OutputFile`]).
 ///
 /// # Errors
 /// [`IoError::BadArgument`] for an invalid window or 16-bit with a colour LUT, [`IoError::Io`]
@@ -161,20 +162,21 @@ pub fn write_png(path: &Path, image: &ImageF32, opts: &ImageWriteOptions) -> Res
             ));
         }
     };
-    let mut w = create(path)?;
+    let mut w = OutputFile::create(path)?;
     // check_size_fits bounds both sizes by u32::MAX.
     #[allow(clippy::cast_possible_truncation)]
     PngEncoder::new(&mut w)
         .write_image(&bytes, image.width() as u32, image.height() as u32, color)
         .map_err(|e| image_error(path, e))?;
-    finish(path, w)?;
+    w.commit()?;
     Ok(WriteSummary {
         nan_count,
         window: Some(window),
     })
 }
 
-/// Writes frames as an animated GIF that loops forever, one window for all frames.
+/// Writes frames as an animated GIF that loops forever, one window for all frames, atomically
+/// (see [`OutputFile`]).
 ///
 /// Gray uses a 256-level gray palette, so gray levels are exact (no dithering or colour
 /// quantization); a colour LUT is sampled at 255 levels with palette entry 255 kept black for NaN.
@@ -204,7 +206,7 @@ pub fn write_gif(
     } else {
         255
     };
-    let mut w = create(path)?;
+    let mut w = OutputFile::create(path)?;
     let mut nan_count = 0;
     {
         // check_size_fits bounds both sizes by u16::MAX.
@@ -243,7 +245,7 @@ pub fn write_gif(
                 .map_err(|e| gif_error(path, e))?;
         }
     }
-    finish(path, w)?;
+    w.commit()?;
     Ok(WriteSummary {
         nan_count,
         window: Some(window),

@@ -4,17 +4,18 @@ use std::path::Path;
 
 use ::tiff::encoder::{TiffEncoder, colortype::Gray32Float};
 
-use crate::file::{create, finish};
 use crate::image::{ImageF32, check_size_fits};
+use crate::output::OutputFile;
 use crate::{IoError, Result};
 
-/// Writes the frames as the pages of one float TIFF (one frame: an ordinary single-page TIFF).
-/// Row 0 is the first strip, so TIFF viewers show row `v = 0` at the top. NaN stays NaN.
+/// Writes the frames as the pages of one float TIFF (one frame: an ordinary single-page TIFF),
+/// atomically (see [`OutputFile`]). Row 0 is the first strip, so TIFF viewers show row `v = 0`
+/// at the top. NaN stays NaN.
 ///
 /// # Errors
 /// [`IoError::Io`] on write failure, [`IoError::Unsupported`] for sizes beyond `u32`.
 pub fn write_tiff(path: &Path, frames: &[&ImageF32]) -> Result<()> {
-    let mut w = create(path)?;
+    let mut w = OutputFile::create(path)?;
     {
         let mut encoder = TiffEncoder::new(&mut w).map_err(|e| encode_error(path, &e))?;
         for frame in frames {
@@ -27,7 +28,7 @@ pub fn write_tiff(path: &Path, frames: &[&ImageF32]) -> Result<()> {
                 .map_err(|e| encode_error(path, &e))?;
         }
     }
-    finish(path, w)
+    w.commit()
 }
 
 fn encode_error(path: &Path, e: &::tiff::TiffError) -> IoError {
