@@ -136,12 +136,9 @@ pub fn write_stack(
     let [m1, m2] = image::check_stack(path, &refs)?;
     let name = lower_name(path);
     if name.ends_with(".npy") {
-        let mut all = ffp_core::memory::try_alloc("npy stack", frames.len() * m1 * m2, 0.0_f32)
-            .map_err(|e| IoError::from_core_in_write(path, e))?;
-        for (out, f) in all.chunks_exact_mut(m1 * m2).zip(frames) {
-            out.copy_from_slice(f.data());
-        }
-        npy::write_npy_f32(path, &[frames.len(), m2, m1], &all)?;
+        // Frame after frame from the caller's memory: no second copy of the stack.
+        let parts: Vec<&[f32]> = frames.iter().map(ImageF32::data).collect();
+        npy::write_npy_f32_parts(path, &[frames.len(), m2, m1], &parts)?;
     } else if name.ends_with(".tif") || name.ends_with(".tiff") {
         tiff::write_tiff(path, &refs)?;
     } else if name.ends_with(".gif") {

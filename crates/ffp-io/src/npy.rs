@@ -54,22 +54,35 @@ pub fn npy_header_f32(shape: &[usize]) -> Vec<u8> {
 /// [`IoError::BadArgument`] if `data.len()` is not the product of `shape`; [`IoError::Io`] if the
 /// file cannot be written.
 pub fn write_npy_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
+    write_npy_f32_parts(path, shape, &[data])
+}
+
+/// Writes the concatenation of `parts` as one float32 `.npy` array of `shape`, streaming each
+/// part to the file in turn: a stack of frames needs no second copy of itself in memory.
+///
+/// # Errors
+/// [`IoError::BadArgument`] if the parts' total length is not the product of `shape`;
+/// [`IoError::Io`] if the file cannot be written.
+pub fn write_npy_f32_parts(path: &Path, shape: &[usize], parts: &[&[f32]]) -> Result<()> {
     let n = shape
         .iter()
         .try_fold(1usize, |a, &b| a.checked_mul(b))
         .unwrap_or(usize::MAX);
-    if n != data.len() {
+    let given = parts
+        .iter()
+        .try_fold(0usize, |a, p| a.checked_add(p.len()))
+        .unwrap_or(usize::MAX);
+    if n != given {
         return Err(IoError::bad_argument(
             path,
-            format!(
-                "shape {shape:?} needs {n} values but {} were given",
-                data.len()
-            ),
+            format!("shape {shape:?} needs {n} values but {given} were given"),
         ));
     }
     let mut w = OutputFile::create(path)?;
     write_all(path, &mut w, &npy_header_f32(shape))?;
-    write_f32_le(path, &mut w, data)?;
+    for part in parts {
+        write_f32_le(path, &mut w, part)?;
+    }
     w.commit()
 }
 

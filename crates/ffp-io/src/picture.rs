@@ -78,12 +78,23 @@ pub(crate) fn resolve_window(
             }
         }
         (WindowChoice::Fixed(w), _) => *w,
-        (WindowChoice::Percentiles(..), _) => {
-            let all: Vec<f32> = frames
+        (WindowChoice::Percentiles(lo, hi), _) => {
+            // One copy of the finite values to select from (not of all values, then again of
+            // the finite ones), its memory checked first.
+            let finite = frames
+                .iter()
+                .map(|f| f.data().iter().filter(|v| v.is_finite()).count())
+                .sum();
+            let mut all = ffp_core::memory::try_alloc("the percentile window", finite, 0.0_f32)
+                .map_err(|e| IoError::from_core_in_write(path, e))?;
+            let values = frames
                 .iter()
                 .flat_map(|f| f.data().iter().copied())
-                .collect();
-            choice.resolve(&all)
+                .filter(|v| v.is_finite());
+            for (out, v) in all.iter_mut().zip(values) {
+                *out = v;
+            }
+            Window::percentiles_of_finite(all, *lo, *hi)
         }
     };
     if window.is_valid() {

@@ -50,13 +50,18 @@ impl Window {
     /// The window from the `lo_pct` to the `hi_pct` percentile (0..100) of the finite values, by
     /// nearest rank, e.g. `percentiles(data, 0.5, 99.5)` clips the brightest and darkest 0.5 %.
     #[must_use]
+    pub fn percentiles(data: &[f32], lo_pct: f64, hi_pct: f64) -> Self {
+        let finite: Vec<f32> = data.iter().copied().filter(|v| v.is_finite()).collect();
+        Self::percentiles_of_finite(finite, lo_pct, hi_pct)
+    }
+
+    /// [`Window::percentiles`] of values that are all finite, reordered in place.
     #[allow(
         clippy::cast_possible_truncation,
         clippy::cast_sign_loss,
         clippy::cast_precision_loss
     )]
-    pub fn percentiles(data: &[f32], lo_pct: f64, hi_pct: f64) -> Self {
-        let mut finite: Vec<f32> = data.iter().copied().filter(|v| v.is_finite()).collect();
+    pub(crate) fn percentiles_of_finite(mut finite: Vec<f32>, lo_pct: f64, hi_pct: f64) -> Self {
         if finite.is_empty() {
             return Self::from_range(0.0, 0.0);
         }

@@ -366,3 +366,24 @@ fn npy_reads_in_numpy_if_available() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+#[allow(clippy::cast_precision_loss)]
+fn stack_percentile_window_is_over_the_finite_values_of_all_frames() {
+    let frames: Vec<ImageF32> = (0..3)
+        .map(|k| {
+            let mut data: Vec<f32> = (0..20).map(|i| (i * 7 % 20 + 100 * k) as f32).collect();
+            data[k] = f32::NAN;
+            data[k + 5] = f32::INFINITY;
+            ImageF32::new([5, 4], data).unwrap()
+        })
+        .collect();
+    let all: Vec<f32> = frames.iter().flat_map(|f| f.data().to_vec()).collect();
+    let opts = ImageWriteOptions {
+        window: WindowChoice::Percentiles(10.0, 90.0),
+        ..ImageWriteOptions::default()
+    };
+    let summary = write_stack(&out("pct.gif"), &frames, &opts).unwrap();
+    assert_eq!(summary.window, Some(Window::percentiles(&all, 10.0, 90.0)));
+    assert_eq!(summary.nan_count, 3);
+}
