@@ -65,6 +65,21 @@ pub enum IoError {
         #[source]
         source: CoreError,
     },
+    /// A resource limit: the output would need more bytes than its file system has free.
+    #[error(
+        "{}: the file needs {needed} bytes ({}), more than the {free} bytes ({}) free on its file system",
+        .path.display(),
+        ffp_core::memory::human_bytes(*.needed),
+        ffp_core::memory::human_bytes(*.free)
+    )]
+    NoSpace {
+        /// The file to be written.
+        path: PathBuf,
+        /// Bytes the file needs.
+        needed: u64,
+        /// Bytes free for this user on the target's file system.
+        free: u64,
+    },
 }
 
 impl IoError {
@@ -77,7 +92,8 @@ impl IoError {
             | Self::Unsupported { path, .. }
             | Self::BadArgument { path, .. }
             | Self::UnknownFormat { path, .. }
-            | Self::TooLarge { path, .. } => path,
+            | Self::TooLarge { path, .. }
+            | Self::NoSpace { path, .. } => path,
         }
     }
 

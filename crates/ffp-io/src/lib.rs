@@ -20,7 +20,9 @@
 //! `fsync`s it and renames it over the target, so a failed or interrupted write (disk full, a
 //! file-size limit, an error, a panic) leaves a previous file byte for byte as it was and no
 //! temporary behind; only a process killed outright leaves its `.<name>.ffp-tmp-<pid>-<n>`, which
-//! a later write to the same target removes.
+//! a later write to the same target removes. [`check_output`] refuses before the work what would
+//! fail at the end (unknown extension, missing or unwritable folder, a folder as target, sizes
+//! the format cannot hold, a file larger than the free space) and gives the writer's memory.
 //!
 //! Pictures (PNG, GIF) map values through a [`Window`] (default: [`Window::auto`], min..max of the
 //! finite values) and a [`Lut`]; NaN pixels become black and are counted in the returned
@@ -69,7 +71,9 @@ use ffp_core::Volume;
 
 pub use error::{IoError, Result};
 pub use image::ImageF32;
-pub use output::{OutputFile, write_file};
+pub use output::{
+    OutputFile, OutputKind, OutputPlan, OutputShape, check_output, check_output_path, write_file,
+};
 pub use picture::{ImageWriteOptions, PngDepth, WriteSummary};
 pub use read::{LoadedVolume, RawOptions, ReadOptions, VOLUME_IN_EXTENSIONS, read_volume};
 pub use sample::{DataType, Endian};

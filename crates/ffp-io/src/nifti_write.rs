@@ -22,7 +22,7 @@ const XFORM_SCANNER: i16 = 1;
 /// `NIFTI_UNITS_MM`.
 const UNITS_MM: u8 = 2;
 /// Header (348) plus the 4-byte extension flag.
-const VOX_OFFSET: usize = 352;
+pub(crate) const VOX_OFFSET: usize = 352;
 
 /// The world-from-voxel affine the writer stores (row-major 4x4, mm), the conventions' layout.
 #[must_use]
@@ -45,20 +45,9 @@ pub fn conventions_affine(volume: &Volume<f32>) -> [[f64; 4]; 4] {
 /// [`IoError::Unsupported`] when a dimension exceeds NIfTI-1's `i16` limit of 32767.
 #[allow(clippy::cast_possible_truncation)]
 pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
-    let n = volume.dims().get();
     let mut dim = [1i16; 8];
     dim[0] = 3;
-    for a in 0..3 {
-        dim[a + 1] = i16::try_from(n[a]).map_err(|_| {
-            IoError::unsupported(
-                path,
-                format!(
-                    "NIfTI-1 dimensions are at most 32767, this volume is {}",
-                    volume.dims()
-                ),
-            )
-        })?;
-    }
+    dim[1..4].copy_from_slice(&check_dims(path, volume.dims().get())?);
     let d = volume.spacing().mm();
     let affine = conventions_affine(volume);
     let mut h = vec![0u8; VOX_OFFSET];
@@ -94,6 +83,26 @@ pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
     }
     put(344, b"n+1\0");
     Ok(h)
+}
+
+/// The dimensions as NIfTI-1 stores them.
+///
+/// # Errors
+/// [`IoError::Unsupported`] when one exceeds NIfTI-1's `i16` limit of 32767.
+pub(crate) fn check_dims(path: &Path, n: [usize; 3]) -> Result<[i16; 3]> {
+    let mut dim = [0i16; 3];
+    for a in 0..3 {
+        dim[a] = i16::try_from(n[a]).map_err(|_| {
+            IoError::unsupported(
+                path,
+                format!(
+                    "NIfTI-1 dimensions are at most 32767, this volume is {}x{}x{}",
+                    n[0], n[1], n[2]
+                ),
+            )
+        })?;
+    }
+    Ok(dim)
 }
 
 /// Writes a volume as NIfTI-1 float32, gzip-compressed if `path` ends with `.gz`, atomically

@@ -19,6 +19,12 @@
 //! an exclusive lock on its temporary while it writes; the next write to the same target removes
 //! temporaries of that target that are unlocked (their writer is gone) and untouched for
 //! [`STALE_AFTER`], so a stale `.ffp-tmp-` file lasts until then at most.
+//!
+//! [`check_output`] refuses before any work what would fail at the end: an unknown extension, a
+//! folder that does not exist or cannot be written, a target that is a folder, sizes the format
+//! cannot hold, and (for `.npy`, TIFF and `.nii`, whose size is known in advance) more bytes than
+//! the target's file system has free. It also says how much memory the writer needs besides the
+//! caller's pixels ([`OutputPlan`]).
 
 use std::ffi::{OsStr, OsString};
 use std::fs::{self, File, OpenOptions};
@@ -27,7 +33,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use crate::{IoError, Result};
+use crate::file::lower_name;
+use crate::picture::{ImageWriteOptions, PngDepth};
+use crate::window::{Lut, WindowChoice};
+use crate::{IMAGE_EXTENSIONS, IoError, Result, STACK_EXTENSIONS, VOLUME_OUT_EXTENSIONS};
 
 /// A temporary of a target that nobody has locked or written for this long is removed by the
 /// next write to that target (the age covers the instant between creating a temporary and
@@ -63,7 +72,8 @@ pub struct OutputFile {
 }
 
 impl OutputFile {
-    /// Starts writing `target`: checks it and creates its temporary.
+    /// Starts writing `target`: checks it (see [`check_output_path`] for what is refused) and
+    /// creates its temporary.
     ///
     /// # Errors
     /// [`IoError::BadArgument`] for a target that is a folder or whose folder does not exist;
@@ -390,6 +400,301 @@ fn sync_folder(folder: &Path) -> io::Result<()> {
     }
 }
 
+/// Bytes free for an unprivileged user on the file system holding `folder`, where known.
+#[cfg(unix)]
+#[allow(unsafe_code, clippy::useless_conversion)]
+fn free_bytes(folder: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c_path = std::ffi::CString::new(folder.as_os_str().as_bytes()).ok()?;
+    let mut stat = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+    // SAFETY: `c_path` is a NUL-terminated string alive for the call, and `stat` is writable
+    // memory of the struct's size, which statvfs fills when it returns 0.
+    let rc = unsafe { libc::statvfs(c_path.as_ptr(), stat.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: statvfs returned 0, so it initialized the whole struct.
+    let stat = unsafe { stat.assume_init() };
+    // The field types differ between platforms (u32 or u64).
+    Some(u64::from(stat.f_bavail).saturating_mul(u64::from(stat.f_frsize)))
+}
+
+#[cfg(not(unix))]
+fn free_bytes(_folder: &Path) -> Option<u64> {
+    None
+}
+
+/// Which writer an output is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputKind {
+    /// [`write_image`](crate::write_image).
+    Image,
+    /// [`write_stack`](crate::write_stack).
+    Stack,
+    /// [`write_volume`](crate::write_volume).
+    Volume,
+}
+
+/// What a writer will be given, known before the work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputShape {
+    /// One image of `[M1, M2]` pixels.
+    Image([usize; 2]),
+    /// `frames` images of `[M1, M2]` pixels.
+    Stack {
+        /// `[M1, M2]`.
+        size: [usize; 2],
+        /// `K`.
+        frames: usize,
+    },
+    /// A volume of `[n1, n2, n3]` voxels.
+    Volume([usize; 3]),
+}
+
+impl OutputShape {
+    fn kind(self) -> OutputKind {
+        match self {
+            Self::Image(_) => OutputKind::Image,
+            Self::Stack { .. } => OutputKind::Stack,
+            Self::Volume(_) => OutputKind::Volume,
+        }
+    }
+}
+
+/// What writing an output will take, from [`check_output`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputPlan {
+    /// The file's size in bytes where the format fixes it in advance (`.npy`, TIFF, `.nii`; for
+    /// TIFF an upper bound, within 512 bytes and 8 bytes a row of each page), `None` for the
+    /// compressed formats.
+    pub file_bytes: Option<u64>,
+    /// Memory the writer needs besides the caller's pixels, in bytes (an upper bound).
+    pub writer_bytes: u64,
+}
+
+/// The formats, by the writer they go through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Npy,
+    Tiff,
+    Png,
+    Gif,
+    Nifti,
+    NiftiGz,
+}
+
+fn format_of(path: &Path, kind: OutputKind) -> Result<Format> {
+    let name = lower_name(path);
+    let ext = |e: &str| name.ends_with(e);
+    let (format, supported) = match kind {
+        OutputKind::Image => (
+            if ext(".npy") {
+                Some(Format::Npy)
+            } else if ext(".tif") || ext(".tiff") {
+                Some(Format::Tiff)
+            } else if ext(".png") {
+                Some(Format::Png)
+            } else if ext(".gif") {
+                Some(Format::Gif)
+            } else {
+                None
+            },
+            IMAGE_EXTENSIONS,
+        ),
+        OutputKind::Stack => (
+            if ext(".npy") {
+                Some(Format::Npy)
+            } else if ext(".tif") || ext(".tiff") {
+                Some(Format::Tiff)
+            } else if ext(".gif") {
+                Some(Format::Gif)
+            } else {
+                None
+            },
+            STACK_EXTENSIONS,
+        ),
+        OutputKind::Volume => (
+            if ext(".nii") {
+                Some(Format::Nifti)
+            } else if ext(".nii.gz") {
+                Some(Format::NiftiGz)
+            } else if ext(".npy") {
+                Some(Format::Npy)
+            } else {
+                None
+            },
+            VOLUME_OUT_EXTENSIONS,
+        ),
+    };
+    format.ok_or_else(|| IoError::UnknownFormat {
+        path: path.to_owned(),
+        supported,
+    })
+}
+
+/// Checks, before any work, that `path` can take an output of `kind`: its extension names a
+/// format of that writer, its folder exists and takes new files (a temporary is created and
+/// removed there), and it is not a folder or a file that cannot be written.
+///
+/// # Errors
+/// [`IoError::UnknownFormat`], [`IoError::BadArgument`] or [`IoError::Io`], naming `path`.
+pub fn check_output_path(path: &Path, kind: OutputKind) -> Result<()> {
+    format_of(path, kind)?;
+    let resolved = Resolved::new(path)?;
+    if resolved.replace {
+        let (file, temp) = resolved.create_temp()?;
+        drop(file);
+        let _ = fs::remove_file(temp);
+    }
+    Ok(())
+}
+
+/// [`check_output_path`], then what the format can hold (sizes, classic TIFF's 4 GiB, a 16-bit
+/// PNG needs gray), then the file's size against the free space of its file system; returns the
+/// file size and the writer's memory, for the caller's memory check.
+///
+/// # Errors
+/// As [`check_output_path`]; [`IoError::Unsupported`] for sizes the format cannot hold,
+/// [`IoError::BadArgument`] for options the writer would refuse, [`IoError::NoSpace`] with both
+/// byte counts when the file would not fit.
+pub fn check_output(
+    path: &Path,
+    shape: OutputShape,
+    opts: &ImageWriteOptions,
+) -> Result<OutputPlan> {
+    check_output_path(path, shape.kind())?;
+    let plan = plan(path, shape, opts)?;
+    if let Some(needed) = plan.file_bytes
+        && let Some(free) = free_bytes(folder_of(&follow_links(path)?))
+        && needed > free
+    {
+        return Err(IoError::NoSpace {
+            path: path.to_owned(),
+            needed,
+            free,
+        });
+    }
+    Ok(plan)
+}
+
+/// Streaming writers (npy, NIfTI, TIFF) need their buffers only: 64 KiB of file buffer, 64 KiB
+/// of conversion, gzip's few hundred KiB.
+const STREAMING_BYTES: u64 = 1 << 20;
+
+fn plan(path: &Path, shape: OutputShape, opts: &ImageWriteOptions) -> Result<OutputPlan> {
+    let format = format_of(path, shape.kind())?;
+    let (size, frames) = match shape {
+        OutputShape::Image(size) => (size, 1),
+        OutputShape::Stack { size, frames } => (size, frames),
+        OutputShape::Volume([n1, n2, n3]) => ([n1, n2.saturating_mul(n3)], 1),
+    };
+    let pixels = u64::try_from(size[0].saturating_mul(size[1])).unwrap_or(u64::MAX);
+    let frames_u64 = u64::try_from(frames).unwrap_or(u64::MAX);
+    let all = pixels.saturating_mul(frames_u64);
+    let too_big = |what: &str, limit: usize| {
+        if size[0] > limit || size[1] > limit {
+            Err(IoError::unsupported(
+                path,
+                format!(
+                    "{what} images are at most {limit} pixels a side, this one is {}x{}",
+                    size[0], size[1]
+                ),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    Ok(match format {
+        Format::Npy => {
+            let shape: Vec<usize> = match shape {
+                OutputShape::Image([m1, m2]) => vec![m2, m1],
+                OutputShape::Stack {
+                    size: [m1, m2],
+                    frames,
+                } => vec![frames, m2, m1],
+                OutputShape::Volume([n1, n2, n3]) => vec![n3, n2, n1],
+            };
+            let header = crate::npy::npy_header_f32(&shape).len() as u64;
+            OutputPlan {
+                file_bytes: Some(header.saturating_add(all.saturating_mul(4))),
+                writer_bytes: STREAMING_BYTES,
+            }
+        }
+        Format::Tiff => {
+            too_big("TIFF", u32::MAX as usize)?;
+            let bytes = crate::tiff::file_bytes(size, frames);
+            if bytes > u64::from(u32::MAX) {
+                return Err(IoError::unsupported(
+                    path,
+                    format!(
+                        "a TIFF file holds at most 4 GiB, these {frames} frames of {}x{} need {} \
+                         (write .npy)",
+                        size[0],
+                        size[1],
+                        ffp_core::memory::human_bytes(bytes)
+                    ),
+                ));
+            }
+            OutputPlan {
+                file_bytes: Some(bytes),
+                writer_bytes: STREAMING_BYTES,
+            }
+        }
+        Format::Png => {
+            too_big("PNG", u32::MAX as usize)?;
+            let sample_bytes = match (&opts.lut, opts.png_depth) {
+                (Lut::Gray, PngDepth::Eight) => 1,
+                // The encoder swaps 16-bit samples to big endian in a copy.
+                (Lut::Gray, PngDepth::Sixteen) => 4,
+                (Lut::Rgb(_), PngDepth::Eight) => 3,
+                (Lut::Rgb(_), PngDepth::Sixteen) => {
+                    return Err(IoError::bad_argument(
+                        path,
+                        "16-bit PNG is gray only; use 8 bits with a colour LUT",
+                    ));
+                }
+            };
+            // The samples, and the compressed stream the encoder holds before writing it (at
+            // most the samples and a filter byte a row, plus deflate's overhead).
+            OutputPlan {
+                file_bytes: None,
+                writer_bytes: pixels
+                    .saturating_mul(2 * sample_bytes)
+                    .saturating_add(STREAMING_BYTES),
+            }
+        }
+        Format::Gif => {
+            too_big("GIF", usize::from(u16::MAX))?;
+            // A frame of palette indices and its LZW codes (at most 12 bits an index); a
+            // percentile window copies the finite values of all frames to select from.
+            let percentiles = if matches!(opts.window, WindowChoice::Percentiles(..)) {
+                all.saturating_mul(4)
+            } else {
+                0
+            };
+            OutputPlan {
+                file_bytes: None,
+                writer_bytes: pixels
+                    .saturating_mul(3)
+                    .saturating_add(percentiles)
+                    .saturating_add(STREAMING_BYTES),
+            }
+        }
+        Format::Nifti | Format::NiftiGz => {
+            let OutputShape::Volume(dims) = shape else {
+                return Err(IoError::bad_argument(path, "NIfTI holds volumes only"));
+            };
+            crate::nifti_write::check_dims(path, dims)?;
+            OutputPlan {
+                file_bytes: (format == Format::Nifti).then(|| {
+                    (crate::nifti_write::VOX_OFFSET as u64).saturating_add(all.saturating_mul(4))
+                }),
+                writer_bytes: STREAMING_BYTES,
+            }
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -600,6 +905,138 @@ mod tests {
         write_file(&ours, b"x").unwrap();
         let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode(&ours), mode(&plain));
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn check_output_refuses_what_would_fail_at_the_end() {
+        let d = dir("check");
+        let opts = ImageWriteOptions::default();
+        let e = check_output(&d.join("a.xyz"), OutputShape::Image([4, 4]), &opts).unwrap_err();
+        assert!(matches!(e, IoError::UnknownFormat { .. }), "{e}");
+        // A picture format is no stack format.
+        let e = check_output_path(&d.join("a.png"), OutputKind::Stack).unwrap_err();
+        assert!(matches!(e, IoError::UnknownFormat { .. }), "{e}");
+        let e = check_output(&d.join("a.gif"), OutputShape::Image([70_000, 2]), &opts).unwrap_err();
+        assert!(matches!(e, IoError::Unsupported { .. }), "{e}");
+        let big_tiff = OutputShape::Stack {
+            size: [1024, 1024],
+            frames: 1100,
+        };
+        let e = check_output(&d.join("a.tif"), big_tiff, &opts).unwrap_err();
+        assert!(e.to_string().contains("at most 4 GiB"), "{e}");
+        let e =
+            check_output(&d.join("v.nii"), OutputShape::Volume([40_000, 2, 2]), &opts).unwrap_err();
+        assert!(matches!(e, IoError::Unsupported { .. }), "{e}");
+        let hot = ImageWriteOptions {
+            lut: Lut::rgb(|t| [(255.0 * t) as u8; 3]),
+            png_depth: PngDepth::Sixteen,
+            ..ImageWriteOptions::default()
+        };
+        let e = check_output(&d.join("a.png"), OutputShape::Image([4, 4]), &hot).unwrap_err();
+        assert!(matches!(e, IoError::BadArgument { .. }), "{e}");
+        // Nothing was left behind by the checks.
+        assert!(names(&d).is_empty(), "{:?}", names(&d));
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    #[allow(clippy::cast_precision_loss)]
+    fn planned_sizes_are_those_of_the_files_written() {
+        let d = dir("sizes");
+        let opts = ImageWriteOptions::default();
+        for size in [[1, 1], [5, 3], [300, 7], [64, 700]] {
+            for frames in [1, 3] {
+                let images: Vec<crate::ImageF32> = (0..frames)
+                    .map(|k| {
+                        let n = size[0] * size[1];
+                        crate::ImageF32::new(size, (0..n).map(|i| (i + k) as f32).collect())
+                            .unwrap()
+                    })
+                    .collect();
+                let shape = OutputShape::Stack { size, frames };
+                for name in ["s.npy", "s.tif"] {
+                    let path = d.join(name);
+                    let plan = check_output(&path, shape, &opts).unwrap();
+                    crate::write_stack(&path, &images, &opts).unwrap();
+                    let real = fs::metadata(&path).unwrap().len();
+                    let planned = plan.file_bytes.unwrap();
+                    if name.ends_with(".npy") {
+                        assert_eq!(planned, real, "{name} {size:?} x {frames}");
+                    } else {
+                        let slack = frames as u64 * (512 + 8 * size[1] as u64);
+                        assert!(
+                            planned >= real && planned <= real + slack,
+                            "{name} {size:?} x {frames}: planned {planned}, written {real}"
+                        );
+                    }
+                }
+            }
+        }
+        let volume = ffp_core::Volume::from_fn(
+            ffp_core::Dims::new([7, 5, 3]).unwrap(),
+            ffp_core::Spacing::isotropic_mm(1.0),
+            |i| i[0] as f32,
+        )
+        .unwrap();
+        for name in ["v.nii", "v.npy"] {
+            let path = d.join(name);
+            let plan = check_output(&path, OutputShape::Volume([7, 5, 3]), &opts).unwrap();
+            crate::write_volume(&path, &volume).unwrap();
+            assert_eq!(
+                plan.file_bytes,
+                Some(fs::metadata(&path).unwrap().len()),
+                "{name}"
+            );
+        }
+        let plan = check_output(&d.join("v.nii.gz"), OutputShape::Volume([7, 5, 3]), &opts);
+        assert_eq!(plan.unwrap().file_bytes, None);
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn check_output_compares_the_size_with_the_free_space() {
+        let d = dir("space");
+        let opts = ImageWriteOptions::default();
+        // 2^20 frames of 2^16 x 2^12 floats: 2^50 bytes, a PiB, more than any test machine has.
+        let shape = OutputShape::Stack {
+            size: [1 << 16, 1 << 12],
+            frames: 1 << 20,
+        };
+        let header = crate::npy::npy_header_f32(&[1 << 20, 1 << 12, 1 << 16]).len() as u64;
+        let want = header + (1u64 << 50);
+        let free = free_bytes(&d);
+        match (check_output(&d.join("c.npy"), shape, &opts), free) {
+            (
+                Err(
+                    e @ IoError::NoSpace {
+                        needed, free: f, ..
+                    },
+                ),
+                Some(free),
+            ) => {
+                assert_eq!(needed, want);
+                // Other processes write meanwhile.
+                assert!(f.abs_diff(free) < 1 << 30, "{f} against {free}");
+                let text = e.to_string();
+                assert!(text.contains(&format!("needs {want} bytes")), "{text}");
+                assert!(text.contains(&format!("the {f} bytes")), "{text}");
+                assert_eq!(text.lines().count(), 1, "{text}");
+            }
+            (Ok(plan), None) => assert_eq!(plan.file_bytes, Some(want)),
+            (other, free) => panic!("{other:?} with {free:?} bytes free"),
+        }
+        let plan = check_output(
+            &d.join("c.npy"),
+            OutputShape::Stack {
+                size: [5, 3],
+                frames: 2,
+            },
+            &opts,
+        )
+        .unwrap();
+        assert_eq!(plan.file_bytes, Some(128 + 4 * 30));
+        assert!(names(&d).is_empty());
         fs::remove_dir_all(&d).unwrap();
     }
 }
