@@ -65,6 +65,10 @@ pub enum ReportError {
         /// The drawing backend's message.
         reason: String,
     },
+    /// Writing the report, its data or a plot failed (the output path, or the disk); the previous
+    /// file, if any, is left as it was.
+    #[error(transparent)]
+    Output(#[from] ffp_io::IoError),
     /// A core value was refused (a resource limit, or a bug in the report's cases).
     #[error(transparent)]
     Core(#[from] ffp_core::CoreError),
@@ -225,6 +229,8 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         path: assets.clone(),
         source,
     })?;
+    // The report takes minutes: a folder that cannot take it is refused now, not at the end.
+    drop(ffp_io::OutputFile::create(&opts.out)?);
     let peers = match &opts.peers {
         Some(p) if p.exists() => Some(peers::read(p)?),
         _ => None,
@@ -280,9 +286,28 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
     })
 }
 
+/// Writes atomically ([`ffp_io::OutputFile`]): a failed run leaves the previous report whole.
 fn write(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|source| ReportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    Ok(ffp_io::write_file(path, text.as_bytes())?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_output_that_cannot_be_written_is_refused_before_the_runs() {
+        let dir = std::env::temp_dir().join(format!("ffp-report-refuse-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("REPORT.md")).unwrap();
+        let steps = std::cell::Cell::new(0);
+        let err = run(&ReportOptions::quick(dir.join("REPORT.md")), &|_| {
+            steps.set(steps.get() + 1);
+        })
+        .unwrap_err();
+        assert!(matches!(err, ReportError::Output(_)), "{err}");
+        assert!(err.to_string().contains("is a folder"), "{err}");
+        // Every section reports its steps: the refusal came before the first.
+        assert_eq!(steps.get(), 0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -90,11 +90,22 @@ fn plot_err<E: std::error::Error + Send + Sync>(
 }
 
 impl LogLogChart {
-    /// Draws the chart to an SVG file of `size` pixels.
+    /// Draws the chart to an SVG file of `size` pixels, written atomically
+    /// ([`ffp_io::OutputFile`]): a previous plot stays whole until the new one is complete.
     ///
     /// # Errors
-    /// [`ReportError::Plot`] when the file cannot be written.
+    /// [`ReportError::Plot`] when the chart cannot be drawn, [`ReportError::Output`] when the file
+    /// cannot be written.
     pub fn draw_svg(&self, path: &Path, size: (u32, u32)) -> Result<()> {
+        // In memory first: plotters' file backend creates the file in place, and writes what it
+        // has drawn even when a drawing step fails.
+        let mut svg = String::new();
+        self.draw(&mut svg, path, size)?;
+        ffp_io::write_file(path, svg.as_bytes())?;
+        Ok(())
+    }
+
+    fn draw(&self, svg: &mut String, path: &Path, size: (u32, u32)) -> Result<()> {
         let pts = || {
             self.series
                 .iter()
@@ -104,7 +115,7 @@ impl LogLogChart {
         };
         let (x0, x1) = log_range(pts().map(|p| p.0));
         let (y0, y1) = log_range(pts().map(|p| p.1));
-        let root = SVGBackend::new(path, size).into_drawing_area();
+        let root = SVGBackend::with_string(svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err(path))?;
         let mut chart = ChartBuilder::on(&root)
             .caption(&self.title, ("sans-serif", 18))
@@ -257,9 +268,18 @@ mod tests {
             }],
             front: vec![(1.0, 1e-1), (10.0, 1e-3)],
         };
+        std::fs::write(&path, b"the previous plot").unwrap();
         chart.draw_svg(&path, (400, 300)).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("Pareto front"));
+        // Replaced through a temporary, none left behind.
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        // A folder that is not there is the output's error, and nothing is created.
+        let missing = dir.join("absent").join("c.svg");
+        let err = chart.draw_svg(&missing, (400, 300)).unwrap_err();
+        assert!(matches!(err, ReportError::Output(_)), "{err}");
+        assert!(err.to_string().contains("does not exist"), "{err}");
+        assert!(!dir.join("absent").exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
