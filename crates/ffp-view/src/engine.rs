@@ -297,16 +297,17 @@ impl Engine {
                 let out = self.out.clone();
                 spawn("ffp-cine", move || {
                     let progress = out.progress(JobKind::Export, generation);
-                    let result = cine_job(&renderer, &views, &lattice, &progress, &cancel)
+                    let mut opts = export_options(
+                        window.unwrap_or(ffp_io::Window::from_range(0.0, 1.0)),
+                        lut,
+                        frame_delay_ms,
+                    );
+                    if window.is_none() {
+                        opts.window = WindowChoice::Auto;
+                    }
+                    let result = check_cine_output(&path, &lattice, views.len(), &opts)
+                        .and_then(|()| cine_job(&renderer, &views, &lattice, &progress, &cancel))
                         .and_then(|frames| {
-                            let mut opts = export_options(
-                                window.unwrap_or(ffp_io::Window::from_range(0.0, 1.0)),
-                                lut,
-                                frame_delay_ms,
-                            );
-                            if window.is_none() {
-                                opts.window = WindowChoice::Auto;
-                            }
                             ffp_io::write_stack(&path, &frames, &opts).map_err(ViewError::from)
                         })
                         .map(|_| path)
@@ -701,6 +702,24 @@ fn mpr_panes<'v>(
         frames.push(f);
     }
     Ok(frames)
+}
+
+/// Refuses before the rendering a cine that could not be written: the output (folder, format,
+/// free space) and the memory of its frames with the writer's own.
+fn check_cine_output(
+    path: &std::path::Path,
+    lattice: &ImageLattice,
+    frames: usize,
+    opts: &ffp_io::ImageWriteOptions,
+) -> Result<(), ViewError> {
+    let size = lattice.size();
+    let plan = ffp_io::check_output(path, ffp_io::OutputShape::Stack { size, frames }, opts)?;
+    let pixels = ffp_core::memory::bytes_for::<f32>(size[0].saturating_mul(size[1]));
+    let needed = pixels
+        .saturating_mul(frames as u64)
+        .saturating_add(plan.writer_bytes);
+    ffp_core::memory::check_memory("the cine frames and their writing", needed)?;
+    Ok(())
 }
 
 fn cine_job(

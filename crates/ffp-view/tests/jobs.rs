@@ -158,3 +158,23 @@ fn export_pane_and_cine() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn cine_export_to_a_missing_folder_is_refused() {
+    let dir = std::env::temp_dir().join(format!("ffp-view-refuse-{}", std::process::id()));
+    let mut ws = open("phantom:blobs:24");
+    ws.dispatch(Command::ExportCine {
+        path: dir.join("absent").join("cine.gif"),
+        frames: 6,
+    });
+    assert!(ws.settle(T));
+    assert!(
+        ws.state
+            .messages
+            .iter()
+            .any(|m| m.text.contains("does not exist")),
+        "{:?}",
+        ws.state.messages
+    );
+    assert!(!dir.exists());
+}
