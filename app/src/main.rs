@@ -87,10 +87,12 @@ fn geometry_json(angles: Angles, lattice: &ImageLattice) -> Value {
 }
 
 fn render_cmd(a: &RenderArgs) -> Result<()> {
+    output::check_path(&a.output, ffp_io::OutputKind::Image)?;
     let input = input::load(&a.input)?;
     let volume = &input.volume;
     let (angles, rotation, lattice) = render::geometry(volume, &a.view)?;
     let picture = output::picture_options(&a.picture, 100)?;
+    output::check_image(&a.output, lattice.size(), &picture)?;
     let (prepared, prepare_ms, prep_details) = render::prepare(volume, &a.method, &a.view)?;
     let mut active = prepared.activate();
     let view = active.render(&rotation, &lattice)?;
@@ -129,6 +131,7 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     if !(1..=3).contains(&a.axis) {
         bail!("--axis {} must be 1, 2 or 3", a.axis);
     }
+    output::check_path(&a.output, ffp_io::OutputKind::Stack)?;
     let input = input::load(&a.input)?;
     let volume = &input.volume;
     let (angles0, _, lattice) = render::geometry(volume, &a.view)?;
@@ -149,11 +152,8 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
         }
         ImageLattice::new(size, lattice.pixel_mm())?
     };
-    let needed = (lattice.len() as u64)
-        .saturating_mul(a.frames as u64)
-        .saturating_mul(4);
-    ffp_core::memory::check_memory("the cine frames", needed)?;
     let picture = output::picture_options(&a.picture, a.delay)?;
+    output::check_cine(&a.output, lattice.size(), a.frames, &picture)?;
     let (prepared, prepare_ms, prep_details) = render::prepare(volume, &a.method, &a.view)?;
     let mut active = prepared.activate();
     let bar = input::progress_bar("views");
@@ -258,9 +258,11 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
 }
 
 fn phantom_cmd(a: &PhantomArgs) -> Result<()> {
+    output::check_path(&a.output, ffp_io::OutputKind::Volume)?;
     let phantom = ffp_phantom::Phantom::from_name(&a.name)?;
     let dims = ffp_phantom::spec::parse_size(&a.size)?;
     let spacing = ffp_phantom::spec::parse_spacing(&a.spacing)?;
+    output::check_volume(&a.output, dims.get())?;
     let volume = phantom.generate(dims, spacing)?;
     ffp_io::write_volume(&a.output, &volume)
         .with_context(|| format!("cannot write {}", a.output.display()))?;
