@@ -70,6 +70,21 @@ pub enum IoError {
         /// message, not returned as the source).
         error: CoreError,
     },
+    /// A resource limit: the output would need more bytes than its file system has free.
+    #[error(
+        "{}: the file needs {needed} bytes ({}), more than the {free} bytes ({}) free on its file system",
+        .path.display(),
+        ffp_core::memory::human_bytes(*.needed),
+        ffp_core::memory::human_bytes(*.free)
+    )]
+    NoSpace {
+        /// The file to be written.
+        path: PathBuf,
+        /// Bytes the file needs.
+        needed: u64,
+        /// Bytes free for this user on the target's file system.
+        free: u64,
+    },
 }
 
 impl IoError {
@@ -82,7 +97,8 @@ impl IoError {
             | Self::Unsupported { path, .. }
             | Self::BadArgument { path, .. }
             | Self::UnknownFormat { path, .. }
-            | Self::TooLarge { path, .. } => path,
+            | Self::TooLarge { path, .. }
+            | Self::NoSpace { path, .. } => path,
         }
     }
 

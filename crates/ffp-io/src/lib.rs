@@ -29,6 +29,14 @@
 //! - in a DICOM folder, damaged files and slices are skipped with a note naming each; the folder
 //!   fails only when no readable slice remains.
 //!
+//! Every writer is atomic ([`OutputFile`]): it writes a temporary file in the target's folder,
+//! `fsync`s it and renames it over the target, so a failed or interrupted write (disk full, a
+//! file-size limit, an error, a panic) leaves a previous file byte for byte as it was and no
+//! temporary behind; only a process killed outright leaves its `.<name>.ffp-tmp-<pid>-<n>`, which
+//! a later write to the same target removes. [`check_output`] refuses before the work what would
+//! fail at the end (unknown extension, missing or unwritable folder, a folder as target, sizes
+//! the format cannot hold, a file larger than the free space) and gives the writer's memory.
+//!
 //! Pictures (PNG, GIF) map values through a [`Window`] (default: [`Window::auto`], min..max of the
 //! finite values) and a [`Lut`]; NaN pixels become black and are counted in the returned
 //! [`WriteSummary`]. Float files keep NaN as NaN.
@@ -63,6 +71,7 @@ pub mod nifti;
 pub mod nifti_write;
 pub mod npy;
 pub mod nrrd;
+pub mod output;
 pub mod picture;
 pub mod raw;
 pub mod read;
@@ -76,6 +85,9 @@ use ffp_core::Volume;
 
 pub use error::{IoError, Result};
 pub use image::ImageF32;
+pub use output::{
+    OutputFile, OutputKind, OutputPlan, OutputShape, check_output, check_output_path, write_file,
+};
 pub use picture::{ImageWriteOptions, PngDepth, WriteSummary};
 pub use read::{LoadedVolume, RawOptions, ReadOptions, VOLUME_IN_EXTENSIONS, read_volume};
 pub use sample::{DataType, Endian};
@@ -142,12 +154,9 @@ pub fn write_stack(
     let [m1, m2] = image::check_stack(path, &refs)?;
     let name = lower_name(path);
     if name.ends_with(".npy") {
-        let mut all = ffp_core::memory::try_alloc("npy stack", frames.len() * m1 * m2, 0.0_f32)
-            .map_err(|e| IoError::from_core_in_write(path, e))?;
-        for (out, f) in all.chunks_exact_mut(m1 * m2).zip(frames) {
-            out.copy_from_slice(f.data());
-        }
-        npy::write_npy_f32(path, &[frames.len(), m2, m1], &all)?;
+        // Frame after frame from the caller's memory: no second copy of the stack.
+        let parts: Vec<&[f32]> = frames.iter().map(ImageF32::data).collect();
+        npy::write_npy_f32_parts(path, &[frames.len(), m2, m1], &parts)?;
     } else if name.ends_with(".tif") || name.ends_with(".tiff") {
         tiff::write_tiff(path, &refs)?;
     } else if name.ends_with(".gif") {

@@ -11,7 +11,8 @@ use std::path::Path;
 use ffp_core::Volume;
 use flate2::{Compression, write::GzEncoder};
 
-use crate::file::{create, finish, lower_name, write_all, write_f32_le};
+use crate::file::{lower_name, write_all, write_f32_le};
+use crate::output::OutputFile;
 use crate::{IoError, Result};
 
 /// `NIFTI_TYPE_FLOAT32`.
@@ -21,7 +22,7 @@ const XFORM_SCANNER: i16 = 1;
 /// `NIFTI_UNITS_MM`.
 const UNITS_MM: u8 = 2;
 /// Header (348) plus the 4-byte extension flag.
-const VOX_OFFSET: usize = 352;
+pub(crate) const VOX_OFFSET: usize = 352;
 
 /// The world-from-voxel affine the writer stores (row-major 4x4, mm), the conventions' layout.
 #[must_use]
@@ -44,20 +45,9 @@ pub fn conventions_affine(volume: &Volume<f32>) -> [[f64; 4]; 4] {
 /// [`IoError::Unsupported`] when a dimension exceeds NIfTI-1's `i16` limit of 32767.
 #[allow(clippy::cast_possible_truncation)]
 pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
-    let n = volume.dims().get();
     let mut dim = [1i16; 8];
     dim[0] = 3;
-    for a in 0..3 {
-        dim[a + 1] = i16::try_from(n[a]).map_err(|_| {
-            IoError::unsupported(
-                path,
-                format!(
-                    "NIfTI-1 dimensions are at most 32767, this volume is {}",
-                    volume.dims()
-                ),
-            )
-        })?;
-    }
+    dim[1..4].copy_from_slice(&check_dims(path, volume.dims().get())?);
     let d = volume.spacing().mm();
     let affine = conventions_affine(volume);
     let mut h = vec![0u8; VOX_OFFSET];
@@ -95,25 +85,43 @@ pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
     Ok(h)
 }
 
-/// Writes a volume as NIfTI-1 float32, gzip-compressed if `path` ends with `.gz`.
+/// The dimensions as NIfTI-1 stores them.
+///
+/// # Errors
+/// [`IoError::Unsupported`] when one exceeds NIfTI-1's `i16` limit of 32767.
+pub(crate) fn check_dims(path: &Path, n: [usize; 3]) -> Result<[i16; 3]> {
+    let mut dim = [0i16; 3];
+    for a in 0..3 {
+        dim[a] = i16::try_from(n[a]).map_err(|_| {
+            IoError::unsupported(
+                path,
+                format!(
+                    "NIfTI-1 dimensions are at most 32767, this volume is {}x{}x{}",
+                    n[0], n[1], n[2]
+                ),
+            )
+        })?;
+    }
+    Ok(dim)
+}
+
+/// Writes a volume as NIfTI-1 float32, gzip-compressed if `path` ends with `.gz`, atomically
+/// (see [`OutputFile`]).
 ///
 /// # Errors
 /// [`IoError::Io`] on write failure, [`IoError::Unsupported`] for dimensions above 32767.
 pub fn write_nifti(path: &Path, volume: &Volume<f32>) -> Result<()> {
     let header = nifti1_header(path, volume)?;
-    let w = create(path)?;
+    let mut w = OutputFile::create(path)?;
     if lower_name(path).ends_with(".gz") {
-        let mut gz = GzEncoder::new(w, Compression::new(6));
+        let mut gz = GzEncoder::new(&mut w, Compression::new(6));
         write_body(path, &mut gz, &header, volume)?;
-        let w = gz
-            .finish()
+        gz.finish()
             .map_err(|e| IoError::io(path, "cannot write", e))?;
-        finish(path, w)
     } else {
-        let mut w = w;
         write_body(path, &mut w, &header, volume)?;
-        finish(path, w)
     }
+    w.commit()
 }
 
 fn write_body<W: Write>(path: &Path, w: &mut W, header: &[u8], volume: &Volume<f32>) -> Result<()> {
