@@ -97,8 +97,8 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
     let mut active = prepared.activate();
     let view = active.render(&rotation, &lattice)?;
     let image_stats = stats_json(&view.image);
-    let summary = output::write_image(&a.output, lattice.size(), view.image, &picture)
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    // The writers' errors name the file and what failed.
+    let summary = output::write_image(&a.output, lattice.size(), view.image, &picture)?;
     if a.json {
         let mut obj = json!({
             "method": a.method.method.name(),
@@ -170,8 +170,7 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
         bar.set_position(((k + 1) * 1000 / a.frames) as u64);
     }
     bar.finish_and_clear();
-    ffp_io::write_stack(&a.output, &frames, &picture)
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    ffp_io::write_stack(&a.output, &frames, &picture)?;
     if a.json {
         #[allow(clippy::cast_precision_loss)]
         let mean = times.iter().sum::<f64>() / times.len() as f64;
@@ -267,9 +266,12 @@ fn phantom_cmd(a: &PhantomArgs) -> Result<()> {
     let dims = ffp_phantom::spec::parse_size(&a.size)?;
     let spacing = ffp_phantom::spec::parse_spacing(&a.spacing)?;
     output::check_volume(&a.output, dims.get())?;
+    let name = a.output.to_string_lossy().to_ascii_lowercase();
+    if name.ends_with(".nii") || name.ends_with(".nii.gz") {
+        ffp_io::nifti_write::check_spacing(&a.output, spacing.mm())?;
+    }
     let volume = phantom.generate(dims, spacing)?;
-    ffp_io::write_volume(&a.output, &volume)
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    ffp_io::write_volume(&a.output, &volume)?;
     Ok(())
 }
 

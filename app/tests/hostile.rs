@@ -1005,3 +1005,88 @@ fn huge_spacings_scale_the_projection() {
     assert!(diff <= 1e-5 * norm, "relative difference {}", diff / norm);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A file whose spacing is stored as float32 (NIfTI's `pixdim`: 0.7 becomes 0.69999999) or
+/// written as that float32's decimal (MetaImage, NRRD), sliced and ray-cast along an array axis at
+/// its native size with pixels of exactly 0.7 mm: the edge voxels' centres land a hair outside
+/// the box of centres and must still be read, not filled with the minimum or missed.
+#[test]
+fn float32_spacings_of_every_reader_keep_the_edge_columns() {
+    let dir = scratch_dir("f32-spacing");
+    let n = [12usize, 10, 3];
+    // Every voxel above the minimum except one, so a filled pixel shows.
+    let values: Vec<f32> = (0..n[0] * n[1] * n[2])
+        .map(|i| if i == 0 { -6.0 } else { 1.0 + (i % 7) as f32 })
+        .collect();
+    let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+    // NIfTI-1: a 348-byte header, 4 extension bytes, then the samples.
+    let mut h = vec![0u8; 352];
+    h[0..4].copy_from_slice(&348i32.to_le_bytes());
+    for (k, d) in [3i16, 12, 10, 3, 1, 1, 1, 1].iter().enumerate() {
+        h[40 + 2 * k..42 + 2 * k].copy_from_slice(&d.to_le_bytes());
+    }
+    h[70..72].copy_from_slice(&16i16.to_le_bytes());
+    h[72..74].copy_from_slice(&32i16.to_le_bytes());
+    for (k, p) in [1.0f32, 0.7, 0.7, 0.7, 1.0, 1.0, 1.0, 1.0]
+        .iter()
+        .enumerate()
+    {
+        h[76 + 4 * k..80 + 4 * k].copy_from_slice(&p.to_le_bytes());
+    }
+    h[108..112].copy_from_slice(&352f32.to_le_bytes());
+    h[112..116].copy_from_slice(&1f32.to_le_bytes());
+    h[123] = 2; // xyzt_units: mm
+    h[344..348].copy_from_slice(b"n+1\0");
+    std::fs::write(dir.join("v.nii"), [h, data.clone()].concat()).unwrap();
+    let d32 = f64::from(0.7f32);
+    let meta = format!(
+        "ObjectType = Image\nNDims = 3\nDimSize = 12 10 3\nElementSpacing = {d32} {d32} {d32}\nElementType = MET_FLOAT\nElementByteOrderMSB = False\nElementDataFile = LOCAL\n"
+    );
+    std::fs::write(
+        dir.join("v.mha"),
+        [meta.into_bytes(), data.clone()].concat(),
+    )
+    .unwrap();
+    let nrrd = format!(
+        "NRRD0004\ntype: float\ndimension: 3\nsizes: 12 10 3\nspacings: {d32} {d32} {d32}\nencoding: raw\nendian: little\n\n"
+    );
+    std::fs::write(dir.join("v.nrrd"), [nrrd.into_bytes(), data].concat()).unwrap();
+    for file in ["v.nii", "v.mha", "v.nrrd"] {
+        for method in ["mpr", "mip", "mean"] {
+            let o = run(
+                &dir,
+                &[
+                    "render", file, "--method", method, "--rot", "0,0,0", "--pixel", "0.7",
+                    "--size", "12x10", "-o", "s.npy",
+                ],
+                "2G",
+            );
+            assert_eq!(o.code, Some(0), "{file} {method}: {}", o.stderr);
+            let img = npy_values(&dir.join("s.npy"));
+            // A missed ray or a filled pixel shows the minimum (-6, at voxel 0 of the first
+            // slice, which neither the middle slice nor any ray's maximum or mean reaches) or,
+            // for `mean`, 0.
+            let bad: Vec<usize> = (0..img.len())
+                .filter(|&i| img[i] <= -6.0 + 1e-3 || (method == "mean" && img[i] == 0.0))
+                .collect();
+            assert!(
+                bad.is_empty(),
+                "{file} {method}: filled or missed pixels {bad:?}"
+            );
+            if method == "mpr" {
+                // The middle slice (depth 0 is slice 1) at the edge columns reads the voxels.
+                for v in 0..10 {
+                    for u in [0, 11] {
+                        let want = values[u + 12 * (v + 10)];
+                        let got = img[u + 12 * v];
+                        assert!(
+                            (got - want).abs() < 1e-3,
+                            "{file} pixel ({u},{v}): {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

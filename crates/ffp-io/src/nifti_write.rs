@@ -49,6 +49,7 @@ pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
     dim[0] = 3;
     dim[1..4].copy_from_slice(&check_dims(path, volume.dims().get())?);
     let d = volume.spacing().mm();
+    check_spacing(path, d)?;
     let affine = conventions_affine(volume);
     let mut h = vec![0u8; VOX_OFFSET];
     let mut put = |at: usize, bytes: &[u8]| h[at..at + bytes.len()].copy_from_slice(bytes);
@@ -83,6 +84,26 @@ pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
     }
     put(344, b"n+1\0");
     Ok(h)
+}
+
+/// Checks that float32 `pixdim` can hold the spacing: a spacing beyond 3.4e38 mm would be written
+/// as infinity, and one below float32's smallest normal (1.2e-38 mm) as a subnormal or 0.
+///
+/// # Errors
+/// [`IoError::Unsupported`] naming the spacing.
+pub fn check_spacing(path: &Path, spacing_mm: [f64; 3]) -> Result<()> {
+    let min = f64::from(f32::MIN_POSITIVE);
+    let max = f64::from(f32::MAX);
+    if spacing_mm.iter().all(|&d| (min..=max).contains(&d)) {
+        return Ok(());
+    }
+    Err(IoError::unsupported(
+        path,
+        format!(
+            "NIfTI-1 stores the spacing as float32, which cannot hold {:?} x {:?} x {:?} mm (1.2e-38 to 3.4e38)",
+            spacing_mm[0], spacing_mm[1], spacing_mm[2]
+        ),
+    ))
 }
 
 /// The dimensions as NIfTI-1 stores them.

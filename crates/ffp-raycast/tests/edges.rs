@@ -423,3 +423,39 @@ fn rays_within_rounding_of_a_face_belong_to_the_box() {
         }
     }
 }
+
+/// A step-sampled sum is the integral over the path inside the volume whatever the step: along a
+/// column of 1s (whose zero-padded interpolant is 1 inside and ramps to 0 over the voxel beyond
+/// each end, integral `n d`), each node stands for the part of the chord nearest to it, so the sum
+/// errs by at most the two ramps' voxel, for steps from a third of a voxel to 1e39 mm. (Weighing
+/// each node by the step gave 100 times the value at a step of 100 mm.)
+#[test]
+fn step_sums_integrate_the_chord_whatever_the_step() {
+    for (n, d) in [(34usize, 1.0f64), (7, 0.7), (1, 2.0)] {
+        let vol = Volume::from_fn(
+            Dims::new([1, 1, n]).unwrap(),
+            Spacing::isotropic_mm(d),
+            |_| 1.0,
+        )
+        .unwrap();
+        let caster = RayCaster::new(&vol).unwrap();
+        let one = ImageLattice::new([1, 1], [d, d]).unwrap();
+        let want = n as f64 * d;
+        for h in [0.3 * d, d, 3.0 * d, 10.0, 100.0, 1e39] {
+            for angles in [[0.0, 0.0, 0.0], [0.0, 0.0, 37.0]] {
+                let img = caster
+                    .render(
+                        &rotation(angles),
+                        &one,
+                        &opts(RayMethod::Sum, Sampling::StepMm(h)),
+                    )
+                    .unwrap();
+                let got = f64::from(img.data[0]);
+                assert!(
+                    (got - want).abs() <= d * (1.0 + 1e-6),
+                    "n {n} d {d} step {h} {angles:?}: {got} vs {want}"
+                );
+            }
+        }
+    }
+}
