@@ -2,6 +2,49 @@
 
 use anyhow::{Context, Result, bail};
 
+/// A finite number, for clap's `value_parser` (clap alone takes `NaN` and `inf` for an `f64`).
+pub fn finite_f64(text: &str) -> Result<f64, String> {
+    let x = text
+        .trim()
+        .parse::<f64>()
+        .map_err(|_| format!("'{text}' is not a number"))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!("'{text}' is not a finite number"))
+    }
+}
+
+/// A finite number that float32 holds (`1e39` would become infinity), for clap's `value_parser`.
+pub fn finite_f32(text: &str) -> Result<f32, String> {
+    let x = finite_f64(text)?;
+    if x.abs() > f64::from(f32::MAX) {
+        return Err(format!("'{text}' is beyond float32's range (3.4e38)"));
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    Ok(x as f32)
+}
+
+/// A positive finite number, for clap's `value_parser`.
+pub fn positive_f64(text: &str) -> Result<f64, String> {
+    let x = finite_f64(text)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("'{text}' must be positive"))
+    }
+}
+
+/// A number that is finite and at least 0, for clap's `value_parser`.
+pub fn non_negative_f64(text: &str) -> Result<f64, String> {
+    let x = finite_f64(text)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("'{text}' must be at least 0"))
+    }
+}
+
 /// `A,B,C` as three finite numbers.
 pub fn triple(text: &str, what: &str) -> Result<[f64; 3]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -100,5 +143,19 @@ mod tests {
         assert_eq!(pixel("0.5").unwrap(), [0.5, 0.5]);
         assert!(pixel("-1x1").is_err());
         assert_eq!(pair("40,400", "window").unwrap(), [40.0, 400.0]);
+        for bad in [
+            "NaN", "nan", "inf", "-inf", "infinity", "1e400", "", "x", "1,5",
+        ] {
+            assert!(finite_f64(bad).is_err(), "{bad}");
+            assert!(finite_f32(bad).is_err(), "{bad}");
+        }
+        assert_eq!(finite_f64(" -2.5 ").unwrap(), -2.5);
+        assert!(finite_f32("1e39").is_err());
+        assert!(finite_f32("-1e39").is_err());
+        assert_eq!(finite_f32("3e38").unwrap(), 3e38);
+        assert!(positive_f64("0").is_err());
+        assert!(positive_f64("-1").is_err());
+        assert!(non_negative_f64("-0.5").is_err());
+        assert_eq!(non_negative_f64("0").unwrap(), 0.0);
     }
 }
