@@ -1,0 +1,81 @@
+//! Replays the committed corpora of the reader fuzz targets (`fuzz/corpus/read_*/`) on stable, in
+//! every test run: each file goes through the reader its target calls, named as the target names
+//! it (`input.<ext>`, alone in its folder) and under the targets' 64 MiB memory limit. Each must
+//! give a value or an error of one line, never a panic. `scripts/fuzz/run.sh` grows the corpora.
+
+// Test code: a failed unwrap is a failed test.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use ffp_io::{ReadOptions, read_volume};
+
+/// The targets: corpus folder and the extension `fuzz/fuzz_targets/<target>.rs` writes.
+const TARGETS: [(&str, &str); 5] = [
+    ("read_nifti", "nii"),
+    ("read_nrrd", "nrrd"),
+    ("read_metaimage", "mha"),
+    ("read_npy", "npy"),
+    ("read_dicom", "dcm"),
+];
+
+fn corpus(target: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/corpus")
+        .join(target)
+}
+
+/// What the target does with one input: `Err(message)` or `Ok(())`.
+fn read(target: &str, path: &Path) -> Result<(), String> {
+    let r = if target == "read_npy" {
+        ffp_io::npy::read_npy_f32(path).map(|_| ())
+    } else {
+        read_volume(path, &ReadOptions::default(), &|_| {}).map(|_| ())
+    };
+    r.map_err(|e| e.to_string())
+}
+
+// One test function, so that setting the limit below happens before any reader runs and no other
+// thread of this test binary reads the environment meanwhile.
+#[test]
+fn committed_fuzz_corpora_replay_without_panics() {
+    // SAFETY: the only test in this binary sets the variable before any reader (or thread) runs.
+    #[allow(unsafe_code)]
+    unsafe {
+        std::env::set_var("FFP_MEMORY_LIMIT", "64M");
+    }
+    let scratch = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ffp-io-fuzz-replay");
+    let mut failures = Vec::new();
+    for (target, ext) in TARGETS {
+        if target == "read_dicom" && !cfg!(feature = "dicom") {
+            continue;
+        }
+        let dir = scratch.join(target);
+        std::fs::create_dir_all(&dir).unwrap();
+        let input = dir.join(format!("input.{ext}"));
+        let mut files: Vec<PathBuf> = std::fs::read_dir(corpus(target))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        assert!(!files.is_empty(), "fuzz/corpus/{target} is empty");
+        let (mut ok, mut err) = (0, 0);
+        for file in &files {
+            std::fs::write(&input, std::fs::read(file).unwrap()).unwrap();
+            let name = file.file_name().unwrap().to_string_lossy();
+            match std::panic::catch_unwind(|| read(target, &input)) {
+                Ok(Ok(())) => ok += 1,
+                Ok(Err(msg)) => {
+                    err += 1;
+                    if msg.contains('\n') || msg.trim().is_empty() {
+                        failures.push(format!("{target}/{name}: error not one line: {msg:?}"));
+                    }
+                }
+                Err(_) => failures.push(format!("{target}/{name}: panicked")),
+            }
+        }
+        println!("{target}: {} files, {ok} read, {err} refused", files.len());
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
