@@ -331,6 +331,14 @@ pub struct ReportArgs {
     /// Include the peers' results written by scripts/peers/run_peers.py.
     #[arg(long, value_name = "FILE.json")]
     pub peers: Option<PathBuf>,
+    /// Include the guided-fuzzing runs written by scripts/fuzz/run.sh (section 6; a missing file
+    /// leaves the section saying how to make one).
+    #[arg(
+        long,
+        value_name = "FILE.json",
+        default_value = "docs/report/fuzz.json"
+    )]
+    pub fuzz: PathBuf,
     /// Folder of the real MRI volumes (skipped with a note when absent).
     #[arg(long, value_name = "DIR", default_value = "../shared/data")]
     pub data: PathBuf,
@@ -346,6 +354,7 @@ impl ReportArgs {
             quick: self.quick,
             max_size: self.max_size,
             peers: self.peers.clone(),
+            fuzz: Some(self.fuzz.clone()),
             data_dir: Some(self.data.clone()),
             command: format!("ffp {}", args.join(" ")),
         }

@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::fuzz::{self, FuzzFile};
 use crate::machine::Machine;
 use crate::pareto::pareto_front;
 use crate::peers::{self, PeersFile};
@@ -27,6 +28,8 @@ pub struct Results {
     pub speed: Speed,
     /// Section 5, when a peers file was given and exists.
     pub peers: Option<PeersFile>,
+    /// Section 6, when a fuzzing file was given and exists.
+    pub fuzz: Option<FuzzFile>,
 }
 
 /// The markdown and its headline lines.
@@ -719,6 +722,8 @@ pub fn markdown(
             );
         }
     }
+    // 6. Fuzzing.
+    md.push_str(&fuzz::section(r.fuzz.as_ref(), opts.fuzz.as_deref()));
     let _ = writeln!(md, "## Files\n");
     for f in files {
         let _ = writeln!(md, "- [{}]({})", rel(f), rel(f));

@@ -6,7 +6,8 @@
 //! exponents; (3) float32 stability on stiff and extreme cases against float64 references; (4) the
 //! speed of Fourier projection against ray casting at the seed paper's Table 1 sizes and at today's;
 //! (5) the outside peers (RTK, VTK, scipy, FINUFFT), read from the JSON of
-//! `scripts/peers/run_peers.py`.
+//! `scripts/peers/run_peers.py`; (6) guided fuzzing of the readers and number syntaxes, read from the
+//! JSON of `scripts/fuzz/run.sh`.
 //!
 //! ```no_run
 //! use ffp_report::{ReportOptions, run};
@@ -17,6 +18,7 @@
 
 pub mod document;
 pub mod fit;
+pub mod fuzz;
 pub mod machine;
 pub mod measure;
 pub mod method;
@@ -52,6 +54,14 @@ pub enum ReportError {
     /// The peers file (the caller's argument, written by the peers script) is not a peers file.
     #[error("{}: not a peers file: {reason}", path.display())]
     Peers {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The fuzzing file (the caller's argument, written by the fuzzing script) is not one.
+    #[error("{}: not a fuzzing file: {reason}", path.display())]
+    Fuzz {
         /// The file.
         path: PathBuf,
         /// What is wrong.
@@ -93,6 +103,8 @@ pub struct ReportOptions {
     pub max_size: usize,
     /// The peers JSON of `scripts/peers/run_peers.py`, if any.
     pub peers: Option<PathBuf>,
+    /// The fuzzing JSON of `scripts/fuzz/run.sh`, if any.
+    pub fuzz: Option<PathBuf>,
     /// The folder of the real MRI volumes (`../shared/data`), skipped with a note when absent.
     pub data_dir: Option<PathBuf>,
     /// The command line to print in the header.
@@ -108,6 +120,7 @@ impl ReportOptions {
             quick: false,
             max_size: 256,
             peers: None,
+            fuzz: None,
             data_dir: None,
             command: "ffp report".to_owned(),
         }
@@ -229,6 +242,10 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         Some(p) if p.exists() => Some(peers::read(p)?),
         _ => None,
     };
+    let fuzz = match &opts.fuzz {
+        Some(p) if p.exists() => Some(fuzz::read(p)?),
+        _ => None,
+    };
     let results = document::Results {
         tradeoff: tradeoff::run(&ctx, &sizes.tradeoff)?,
         scaling: scaling::run(&ctx, &sizes.scaling)?,
@@ -244,6 +261,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
             },
         )?,
         peers,
+        fuzz,
     };
     ctx.say("plots and markdown");
     let files = document::plots(&results, &assets)?;
@@ -256,6 +274,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         "stability": results.stability,
         "speed": results.speed,
         "peers": results.peers,
+        "fuzz": results.fuzz,
     });
     write(
         &data_path,

@@ -11,6 +11,7 @@ fn quick_report_writes_markdown_plots_and_data() {
     let mut opts = ReportOptions::quick(&out);
     // A peers file that does not exist: the section says how to make one instead of failing.
     opts.peers = Some(dir.join("absent.json"));
+    opts.fuzz = Some(dir.join("absent-fuzz.json"));
     let summary = run(&opts, &|_| {}).unwrap();
     let md = std::fs::read_to_string(&out).unwrap();
     for part in [
@@ -20,6 +21,8 @@ fn quick_report_writes_markdown_plots_and_data() {
         "## 4. Speed",
         "## 5. Outside peers",
         "No peers file",
+        "## 6. Guided fuzzing",
+        "No fuzzing file",
         "total run time",
         "Pareto",
     ] {
