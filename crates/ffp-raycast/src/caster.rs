@@ -28,8 +28,8 @@ pub const MAX_SAMPLES_PER_RAY: f64 = 1e8;
 /// trilinear step, 16 or 64 cubic) one image may take, some tens of seconds of this caster's work
 /// on two cores: a guard against requests (a tiny step, pixels far finer than the voxels) whose
 /// every ray is allowed but whose image would take hours. Estimated before any ray runs, from the
-/// rays and the chords the volume box gives them (see [`RayCaster::estimated_samples`]); a
-/// 2048^3 volume at the default image takes 3.4e10.
+/// rays and the chords the volume box gives them (see [`RayCaster::estimated_samples`]); that
+/// estimate is 3.4e10 for a 2048^3 volume at the default image.
 pub const MAX_TAPS_PER_RENDER: f64 = 4e10;
 
 /// A ray caster prepared for one volume: its value range (for the miss values) and its min/max
@@ -69,19 +69,30 @@ impl<'v> RayCaster<'v> {
         self.volume
     }
 
+    /// The edges (mm) of a box around every point any ray reads: the array widened by the
+    /// interpolants' reach (a voxel and a half on each side).
+    #[allow(clippy::cast_precision_loss)]
+    fn box_mm(&self) -> [f64; 3] {
+        let n = self.volume.dims().get();
+        let d = self.volume.spacing().mm();
+        [0, 1, 2].map(|a| (n[a] + 3) as f64 * d[a])
+    }
+
+    /// The diagonal of [`RayCaster::box_mm`]: no chord is longer.
+    fn box_diagonal_mm(&self) -> f64 {
+        self.box_mm().iter().map(|e| e * e).sum::<f64>().sqrt()
+    }
+
     /// An estimate (within a small factor, never far below) of the samples an image of `lattice`
-    /// seen with `rotation` takes at node spacing `dt_mm` along its rays: each ray's chord through
-    /// the support box over `dt_mm`, plus its two ends. The rays' chords add up to the box's volume
-    /// over the pixel area where the image covers the box's shadow, and to at most the rays times
-    /// the box's diagonal where it does not.
+    /// takes at node spacing `dt_mm` along its rays: each ray's chord through the support box
+    /// over `dt_mm`, plus its two ends. The rays' chords add up to the box's volume over the pixel
+    /// area where the image covers the box's shadow, and to at most the rays times the box's
+    /// diagonal where it does not.
     #[must_use]
     #[allow(clippy::cast_precision_loss)]
     pub fn estimated_samples(&self, lattice: &ImageLattice, dt_mm: f64) -> f64 {
-        let n = self.volume.dims().get();
-        let d = self.volume.spacing().mm();
-        let extent = [0, 1, 2].map(|a| (n[a] + 3) as f64 * d[a]);
-        let diagonal = extent.iter().map(|e| e * e).sum::<f64>().sqrt();
-        let box_volume: f64 = extent.iter().product();
+        let diagonal = self.box_diagonal_mm();
+        let box_volume: f64 = self.box_mm().iter().product();
         let [p1, p2] = lattice.pixel_mm();
         let rays = lattice.len() as f64;
         let chords = (box_volume / (p1 * p2)).min(rays * diagonal);
@@ -109,13 +120,7 @@ impl<'v> RayCaster<'v> {
             });
         }
         if method == RayMethod::Sum {
-            let n = self.volume.dims().get();
-            let d = self.volume.spacing().mm();
-            #[allow(clippy::cast_precision_loss)]
-            let diagonal = (0..3)
-                .map(|a| ((n[a] + 3) as f64 * d[a]).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let diagonal = self.box_diagonal_mm();
             let path = match extent {
                 Extent::Full => diagonal,
                 Extent::Slab { lo, hi } => (hi - lo).min(diagonal),
@@ -323,11 +328,7 @@ impl<'v> RayCaster<'v> {
                     return Err(RaycastError::BadStep(h));
                 }
                 // The longest chord through the support box, over the step.
-                let diag = (0..3)
-                    .map(|a| ((n[a] + 3) as f64 * d[a]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                let samples = diag / h;
+                let samples = self.box_diagonal_mm() / h;
                 if samples > MAX_SAMPLES_PER_RAY {
                     return Err(RaycastError::TooManySamples {
                         step_mm: h,
