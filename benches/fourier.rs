@@ -5,7 +5,6 @@
 //! Criterion prints each figure; the targets are read off `view/256/tol1e-3` (10 ms),
 //! `preview/256/tol1e-3` (3 ms) and `prepare/256/tol1e-3` (2 s).
 
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -38,7 +37,6 @@ fn bench(c: &mut Criterion) {
         sizes.push(512);
     }
     let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).expect("angles"));
-    let cancel = AtomicBool::new(false);
     for n in sizes {
         let v = volume(n);
         let lattice = ImageLattice::covering(&v, &rotation, None).expect("lattice");
@@ -55,9 +53,12 @@ fn bench(c: &mut Criterion) {
             };
             group.throughput(Throughput::Elements(v.dims().len() as u64));
             group.bench_function(BenchmarkId::new(format!("prepare/{n}"), name), |b| {
-                b.iter(|| Spectrum::prepare(&v, &options, &|_| {}, &cancel).expect("prepare"));
+                b.iter(|| {
+                    Spectrum::prepare(&v, &options, &ffp_core::Control::none()).expect("prepare")
+                });
             });
-            let spectrum = Spectrum::prepare(&v, &options, &|_| {}, &cancel).expect("prepare");
+            let spectrum =
+                Spectrum::prepare(&v, &options, &ffp_core::Control::none()).expect("prepare");
             let mut projector = Projector::new(&spectrum);
             let mut out = vec![0.0f32; lattice.len()];
             group.throughput(Throughput::Elements(lattice.len() as u64));

@@ -2,8 +2,6 @@
 //! built-in phantoms, and against each other.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed unwrap is a failed test
 
-use std::sync::atomic::AtomicBool;
-
 use ffp_core::{Angles, ImageLattice, Rotation, Spacing};
 use ffp_fourier::{Accuracy, PrepareOptions, Projector, Spectrum};
 use ffp_phantom::{Phantom, spec::parse_size};
@@ -21,7 +19,7 @@ fn ffp_view(v: &ffp_core::Volume<f32>, tol: f64, r: &Rotation, l: &ImageLattice)
         accuracy: Accuracy::Tolerance(tol),
         ..PrepareOptions::default()
     };
-    let s = Spectrum::prepare(v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(v, &opts, &ffp_core::Control::none()).unwrap();
     Projector::new(&s).render_image(r, l).unwrap().0
 }
 
@@ -117,6 +115,7 @@ fn band_limited_ray_sum_matches_ffp_at_coarse_pixels() {
             &v,
             &r,
             &l,
+            &ffp_core::Limits::system(),
             |fine| -> Result<Vec<f32>, Box<dyn std::error::Error>> {
                 Ok(caster.render(&r, fine, &options)?.data)
             },

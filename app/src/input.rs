@@ -1,29 +1,14 @@
 //! Resolving `INPUT`: a built-in phantom or a volume file, with progress for large files.
 
-use std::path::Path;
-
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use ffp_core::Volume;
+use ffp_core::{Control, Limits};
+use ffp_engine::{Loaded, Source};
 use ffp_io::{DataType, Endian, RawOptions, ReadOptions};
-use ffp_phantom::{PhantomError, PhantomSpec};
+use ffp_phantom::PhantomError;
 
 use crate::cli::InputArgs;
-
-/// A volume ready to render, with what is known about where it came from.
-pub struct Input {
-    /// The samples.
-    pub volume: Volume<f32>,
-    /// The format (`phantom`, `NIfTI-1`, ...).
-    pub format: String,
-    /// The stored sample type.
-    pub dtype: String,
-    /// The file's world-from-voxel affine, if any (labels only).
-    pub orientation: Option<[[f64; 4]; 4]>,
-    /// Notes for the user (extra volumes skipped, precision, ...).
-    pub notes: Vec<String>,
-}
 
 /// A progress bar on standard error (hidden when that is not a terminal).
 pub fn progress_bar(what: &str) -> ProgressBar {
@@ -36,42 +21,47 @@ pub fn progress_bar(what: &str) -> ProgressBar {
     bar
 }
 
-/// Loads the input named on the command line.
-pub fn load(args: &InputArgs) -> Result<Input> {
-    if PhantomSpec::is_spec(&args.input) {
-        let spec = PhantomSpec::parse(&args.input)?;
-        let volume = spec
-            .generate()
-            .with_context(|| format!("cannot generate {}", args.input))?;
-        return Ok(Input {
-            volume,
-            format: "phantom".into(),
-            dtype: "f32".into(),
-            orientation: None,
-            notes: Vec::new(),
-        });
+/// The limits of this run: the memory the system has available, or `FFP_MEMORY_LIMIT` (bytes, or
+/// with a K/M/G/T suffix) where it is set. The library never reads the environment; this is the
+/// command line's mapping onto [`Limits`].
+///
+/// # Errors
+/// When `FFP_MEMORY_LIMIT` is set but is not a byte count.
+pub fn limits() -> Result<Limits> {
+    let limits = Limits::system();
+    match std::env::var("FFP_MEMORY_LIMIT") {
+        Ok(text) => match ffp_core::memory::parse_bytes(&text) {
+            Some(bytes) => Ok(limits.with_memory(bytes)),
+            None => bail!("FFP_MEMORY_LIMIT '{text}' is not a byte count (such as 512M or 4G)"),
+        },
+        Err(_) => Ok(limits),
     }
-    let path = Path::new(&args.input);
-    let raw = raw_options(args)?;
+}
+
+/// Loads the input named on the command line (through the library's [`Source::load`], as the
+/// window does), with a progress bar for files.
+pub fn load(args: &InputArgs) -> Result<Loaded> {
+    let source = Source::parse(&args.input);
     let opts = ReadOptions {
-        raw,
+        raw: raw_options(args)?,
         series: args.series.clone(),
         allow_outside_data: args.allow_outside_data,
+        limits: limits()?,
     };
+    if let Source::Phantom(_) = source {
+        return source
+            .load(&opts, &Control::none())
+            .with_context(|| format!("cannot generate {}", args.input));
+    }
     let bar = progress_bar("reading");
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let loaded = ffp_io::read_volume(path, &opts, &|f| {
-        bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    let control = Control::with_progress({
+        let bar = bar.clone();
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        move |f| bar.set_position((f * 1000.0) as u64)
     });
+    let loaded = source.load(&opts, &control);
     bar.finish_and_clear();
-    let loaded = loaded?;
-    Ok(Input {
-        volume: loaded.volume,
-        format: loaded.format.to_owned(),
-        dtype: loaded.source_dtype.name().to_owned(),
-        orientation: loaded.orientation,
-        notes: loaded.notes,
-    })
+    Ok(loaded?)
 }
 
 fn raw_options(args: &InputArgs) -> Result<Option<RawOptions>> {

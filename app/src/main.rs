@@ -10,6 +10,8 @@ mod render;
 
 use std::process::ExitCode;
 
+use std::sync::Arc;
+
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use serde_json::{Value, json};
@@ -93,12 +95,13 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
     let (angles, rotation, lattice) = render::geometry(volume, &a.view)?;
     let picture = output::picture_options(&a.picture, 100)?;
     output::check_image(&a.output, lattice.size(), &picture)?;
-    let (prepared, prepare_ms, prep_details) = render::prepare(volume, &a.method, &a.view)?;
-    let mut active = prepared.activate();
-    let view = active.render(&rotation, &lattice)?;
-    let image_stats = stats_json(&view.image);
+    let (mut renderer, prep_details) = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
+    let prepare_ms = renderer.prepare_report().prepare_ms;
+    let image = renderer.render(&render::view_of(rotation, lattice, &a.view))?;
+    let image_stats = stats_json(&image.data);
+    let (view_ms, view_details) = (image.report.view_ms, render::view_json(&image.report));
     // The writers' errors name the file and what failed.
-    let summary = output::write_image(&a.output, lattice.size(), view.image, &picture)?;
+    let summary = output::write_image(&a.output, lattice.size(), image.data, &picture)?;
     if a.json {
         let mut obj = json!({
             "method": a.method.method.name(),
@@ -107,10 +110,10 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
             "spacing": volume.spacing().mm(),
             "output": a.output.display().to_string(),
             "prepare_ms": prepare_ms,
-            "view_ms": view.view_ms,
+            "view_ms": view_ms,
             "image": image_stats,
             "prepare": prep_details,
-            "view": view.details,
+            "view": view_details,
         });
         merge(&mut obj, geometry_json(angles, &lattice));
         if let Some(w) = summary.window {
@@ -140,36 +143,34 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     if !step.is_finite() {
         bail!("--step must be finite");
     }
+    let rotations = ffp_engine::turntable(angles0, usize::from(a.axis), step, a.frames)?;
     // One image size for every frame: the size asked for, or one covering the box at every angle.
     let lattice = if a.view.size.is_some() {
         lattice
     } else {
-        let mut size = lattice.size();
-        for k in 0..a.frames {
-            let rot = ffp_core::Rotation::from_angles(turned(angles0, a.axis, step, k)?);
-            let l = ImageLattice::covering(volume, &rot, Some(lattice.pixel_mm()))?;
-            size = [size[0].max(l.size()[0]), size[1].max(l.size()[1])];
-        }
+        let all = ffp_engine::covering_all(volume, &rotations, Some(lattice.pixel_mm()))?;
+        let size = [0, 1].map(|k| all.size()[k].max(lattice.size()[k]));
         ImageLattice::new(size, lattice.pixel_mm())?
     };
     let picture = output::picture_options(&a.picture, a.delay)?;
     output::check_cine(&a.output, lattice.size(), a.frames, &picture)?;
-    let (prepared, prepare_ms, prep_details) = render::prepare(volume, &a.method, &a.view)?;
-    let mut active = prepared.activate();
+    let (mut renderer, prep_details) = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
+    let prepare_ms = renderer.prepare_report().prepare_ms;
+    let views: Vec<_> = rotations
+        .iter()
+        .map(|&r| render::view_of(r, lattice, &a.view))
+        .collect();
     let bar = input::progress_bar("views");
-    let mut frames = Vec::with_capacity(a.frames);
-    let mut times = Vec::with_capacity(a.frames);
-    for k in 0..a.frames {
-        let rot = ffp_core::Rotation::from_angles(turned(angles0, a.axis, step, k)?);
-        let view = active.render(&rot, &lattice)?;
-        times.push(view.view_ms);
-        frames.push(
-            ffp_io::ImageF32::new(lattice.size(), view.image).context("internal: frame size")?,
-        );
-        #[allow(clippy::cast_possible_truncation)]
-        bar.set_position(((k + 1) * 1000 / a.frames) as u64);
-    }
+    let control = ffp_engine::Control::with_progress({
+        let bar = bar.clone();
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        move |f| bar.set_position((f * 1000.0) as u64)
+    });
+    let images = renderer.render_all(&views, &control);
     bar.finish_and_clear();
+    let images = images?;
+    let times: Vec<f64> = images.iter().map(|i| i.report.view_ms).collect();
+    let frames: Vec<_> = images.into_iter().map(ffp_engine::Image::into_io).collect();
     ffp_io::write_stack(&a.output, &frames, &picture)?;
     if a.json {
         #[allow(clippy::cast_precision_loss)]
@@ -194,22 +195,17 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     Ok(())
 }
 
-fn turned(a: Angles, axis: u8, step: f64, k: usize) -> Result<Angles> {
-    #[allow(clippy::cast_precision_loss)]
-    let d = step * k as f64;
-    let mut v = a.to_array();
-    v[usize::from(axis - 1)] += d;
-    Ok(Angles::new(v[0], v[1], v[2])?)
-}
-
 fn info_cmd(a: &InfoArgs) -> Result<()> {
     let input = input::load(&a.input)?;
     let v = &input.volume;
     let st = v.stats();
     let dims = v.dims();
     let volume_bytes = dims.bytes_for::<f32>();
-    let spectrum =
-        ffp_fourier::spectrum::estimate_bytes(dims.get(), &ffp_fourier::Accuracy::default());
+    let spectrum = ffp_fourier::spectrum::estimate_bytes(
+        dims.get(),
+        &ffp_fourier::Accuracy::default(),
+        &input::limits()?,
+    );
     let obj = json!({
         "input": a.input.input,
         "format": input.format,
@@ -270,7 +266,7 @@ fn phantom_cmd(a: &PhantomArgs) -> Result<()> {
     if name.ends_with(".nii") || name.ends_with(".nii.gz") {
         ffp_io::nifti_write::check_spacing(&a.output, spacing.mm())?;
     }
-    let volume = phantom.generate(dims, spacing)?;
+    let volume = phantom.generate_within(dims, spacing, &input::limits()?)?;
     ffp_io::write_volume(&a.output, &volume)?;
     Ok(())
 }

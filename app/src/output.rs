@@ -51,6 +51,7 @@ pub fn picture_options(args: &PictureArgs, frame_delay_ms: u32) -> Result<ImageW
             PngDepth::Eight
         },
         frame_delay_ms,
+        limits: crate::input::limits()?,
     })
 }
 
@@ -123,6 +124,6 @@ fn check_sized(
     let needed = pixels
         .saturating_mul(frames as u64)
         .saturating_add(plan.writer_bytes);
-    ffp_core::memory::check_memory(what, needed)?;
+    opts.limits.check(what, needed)?;
     Ok(())
 }

@@ -131,7 +131,7 @@ fn killed_while_writing_a_cine_keeps_the_previous_file() {
     ]);
     assert!(out.status.success(), "{out:?}");
     assert_eq!(names(&dir), ["cine.npy"]);
-    let back = ffp_io::npy::read_npy_f32(&target).unwrap();
+    let back = ffp_io::npy::read_npy_f32(&target, &ffp_core::Limits::system()).unwrap();
     assert_eq!(back.shape, vec![2, 4, 8]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -2,17 +2,25 @@
 //! per-process scratch folder with the extension that picks the reader under test.
 
 use std::path::PathBuf;
-use std::sync::Once;
 
-static LIMIT: Once = Once::new();
+/// The memory budget of every target: 64 MiB, so the fuzzer explores parsing rather than
+/// allocation.
+#[allow(dead_code)]
+pub fn limits() -> ffp_core::Limits {
+    ffp_core::Limits::system().with_memory(64 << 20)
+}
 
-/// Writes `data` to `input.<ext>` and returns its path. Caps the memory a header may ask for at
-/// 64 MiB, so the fuzzer explores parsing rather than allocation.
+/// The read options of every target: the defaults within [`limits`].
+#[allow(dead_code)]
+pub fn options() -> ffp_io::ReadOptions {
+    ffp_io::ReadOptions {
+        limits: limits(),
+        ..ffp_io::ReadOptions::default()
+    }
+}
+
+/// Writes `data` to `input.<ext>` and returns its path.
 pub fn input_file(ext: &str, data: &[u8]) -> PathBuf {
-    LIMIT.call_once(|| {
-        // SAFETY: called once, before any reader runs, from libFuzzer's single fuzzing thread.
-        unsafe { std::env::set_var("FFP_MEMORY_LIMIT", "64M") };
-    });
     let dir = std::env::temp_dir().join(format!("ffp-io-fuzz-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);
     let path = dir.join(format!("input.{ext}"));

@@ -9,5 +9,5 @@ mod common;
 
 fuzz_target!(|data: &[u8]| {
     let path = common::input_file("dcm", data);
-    let _ = ffp_io::read_volume(&path, &ffp_io::ReadOptions::default(), &|_| {});
+    let _ = ffp_io::read_volume(&path, &common::options(), &ffp_core::Control::none());
 });

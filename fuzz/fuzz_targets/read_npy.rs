@@ -8,5 +8,5 @@ mod common;
 
 fuzz_target!(|data: &[u8]| {
     let path = common::input_file("npy", data);
-    let _ = ffp_io::npy::read_npy_f32(&path);
+    let _ = ffp_io::npy::read_npy_f32(&path, &common::limits());
 });

@@ -13,8 +13,10 @@
 //! # Ok::<(), ffp_core::CoreError>(())
 //! ```
 
+pub mod control;
 pub mod error;
 pub mod geometry;
+pub mod held;
 pub mod kernel;
 pub mod lattice;
 pub mod memory;
@@ -22,9 +24,12 @@ pub mod mpr;
 pub mod resample;
 pub mod volume;
 
+pub use control::Control;
 pub use error::{CoreError, Result};
 pub use geometry::{Angles, Rotation, ViewTransform};
+pub use held::Held;
 pub use kernel::{Kernel, KernelSpec};
 pub use lattice::ImageLattice;
+pub use memory::Limits;
 pub use resample::{Edge, Grid3, PlaneSampling, Sample, resample_plane};
 pub use volume::{Dims, Spacing, Volume, VolumeStats};

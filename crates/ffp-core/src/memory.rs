@@ -20,20 +20,97 @@ pub fn human_bytes(bytes: u64) -> String {
     }
 }
 
-/// The memory this process may use for one request, in bytes.
+/// What one request may use: the memory budget every large allocation is checked against before
+/// it is made, and the worker threads of a render.
 ///
-/// Reads `MemAvailable` from `/proc/meminfo` where it exists; the environment variable
-/// `FFP_MEMORY_LIMIT` (bytes, or with a `K`/`M`/`G` suffix) overrides it, which is how tests and users
-/// on shared machines lower it. Falls back to 8 GiB where neither is known.
-#[must_use]
-pub fn memory_limit() -> u64 {
-    if let Some(limit) = std::env::var("FFP_MEMORY_LIMIT")
-        .ok()
-        .and_then(|s| parse_bytes(&s))
-    {
-        return limit;
+/// The caller passes it in; nothing in the library reads the environment. [`Limits::system`] (the
+/// [`Default`]) takes the memory the operating system says is available (`MemAvailable` in
+/// `/proc/meminfo`, 8 GiB where that is unknown) and rayon's global pool; the command line maps
+/// `--memory` and the `FFP_MEMORY_LIMIT` variable onto [`Limits::with_memory`].
+///
+/// ```
+/// use ffp_core::Limits;
+/// let limits = Limits::system().with_memory(64 << 20);
+/// assert!(limits.check("a small buffer", 1 << 20).is_ok());
+/// let err = limits.alloc("a large buffer", 1 << 30, 0.0f32).unwrap_err();
+/// assert!(err.to_string().contains("a large buffer"), "{err}");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Bytes one request may allocate.
+    pub memory_bytes: u64,
+    /// Worker threads for rendering; `None` runs on rayon's global pool (one thread per core
+    /// unless `RAYON_NUM_THREADS` says otherwise, which is rayon's rule, not ours).
+    pub threads: Option<std::num::NonZeroUsize>,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self::system()
     }
-    available_memory().unwrap_or(8 << 30)
+}
+
+impl Limits {
+    /// The memory the system has available now and rayon's global pool.
+    #[must_use]
+    pub fn system() -> Self {
+        Self {
+            memory_bytes: available_memory().unwrap_or(8 << 30),
+            threads: None,
+        }
+    }
+
+    /// These limits with a memory budget of `bytes`.
+    #[must_use]
+    pub fn with_memory(self, bytes: u64) -> Self {
+        Self {
+            memory_bytes: bytes,
+            ..self
+        }
+    }
+
+    /// These limits with `threads` worker threads (`None`: rayon's global pool).
+    #[must_use]
+    pub fn with_threads(self, threads: Option<std::num::NonZeroUsize>) -> Self {
+        Self { threads, ..self }
+    }
+
+    /// Checks that `needed` bytes for `what` fit the memory budget.
+    ///
+    /// # Errors
+    /// [`CoreError::TooMuchMemory`] naming `what` and both byte counts.
+    pub fn check(&self, what: &str, needed: u64) -> Result<()> {
+        if needed > self.memory_bytes {
+            return Err(CoreError::TooMuchMemory {
+                what: what.to_owned(),
+                needed,
+                needed_h: human_bytes(needed),
+                limit_h: human_bytes(self.memory_bytes),
+            });
+        }
+        Ok(())
+    }
+
+    /// Allocates a vector of `count` copies of `value` after checking the budget, and without
+    /// aborting the process when the allocator refuses.
+    ///
+    /// # Errors
+    /// [`CoreError::TooMuchMemory`] when the request exceeds the budget or the allocator fails.
+    pub fn alloc<T: Clone>(&self, what: &str, count: usize, value: T) -> Result<Vec<T>> {
+        let needed = bytes_for::<T>(count);
+        self.check(what, needed)?;
+        let mut v = Vec::new();
+        v.try_reserve_exact(count)
+            .map_err(|_| CoreError::TooMuchMemory {
+                what: what.to_owned(),
+                needed,
+                needed_h: human_bytes(needed),
+                limit_h: "memory the allocator could give".to_owned(),
+            })?;
+        advise_huge_pages(&v);
+        v.resize(count, value);
+        Ok(v)
+    }
 }
 
 fn available_memory() -> Option<u64> {
@@ -57,48 +134,10 @@ pub fn parse_bytes(text: &str) -> Option<u64> {
     num.trim().parse::<u64>().ok()?.checked_mul(1u64 << shift)
 }
 
-/// Checks that `needed` bytes for `what` fit within [`memory_limit`].
-///
-/// # Errors
-/// [`CoreError::TooMuchMemory`] naming `what` and both byte counts.
-pub fn check_memory(what: &str, needed: u64) -> Result<()> {
-    let limit = memory_limit();
-    if needed > limit {
-        return Err(CoreError::TooMuchMemory {
-            what: what.to_owned(),
-            needed,
-            needed_h: human_bytes(needed),
-            limit_h: human_bytes(limit),
-        });
-    }
-    Ok(())
-}
-
 /// Bytes for `count` elements of type `T`, or `u64::MAX` when that overflows.
 #[must_use]
 pub fn bytes_for<T>(count: usize) -> u64 {
     (count as u64).saturating_mul(std::mem::size_of::<T>() as u64)
-}
-
-/// Allocates a vector of `count` copies of `value` after checking the memory limit, and without
-/// aborting the process when the allocator refuses.
-///
-/// # Errors
-/// [`CoreError::TooMuchMemory`] when the request exceeds the limit or the allocator fails.
-pub fn try_alloc<T: Clone>(what: &str, count: usize, value: T) -> Result<Vec<T>> {
-    let needed = bytes_for::<T>(count);
-    check_memory(what, needed)?;
-    let mut v = Vec::new();
-    v.try_reserve_exact(count)
-        .map_err(|_| CoreError::TooMuchMemory {
-            what: what.to_owned(),
-            needed,
-            needed_h: human_bytes(needed),
-            limit_h: "memory the allocator could give".to_owned(),
-        })?;
-    advise_huge_pages(&v);
-    v.resize(count, value);
-    Ok(v)
 }
 
 /// Asks the memory system for the cache line holding `data[index]`, to be read soon. A hint: it
@@ -163,7 +202,9 @@ mod tests {
         // Past the huge-page threshold and not a multiple of 2 MiB, so the advice covers only
         // the aligned middle.
         let count = (HUGE_PAGE_MIN_BYTES + 12_345) / 4;
-        let v = try_alloc("test buffer", count, 1.5f32).unwrap();
+        let v = Limits::with_memory(Limits::system(), u64::MAX)
+            .alloc("test buffer", count, 1.5f32)
+            .unwrap();
         assert_eq!(v.len(), count);
         assert!(v.iter().all(|&x| x == 1.5));
     }
@@ -185,7 +226,9 @@ mod tests {
 
     #[test]
     fn refuses_absurd_request() {
-        let err = try_alloc::<f32>("test", usize::MAX / 8, 0.0).unwrap_err();
+        let err = Limits::system()
+            .alloc::<f32>("test", usize::MAX / 8, 0.0)
+            .unwrap_err();
         assert!(matches!(err, CoreError::TooMuchMemory { .. }), "{err}");
     }
 }

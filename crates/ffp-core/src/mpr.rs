@@ -5,9 +5,8 @@
 //! as CONVENTIONS.md fixes. NaN (missing) voxels that a point's nonzero taps touch make a NaN pixel:
 //! missing stays visibly missing.
 
-use crate::memory::try_alloc;
 use crate::resample::{Edge, Grid3, PlaneSampling, resample_plane};
-use crate::{CoreError, ImageLattice, KernelSpec, Result, Rotation, Volume};
+use crate::{CoreError, Held, ImageLattice, KernelSpec, Limits, Result, Rotation, Volume};
 
 /// Points this far outside the box of voxel centres, relative to its extent in voxels, still belong
 /// to it (and take the edge voxel's value). Spacings read from files are float32 (NIfTI's `pixdim`):
@@ -36,21 +35,48 @@ impl Default for MprOptions {
 }
 
 /// An MPR renderer for one volume (keeps the fill value, so repeated slices do no pass over the data).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Mpr<'v> {
-    volume: &'v Volume<f32>,
+    volume: Held<'v, Volume<f32>>,
     fill: f32,
+    limits: Limits,
+}
+
+impl Mpr<'static> {
+    /// [`Mpr::new`] for a volume it shares, so the slicer owns what it holds (a worker thread's,
+    /// a Python object's).
+    #[must_use]
+    pub fn shared(volume: std::sync::Arc<Volume<f32>>) -> Self {
+        Self::held(Held::Shared(volume))
+    }
 }
 
 impl<'v> Mpr<'v> {
-    /// Prepares slicing of `volume`.
+    /// Prepares slicing of `volume`; [`Mpr::render`] allocates within [`Limits::system`].
     #[must_use]
     pub fn new(volume: &'v Volume<f32>) -> Self {
+        Self::held(Held::Borrowed(volume))
+    }
+
+    fn held(volume: Held<'v, Volume<f32>>) -> Self {
         let min = volume.stats().min;
         Self {
             volume,
             fill: if min.is_finite() { min } else { 0.0 },
+            limits: Limits::system(),
         }
+    }
+
+    /// This slicer with the memory budget of `limits` for the images [`Mpr::render`] allocates.
+    #[must_use]
+    pub fn with_limits(self, limits: Limits) -> Self {
+        Self { limits, ..self }
+    }
+
+    /// The volume being sliced.
+    #[must_use]
+    pub fn volume(&self) -> &Volume<f32> {
+        &self.volume
     }
 
     /// The value of pixels whose point lies outside the volume: the volume's minimum.
@@ -136,7 +162,7 @@ impl<'v> Mpr<'v> {
         lattice: &ImageLattice,
         options: &MprOptions,
     ) -> Result<Vec<f32>> {
-        let mut out = try_alloc("the MPR image", lattice.len(), 0.0)?;
+        let mut out = self.limits.alloc("the MPR image", lattice.len(), 0.0)?;
         self.render_into(rotation, lattice, options, &mut out)?;
         Ok(out)
     }

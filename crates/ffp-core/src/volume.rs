@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::memory::{bytes_for, check_memory, try_alloc};
+use crate::memory::{Limits, bytes_for};
 use crate::{CoreError, Result};
 
 /// Validated volume dimensions `(n1, n2, n3)`: none is zero and their product fits in `usize`.
@@ -199,14 +199,15 @@ impl Volume<f32> {
     /// Builds a volume by evaluating `f(i1, i2, i3)` at every voxel, in parallel over slices.
     ///
     /// # Errors
-    /// [`CoreError::TooMuchMemory`] before allocating, or [`CoreError::InfiniteValue`] if `f`
+    /// [`CoreError::TooMuchMemory`] before allocating (against the memory the system has
+    /// available, [`Limits::system`]; readers and phantoms check their caller's budget first), or [`CoreError::InfiniteValue`] if `f`
     /// returns an infinite value.
     pub fn from_fn<F>(dims: Dims, spacing: Spacing, f: F) -> Result<Self>
     where
         F: Fn([usize; 3]) -> f32 + Sync,
     {
         let n = dims.get();
-        let mut data = try_alloc("volume", dims.len(), 0.0_f32)?;
+        let mut data = Limits::system().alloc("volume", dims.len(), 0.0_f32)?;
         data.par_chunks_mut(n[0])
             .enumerate()
             .for_each(|(row, out)| {
@@ -218,16 +219,15 @@ impl Volume<f32> {
         Self::from_vec(dims, spacing, data)
     }
 
-    /// A volume of zeros, after checking the memory it needs.
+    /// A volume of zeros, after checking the memory it needs against [`Limits::system`].
     ///
     /// # Errors
     /// [`CoreError::TooMuchMemory`].
     pub fn zeros(dims: Dims, spacing: Spacing) -> Result<Self> {
-        check_memory("volume", dims.bytes_for::<f32>())?;
         Ok(Self {
             dims,
             spacing,
-            data: try_alloc("volume", dims.len(), 0.0)?,
+            data: Limits::system().alloc("volume", dims.len(), 0.0)?,
         })
     }
 

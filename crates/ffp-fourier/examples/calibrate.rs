@@ -2,8 +2,6 @@
 //! data behind the tolerance rule of `accuracy.rs`. Run: `cargo run --release -p ffp-fourier --example calibrate`.
 #![allow(clippy::unwrap_used)] // a calibration tool: a failure should stop it loudly
 
-use std::sync::atomic::AtomicBool;
-
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 use ffp_fourier::reference::{axis_filling_slab, exact_projection};
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
@@ -94,8 +92,7 @@ fn main() {
                         crop_to_support: std::env::var("NOCROP").is_err(),
                         ..Default::default()
                     },
-                    &|_| {},
-                    &AtomicBool::new(false),
+                    &ffp_core::Control::none(),
                 )
                 .unwrap();
                 let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
@@ -128,8 +125,7 @@ fn main() {
                     crop_to_support: std::env::var("NOCROP").is_err(),
                     ..Default::default()
                 },
-                &|_| {},
-                &AtomicBool::new(false),
+                &ffp_core::Control::none(),
             )
             .unwrap();
             let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();

@@ -2,7 +2,6 @@
 //! `valgrind --tool=callgrind target/release/examples/one_view 128 1e-3 VIEWS`; the difference of two
 //! view counts is the per-view cost.
 #![allow(clippy::unwrap_used)] // a developer tool
-use std::sync::atomic::AtomicBool;
 
 use ffp_core::{Angles, ImageLattice, Rotation};
 use ffp_fourier::reference::timing_ball;
@@ -24,7 +23,7 @@ fn main() {
         accuracy: Accuracy::Tolerance(tol),
         ..Default::default()
     };
-    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(&v, &opts, &ffp_core::Control::none()).unwrap();
     let mut p = Projector::new(&s);
     let mut out = vec![0.0; lattice.len()];
     let views: usize = std::env::args()

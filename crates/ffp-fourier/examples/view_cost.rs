@@ -8,7 +8,6 @@
 //! printed table is the median over `ROUNDS` rounds that visit the settings in turn (so that a
 //! slow spell of this shared machine spreads over all of them), relative to w=4, sigma=2.
 #![allow(clippy::unwrap_used)] // a developer tool
-use std::sync::atomic::AtomicBool;
 
 use ffp_core::{Angles, ImageLattice, Rotation};
 use ffp_fourier::accuracy::{MIN_WIDTH, SIGMAS};
@@ -46,8 +45,7 @@ fn main() {
                         },
                         ..Default::default()
                     },
-                    &|_| {},
-                    &AtomicBool::new(false),
+                    &ffp_core::Control::none(),
                 )
                 .unwrap();
                 let mut p = Projector::new(&s);

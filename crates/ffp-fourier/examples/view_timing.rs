@@ -1,6 +1,5 @@
 //! Quick per-phase timing of one view, for profiling (the figures of record come from `cargo bench`).
 #![allow(clippy::unwrap_used)] // a developer tool
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use ffp_core::{Angles, ImageLattice, Rotation};
@@ -96,8 +95,7 @@ fn main() {
                 accuracy: acc,
                 ..Default::default()
             },
-            &|_| {},
-            &AtomicBool::new(false),
+            &ffp_core::Control::none(),
         )
         .unwrap();
         let prep = t.elapsed().as_secs_f64() * 1e3;

@@ -21,8 +21,7 @@ use std::sync::Arc;
 use num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 
-use ffp_core::memory::{check_memory, try_alloc};
-use ffp_core::{CoreError, ImageLattice, Rotation, Volume};
+use ffp_core::{CoreError, ImageLattice, Limits, Rotation, Volume};
 
 use crate::{FourierError, Result};
 
@@ -72,7 +71,12 @@ pub fn fine_lattice(coarse: &ImageLattice, finest_mm: f64) -> Result<([usize; 2]
 /// [`CoreError::OutputLength`] if `fine` is not one value per fine pixel,
 /// [`CoreError::TooMuchMemory`] if the transforms' buffers do not fit.
 #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
-pub fn band_limit(fine: &[f32], factor: [usize; 2], coarse: &ImageLattice) -> Result<Vec<f32>> {
+pub fn band_limit(
+    fine: &[f32],
+    factor: [usize; 2],
+    coarse: &ImageLattice,
+    limits: &Limits,
+) -> Result<Vec<f32>> {
     let [m1, m2] = coarse.size();
     let [k1, k2] = factor;
     let (n1, n2) = (m1 * k1, m2 * k2);
@@ -85,13 +89,13 @@ pub fn band_limit(fine: &[f32], factor: [usize; 2], coarse: &ImageLattice) -> Re
         .into());
     }
     let bytes = ((n1 * n2 + m1 * m2) as u64).saturating_mul(16);
-    check_memory("the band limit's transforms", bytes)?;
+    limits.check("the band limit's transforms", bytes)?;
     let mut planner = FftPlanner::<f64>::new();
 
     // The fine image with its centre pixel (floor(N/2) on each axis) moved to index 0, so that the
     // DFT's phases are those of the conventions' centred image coordinates.
     let (c1, c2) = (n1 / 2, n2 / 2);
-    let mut grid = try_alloc("the band limit's transforms", n1 * n2, C64::default())?;
+    let mut grid = limits.alloc("the band limit's transforms", n1 * n2, C64::default())?;
     for (v, row) in fine.chunks_exact(n1).enumerate() {
         let dst = ((v + n2 - c2) % n2) * n1;
         for (u, &x) in row.iter().enumerate() {
@@ -108,7 +112,7 @@ pub fn band_limit(fine: &[f32], factor: [usize; 2], coarse: &ImageLattice) -> Re
     // The coarse lattice's frequencies a in [-floor(M1/2), M1 - floor(M1/2)), b likewise; the DFT
     // index of frequency a is a mod N on the fine grid and a mod M on the coarse one.
     let (f1, f2) = (m1 / 2, m2 / 2);
-    let mut band = try_alloc("the band limit's transforms", m1 * m2, C64::default())?;
+    let mut band = limits.alloc("the band limit's transforms", m1 * m2, C64::default())?;
     let norm = 1.0 / (n1 * n2) as f64;
     for jb in 0..m2 {
         let b = jb as i64 - f2 as i64;
@@ -130,7 +134,7 @@ pub fn band_limit(fine: &[f32], factor: [usize; 2], coarse: &ImageLattice) -> Re
 
     // Back to the conventions' pixel order; the real part, as the exact answer takes it (the
     // unpaired Nyquist row and column of an even size have no conjugate partner).
-    let mut out = try_alloc("the band-limited image", m1 * m2, 0.0f32)?;
+    let mut out = limits.alloc("the band-limited image", m1 * m2, 0.0f32)?;
     for (v, row) in out.chunks_exact_mut(m1).enumerate() {
         let src = ((v + m2 - f2) % m2) * m1;
         for (u, x) in row.iter_mut().enumerate() {
@@ -163,6 +167,7 @@ pub fn band_limited<E: From<FourierError>>(
     volume: &Volume<f32>,
     rotation: &Rotation,
     lattice: &ImageLattice,
+    limits: &Limits,
     render: impl FnOnce(&ImageLattice) -> std::result::Result<Vec<f32>, E>,
 ) -> std::result::Result<(Vec<f32>, BandLimitReport), E> {
     let req = lattice.size();
@@ -173,7 +178,7 @@ pub fn band_limited<E: From<FourierError>>(
     let wide = ImageLattice::new(size, pixel).map_err(FourierError::from)?;
     let (factor, fine) = fine_lattice(&wide, volume.spacing().min_mm())?;
     let image = render(&fine)?;
-    let full = band_limit(&image, factor, &wide)?;
+    let full = band_limit(&image, factor, &wide, limits)?;
     let report = BandLimitReport {
         factor,
         computed_size: size,
@@ -184,8 +189,9 @@ pub fn band_limited<E: From<FourierError>>(
     }
     let [m1, m2] = req;
     let off = [size[0] / 2 - m1 / 2, size[1] / 2 - m2 / 2];
-    let mut out =
-        try_alloc("the band-limited image", m1 * m2, 0.0f32).map_err(FourierError::from)?;
+    let mut out = limits
+        .alloc("the band-limited image", m1 * m2, 0.0f32)
+        .map_err(FourierError::from)?;
     for (v, row) in out.chunks_exact_mut(m1).enumerate() {
         let src = (v + off[1]) * size[0] + off[0];
         row.copy_from_slice(&full[src..src + m1]);
@@ -242,7 +248,7 @@ mod tests {
                     .map(|(u, v)| f(l.position_mm(u, v)) as f32)
                     .collect()
             };
-            let got = band_limit(&sample(&fine), factor, &coarse).unwrap();
+            let got = band_limit(&sample(&fine), factor, &coarse, &Limits::system()).unwrap();
             let want = sample(&coarse);
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).abs() < 1e-5, "{m:?} {p:?}: {g} vs {w}");
@@ -259,7 +265,7 @@ mod tests {
         let [w, h] = fine.size();
         let mut img = vec![0.0f32; w * h];
         img[7 * w + 13] = 16.0;
-        let got = band_limit(&img, factor, &coarse).unwrap();
+        let got = band_limit(&img, factor, &coarse, &Limits::system()).unwrap();
         let mass = |v: &[f32], q: f64| v.iter().map(|&x| f64::from(x)).sum::<f64>() * q * q;
         // Computed in f64 and rounded to float32 once per pixel.
         assert!((mass(&got, 4.0) - mass(&img, 1.0)).abs() < 1e-6 * mass(&img, 1.0));
@@ -274,6 +280,6 @@ mod tests {
         assert!(fine_lattice(&coarse, 0.0).is_err());
         assert!(fine_lattice(&coarse, f64::NAN).is_err());
         assert!(fine_lattice(&coarse, 1e-30).is_err());
-        assert!(band_limit(&[0.0; 7], [4, 4], &coarse).is_err());
+        assert!(band_limit(&[0.0; 7], [4, 4], &coarse, &Limits::system()).is_err());
     }
 }

@@ -10,8 +10,6 @@
 //! `m1 m2` rows that hold data (of `L1 L2`), the second only the planes `k2` that hold data; the third
 //! pass is full. The skipped transforms are counted in [`FftCounts`].
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use num_complex::Complex;
 use rayon::prelude::*;
 use realfft::RealFftPlanner;
@@ -80,14 +78,14 @@ pub struct Fft3Input<'a> {
     pub padded: [usize; 3],
     /// Mirrored planes `h`.
     pub margin: usize,
-    /// Progress in `[0, 1]`.
-    pub progress: &'a (dyn Fn(f32) + Sync),
-    /// Set to stop early with [`FourierError::Cancelled`].
-    pub cancel: &'a AtomicBool,
+    /// Progress in `[0, 1]`, and cancelled to stop early with [`FourierError::Cancelled`].
+    pub control: &'a ffp_core::Control,
+    /// The memory budget of the stored buffer.
+    pub limits: ffp_core::Limits,
 }
 
 /// Computes the half spectrum. The memory must have been checked by the caller (the stored buffer is
-/// allocated here through [`ffp_core::memory::try_alloc`], which checks again).
+/// allocated here through [`ffp_core::Limits::alloc`], which checks again).
 ///
 /// # Errors
 /// [`FourierError::Core`] if the buffer cannot be allocated, [`FourierError::Cancelled`].
@@ -104,8 +102,10 @@ pub fn half_spectrum(input: &Fft3Input<'_>) -> Result<(HalfSpectrum, [FftCounts;
     let h = input.margin;
     let h0 = l0 / 2 + 1;
     let s0 = h0 + 2 * h;
-    let mut data = ffp_core::memory::try_alloc("half spectrum", s0 * l1 * l2, C32::default())?;
-    let cancelled = || input.cancel.load(Ordering::Relaxed);
+    let mut data = input
+        .limits
+        .alloc("half spectrum", s0 * l1 * l2, C32::default())?;
+    let cancelled = || input.control.is_cancelled();
     let mut counts = [FftCounts::default(); 3];
 
     // Pass 1: real-to-complex along the first axis, rows with data only.
@@ -145,7 +145,7 @@ pub fn half_spectrum(input: &Fft3Input<'_>) -> Result<(HalfSpectrum, [FftCounts;
             }
         },
     );
-    (input.progress)(0.4);
+    input.control.report(0.4);
     if cancelled() {
         return Err(FourierError::Cancelled);
     }
@@ -184,7 +184,7 @@ pub fn half_spectrum(input: &Fft3Input<'_>) -> Result<(HalfSpectrum, [FftCounts;
             }
         },
     );
-    (input.progress)(0.6);
+    input.control.report(0.6);
     if cancelled() {
         return Err(FourierError::Cancelled);
     }
@@ -228,7 +228,7 @@ pub fn half_spectrum(input: &Fft3Input<'_>) -> Result<(HalfSpectrum, [FftCounts;
         },
     );
     drop(by_k1);
-    (input.progress)(0.95);
+    input.control.report(0.95);
     if cancelled() {
         return Err(FourierError::Cancelled);
     }
@@ -241,7 +241,7 @@ pub fn half_spectrum(input: &Fft3Input<'_>) -> Result<(HalfSpectrum, [FftCounts;
         margin: h,
     };
     fill_margins(&mut spectrum);
-    (input.progress)(1.0);
+    input.control.report(1.0);
     Ok((spectrum, counts))
 }
 
@@ -358,14 +358,14 @@ mod tests {
             let row = |j1: usize, j2: usize, out: &mut [f32]| {
                 out.copy_from_slice(&src[m[0] * (j1 + m[1] * j2)..m[0] * (j1 + m[1] * j2 + 1)]);
             };
-            let cancel = AtomicBool::new(false);
+            let control = ffp_core::Control::none();
             let input = Fft3Input {
                 source: m,
                 row: &row,
                 padded: l,
                 margin: h,
-                progress: &|_| {},
-                cancel: &cancel,
+                control: &control,
+                limits: ffp_core::Limits::system(),
             };
             let (s, counts) = half_spectrum(&input).unwrap();
             assert_eq!(counts[0].run + counts[0].skipped, (l[1] * l[2]) as u64);
@@ -394,15 +394,16 @@ mod tests {
 
     #[test]
     fn cancellation_stops() {
-        let cancel = AtomicBool::new(true);
+        let control = ffp_core::Control::none();
+        control.cancel();
         let row = |_: usize, _: usize, out: &mut [f32]| out.fill(1.0);
         let input = Fft3Input {
             source: [4, 4, 4],
             row: &row,
             padded: [8, 8, 8],
             margin: 2,
-            progress: &|_| {},
-            cancel: &cancel,
+            control: &control,
+            limits: ffp_core::Limits::system(),
         };
         assert!(matches!(
             half_spectrum(&input),

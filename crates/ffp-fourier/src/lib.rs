@@ -24,14 +24,13 @@
 //! [`Accuracy::Tolerance`] buys exactly the accuracy asked for.
 //!
 //! ```
-//! use std::sync::atomic::AtomicBool;
 //! use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 //! use ffp_fourier::{PrepareOptions, Projector, Spectrum};
 //!
 //! let v = Volume::from_fn(Dims::new([16, 16, 16])?, Spacing::isotropic_mm(1.0), |i| {
 //!     if i.iter().all(|&x| (4..12).contains(&x)) { 1.0 } else { 0.0 }
 //! })?;
-//! let spectrum = Spectrum::prepare(&v, &PrepareOptions::default(), &|_| {}, &AtomicBool::new(false))?;
+//! let spectrum = Spectrum::prepare(&v, &PrepareOptions::default(), &ffp_core::Control::none())?;
 //! let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0)?);
 //! let lattice = ImageLattice::covering(&v, &r, None)?;
 //! let (image, _report) = Projector::new(&spectrum).render_image(&r, &lattice)?;

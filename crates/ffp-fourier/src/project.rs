@@ -9,8 +9,8 @@ use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::{Fft, FftPlanner};
 
 use ffp_core::lattice::covering_size;
-use ffp_core::memory::{check_memory, try_alloc};
 use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
+use ffp_core::{Held, Limits};
 use ffp_core::{ImageLattice, Rotation};
 
 use crate::Result;
@@ -83,19 +83,24 @@ impl Workspace {
             .saturating_add(real.saturating_mul(4))
     }
 
-    fn new(size: [usize; 2], planners: &mut Planners, widened: bool) -> Result<Self> {
+    fn new(
+        size: [usize; 2],
+        planners: &mut Planners,
+        widened: bool,
+        limits: &Limits,
+    ) -> Result<Self> {
         let [m1, m2] = size;
         let m2h = m2 / 2 + 1;
         // Every size reaching here is a validated lattice's (at most 2^28 pixels), so no product
         // below overflows; the memory check comes before the plans, whose twiddles are O(M).
         let before_plans = Self::bytes(size, 0, widened);
-        check_memory("the Fourier view buffers", before_plans)?;
+        limits.check("the Fourier view buffers", before_plans)?;
         let ifft = planners.complex.plan_fft_inverse(m1);
         let c2r = planners.real.plan_fft_inverse(m2);
         let nyquist_fft = planners.complex.plan_fft_inverse(m2);
         let chunks = rayon::current_num_threads().max(1);
         let scratch_len = ifft.get_inplace_scratch_len().max(c2r.get_scratch_len());
-        check_memory(
+        limits.check(
             "the Fourier view buffers",
             Self::bytes(size, scratch_len, widened),
         )?;
@@ -103,18 +108,18 @@ impl Workspace {
         let zero = C32::default();
         Ok(Self {
             size,
-            half: try_alloc(what, m1 * m2h, zero)?,
-            trans: try_alloc(what, m1 * m2h, zero)?,
-            real: try_alloc(what, m1 * m2, 0.0)?,
+            half: limits.alloc(what, m1 * m2h, zero)?,
+            trans: limits.alloc(what, m1 * m2h, zero)?,
+            real: limits.alloc(what, m1 * m2, 0.0)?,
             chunk_scratch: (0..chunks)
-                .map(|_| try_alloc(what, scratch_len, zero))
+                .map(|_| limits.alloc(what, scratch_len, zero))
                 .collect::<ffp_core::Result<_>>()?,
-            col_phase: try_alloc(what, m1, zero)?,
-            row_phase: try_alloc(what, m2h, zero)?,
+            col_phase: limits.alloc(what, m1, zero)?,
+            row_phase: limits.alloc(what, m2h, zero)?,
             full: Vec::new(),
-            nyquist: try_alloc(what, m2, zero)?,
-            nyquist_scratch: try_alloc(what, nyquist_fft.get_inplace_scratch_len(), zero)?,
-            nyquist_real: try_alloc(what, m2, 0.0)?,
+            nyquist: limits.alloc(what, m2, zero)?,
+            nyquist_scratch: limits.alloc(what, nyquist_fft.get_inplace_scratch_len(), zero)?,
+            nyquist_real: limits.alloc(what, m2, 0.0)?,
             nyquist_fft,
             ifft,
             c2r,
@@ -125,16 +130,29 @@ impl Workspace {
 /// Renders views of one prepared spectrum. Holds its FFT plans and the buffers of the last few
 /// computed sizes, so keep one for a sequence of views.
 pub struct Projector<'s> {
-    spectrum: &'s Spectrum,
+    spectrum: Held<'s, Spectrum>,
     planners: Planners,
     /// Most recently used first, at most [`WORKSPACES`].
     workspaces: Vec<Workspace>,
+}
+
+impl Projector<'static> {
+    /// [`Projector::new`] over a spectrum it shares, so the projector owns what it holds (a
+    /// worker thread's, a Python object's).
+    #[must_use]
+    pub fn shared(spectrum: std::sync::Arc<Spectrum>) -> Self {
+        Self::held(Held::Shared(spectrum))
+    }
 }
 
 impl<'s> Projector<'s> {
     /// A projector over `spectrum`.
     #[must_use]
     pub fn new(spectrum: &'s Spectrum) -> Self {
+        Self::held(Held::Borrowed(spectrum))
+    }
+
+    fn held(spectrum: Held<'s, Spectrum>) -> Self {
         Self {
             spectrum,
             planners: Planners {
@@ -155,7 +173,7 @@ impl<'s> Projector<'s> {
     /// [`ffp_core::CoreError::ImageTooLarge`] if the widened image would have more than
     /// [`ffp_core::lattice::MAX_IMAGE_PIXELS`] pixels (pixels far finer than the voxels).
     pub fn computed_size(&self, rotation: &Rotation, lattice: &ImageLattice) -> Result<[usize; 2]> {
-        let s = self.spectrum;
+        let s = &*self.spectrum;
         let req = lattice.size();
         let pixel = lattice.pixel_mm();
         let axes = [rotation.u_axis(), rotation.v_axis()];
@@ -206,17 +224,19 @@ impl<'s> Projector<'s> {
             Some(i) => self.workspaces[..=i].rotate_right(1),
             None => {
                 self.workspaces.truncate(WORKSPACES - 1);
-                let ws = Workspace::new(size, &mut self.planners, widened)?;
+                let ws = Workspace::new(size, &mut self.planners, widened, &self.spectrum.limits)?;
                 self.workspaces.insert(0, ws);
             }
         }
-        let spectrum = self.spectrum;
+        let spectrum = &*self.spectrum;
         let ws = &mut self.workspaces[0];
         let computed = ImageLattice::new(size, lattice.pixel_mm())?;
         let mut report = if widened {
             let mut full = std::mem::take(&mut ws.full);
             if full.len() != computed.len() {
-                full = try_alloc("the Fourier view buffers", computed.len(), 0.0)?;
+                full = spectrum
+                    .limits
+                    .alloc("the Fourier view buffers", computed.len(), 0.0)?;
             }
             let r = render_full(spectrum, rotation, &computed, ws, &mut full);
             let [m1, m2] = lattice.size();
@@ -246,7 +266,10 @@ impl<'s> Projector<'s> {
         // A view that cannot be computed fails before the image is allocated (the check is a
         // pass over the support's few outer bricks).
         self.computed_size(rotation, lattice)?;
-        let mut out = try_alloc("the Fourier projection image", lattice.len(), 0.0)?;
+        let mut out =
+            self.spectrum
+                .limits
+                .alloc("the Fourier projection image", lattice.len(), 0.0)?;
         let r = self.render(rotation, lattice, &mut out)?;
         Ok((out, r))
     }

@@ -1,11 +1,11 @@
 //! Preparation, once per volume and accuracy setting: preprocess, crop to the support, deapodize,
 //! zero-pad by the oversampling factor, and the pruned real-to-complex 3D FFT.
 
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use ffp_core::lattice::next_fft_size;
-use ffp_core::memory::{check_memory, human_bytes, memory_limit};
+use ffp_core::memory::human_bytes;
+use ffp_core::{Control, Limits};
 use ffp_core::{CoreError, Dims, Spacing, Volume};
 
 use crate::accuracy::{Accuracy, Setting};
@@ -31,9 +31,12 @@ pub struct PrepareOptions {
     pub preprocess: Preprocess,
     /// Transform only the bounding box of the contributing voxels (default true).
     pub crop_to_support: bool,
-    /// Bytes the stored spectrum may use (default: [`DEFAULT_SPECTRUM_BUDGET`] or [`memory_limit`],
-    /// whichever is smaller).
+    /// Bytes the stored spectrum may use (default: [`DEFAULT_SPECTRUM_BUDGET`] or the memory
+    /// budget of `limits`, whichever is smaller). The accuracy rule picks the oversampling that fits.
     pub memory_budget: Option<u64>,
+    /// The memory budget of every allocation of the preparation and of the views of its
+    /// [`crate::Projector`]s (default: [`Limits::system`]).
+    pub limits: Limits,
 }
 
 impl Default for PrepareOptions {
@@ -43,6 +46,7 @@ impl Default for PrepareOptions {
             preprocess: Preprocess::default(),
             crop_to_support: true,
             memory_budget: None,
+            limits: Limits::system(),
         }
     }
 }
@@ -96,6 +100,7 @@ pub struct Spectrum {
     /// The power of two the volume was multiplied by before the transform; views divide by it.
     pub(crate) prescale: f64,
     pub(crate) report: PrepareReport,
+    pub(crate) limits: Limits,
 }
 
 /// Zero voxels added on each side of the support before deapodization and the transform.
@@ -150,8 +155,8 @@ pub fn margin_for(width: usize) -> usize {
 }
 
 impl Spectrum {
-    /// Prepares the spectrum of `volume`, reporting progress in `[0, 1]` and stopping when `cancel`
-    /// is set.
+    /// Prepares the spectrum of `volume`, reporting progress in `[0, 1]` to `control` and stopping
+    /// when it is cancelled.
     ///
     /// # Errors
     /// [`FourierError::Core`] with [`CoreError::TooMuchMemory`] (naming the bytes) before anything
@@ -162,8 +167,7 @@ impl Spectrum {
     pub fn prepare(
         volume: &Volume<f32>,
         options: &PrepareOptions,
-        progress: &(dyn Fn(f32) + Sync),
-        cancel: &AtomicBool,
+        control: &Control,
     ) -> Result<Self> {
         let start = Instant::now();
         let dims = volume.dims();
@@ -177,7 +181,7 @@ impl Spectrum {
         };
         let budget = options
             .memory_budget
-            .unwrap_or_else(|| memory_limit().min(DEFAULT_SPECTRUM_BUDGET));
+            .unwrap_or_else(|| options.limits.memory_bytes.min(DEFAULT_SPECTRUM_BUDGET));
         let fits = |sigma: f64| {
             let m = transformed_box(crop.size, sigma);
             stored_bytes(padded_sizes(m, sigma), margin_for(8)) <= budget
@@ -202,7 +206,7 @@ impl Spectrum {
             }
             .into());
         }
-        check_memory("the half spectrum", needed)?;
+        options.limits.check("the half spectrum", needed)?;
 
         // Deapodization: 1 / phi_hat(j_c / L) per axis, j_c the centred source index.
         #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
@@ -303,8 +307,8 @@ impl Spectrum {
             row: &row,
             padded,
             margin,
-            progress,
-            cancel,
+            control,
+            limits: options.limits,
         };
         let (half, ffts) = half_spectrum(&input)?;
         #[allow(clippy::cast_possible_truncation)]
@@ -362,6 +366,7 @@ impl Spectrum {
             dc,
             prescale,
             report,
+            limits: options.limits,
         })
     }
 
@@ -388,13 +393,20 @@ impl Spectrum {
     pub fn spacing(&self) -> Spacing {
         self.spacing
     }
+
+    /// The limits it was prepared with, which its projectors' buffers are checked against.
+    #[must_use]
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
 }
 
 /// Bytes the stored spectrum of an uncropped volume of `dims` would need under `accuracy` and the
-/// default budget: an upper bound for `ffp info` (cropping to the support only lowers it).
+/// default budget within `limits`: an upper bound for `ffp info` (cropping to the support only
+/// lowers it).
 #[must_use]
-pub fn estimate_bytes(dims: [usize; 3], accuracy: &Accuracy) -> u64 {
-    let budget = memory_limit().min(DEFAULT_SPECTRUM_BUDGET);
+pub fn estimate_bytes(dims: [usize; 3], accuracy: &Accuracy, limits: &Limits) -> u64 {
+    let budget = limits.memory_bytes.min(DEFAULT_SPECTRUM_BUDGET);
     let padded = |sigma: f64| padded_sizes(transformed_box(dims, sigma), sigma);
     let fits = |sigma: f64| stored_bytes(padded(sigma), margin_for(8)) <= budget;
     accuracy.resolve(&fits).map_or(0, |s| {

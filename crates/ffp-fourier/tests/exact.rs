@@ -2,8 +2,6 @@
 //! plain sums along an axis, and exact invariants.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test code: a failed unwrap is a failed test
 
-use std::sync::atomic::AtomicBool;
-
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 use ffp_fourier::accuracy::width_for;
 use ffp_fourier::reference::{axis_filling_slab, exact_projection};
@@ -60,7 +58,7 @@ fn render(
         accuracy,
         ..PrepareOptions::default()
     };
-    let s = Spectrum::prepare(v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(v, &opts, &ffp_core::Control::none()).unwrap();
     let r = Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
     let lattice = ImageLattice::covering(v, &r, pixel).unwrap();
     let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
@@ -155,7 +153,7 @@ fn axis_aligned_view_is_the_plain_sum() {
         accuracy: Accuracy::Tolerance(1e-5),
         ..PrepareOptions::default()
     };
-    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(&v, &opts, &ffp_core::Control::none()).unwrap();
     let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
     let want: Vec<f64> = (0..n[0] * n[1])
         .map(|k| {
@@ -216,7 +214,7 @@ fn a_sphere_looks_the_same_from_everywhere() {
         accuracy: Accuracy::Tolerance(1e-4),
         ..PrepareOptions::default()
     };
-    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(&v, &opts, &ffp_core::Control::none()).unwrap();
     let mut p = Projector::new(&s);
     let (front, _) = p.render_image(&Rotation::identity(), &lattice).unwrap();
     let front64: Vec<f64> = front.iter().map(|&x| f64::from(x)).collect();
@@ -276,13 +274,7 @@ fn zoomed_view_does_not_wrap() {
     let v = object([16, 16, 16], [1.0; 3]);
     let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
     let small = ImageLattice::new([12, 10], [0.5, 0.5]).unwrap();
-    let s = Spectrum::prepare(
-        &v,
-        &PrepareOptions::default(),
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let s = Spectrum::prepare(&v, &PrepareOptions::default(), &ffp_core::Control::none()).unwrap();
     let mut p = Projector::new(&s);
     let (img, report) = p.render_image(&r, &small).unwrap();
     assert!(report.computed_size[0] > 12);
@@ -318,7 +310,7 @@ fn plane_points_on_the_nyquist_box_boundary_are_kept() {
         },
         ..PrepareOptions::default()
     };
-    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(&v, &opts, &ffp_core::Control::none()).unwrap();
     assert_eq!(s.report().padded[0], 24);
     let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
     let (err, _) = rel_l2(&img, &exact_projection(&v, &r, &lattice));
@@ -344,7 +336,7 @@ fn huge_and_tiny_values_are_scaled_not_overflowed() {
             accuracy: Accuracy::Tolerance(1e-3),
             ..PrepareOptions::default()
         };
-        let s = Spectrum::prepare(&scaled, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+        let s = Spectrum::prepare(&scaled, &opts, &ffp_core::Control::none()).unwrap();
         let (img, _) = Projector::new(&s).render_image(&r, &lattice).unwrap();
         assert!(
             img.iter().all(|x| x.is_finite()),
@@ -364,8 +356,7 @@ fn huge_and_tiny_values_are_scaled_not_overflowed() {
     let err = Spectrum::prepare(
         &huge,
         &PrepareOptions::default(),
-        &|_| {},
-        &AtomicBool::new(false),
+        &ffp_core::Control::none(),
     )
     .unwrap_err();
     assert!(
@@ -384,7 +375,7 @@ fn a_projector_reused_across_sizes_gives_fresh_results() {
         accuracy: Accuracy::Tolerance(1e-3),
         ..PrepareOptions::default()
     };
-    let s = Spectrum::prepare(&v, &opts, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let s = Spectrum::prepare(&v, &opts, &ffp_core::Control::none()).unwrap();
     let lattice = ImageLattice::new([12, 12], [1.0, 1.0]).unwrap();
     let views: Vec<Rotation> = [[0.0, 0.0, 0.0], [30.0, 45.0, 10.0], [80.0, -20.0, 55.0]]
         .iter()

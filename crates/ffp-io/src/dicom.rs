@@ -17,6 +17,7 @@
 //! Axes: `i1` is the column (along a row, the first orientation vector), `i2` the row, `i3` the
 //! slice, so `d1` is the second `PixelSpacing` value and `d2` the first.
 
+use ffp_core::{Control, Limits};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -167,7 +168,8 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 pub fn read_dicom_series(
     dir: &Path,
     series: Option<&str>,
-    progress: &dyn Fn(f32),
+    limits: &Limits,
+    control: &Control,
 ) -> Result<LoadedVolume> {
     let files = list_files(dir)?;
     let mut slices = Vec::new();
@@ -318,10 +320,11 @@ pub fn read_dicom_series(
     };
     let (n1, n2) = (first.columns as usize, first.rows as usize);
     let count = header_dims(dir, [n1, n2, slices.len()])?.len();
-    let mut data = ffp_core::memory::try_alloc("volume", count, 0.0_f32)
+    let mut data = limits
+        .alloc("volume", count, 0.0_f32)
         .map_err(|e| IoError::from_core_in_file(dir, e))?;
     let per_slice = n1 * n2;
-    progress(0.0);
+    control.report(0.0);
     // Slices whose pixel data fail are skipped with a note, as corrupt headers are; only when
     // none decodes is the series an error (then the first slice's: an unsupported transfer
     // syntax, say, fails them all).
@@ -343,7 +346,12 @@ pub fn read_dicom_series(
             }
         }
         #[allow(clippy::cast_precision_loss)]
-        progress((k + 1) as f32 / slices.len() as f32);
+        control.report((k + 1) as f32 / slices.len() as f32);
+        if control.is_cancelled() {
+            return Err(IoError::Cancelled {
+                path: dir.to_owned(),
+            });
+        }
     }
     if !failed.is_empty() {
         if failed.len() == slices.len() {
@@ -467,10 +475,14 @@ fn skipped_note(what: &str, errors: &[IoError]) -> String {
 /// # Errors
 /// [`IoError::BadFile`] when `path` is not a readable DICOM image; else as
 /// [`read_dicom_series`].
-pub fn read_dicom_file_series(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
+pub fn read_dicom_file_series(
+    path: &Path,
+    limits: &Limits,
+    control: &Control,
+) -> Result<LoadedVolume> {
     let info = slice_info(path)?.ok_or_else(|| IoError::bad_file(path, "not a DICOM image"))?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut loaded = read_dicom_series(dir, Some(&info.series), progress)?;
+    let mut loaded = read_dicom_series(dir, Some(&info.series), limits, control)?;
     loaded.notes.insert(
         0,
         format!(

@@ -85,6 +85,12 @@ pub enum IoError {
         /// Bytes free for this user on the target's file system.
         free: u64,
     },
+    /// The caller's [`ffp_core::Control`] was cancelled while the data were read.
+    #[error("{}: cancelled", .path.display())]
+    Cancelled {
+        /// The file being read.
+        path: PathBuf,
+    },
 }
 
 impl IoError {
@@ -98,7 +104,8 @@ impl IoError {
             | Self::BadArgument { path, .. }
             | Self::UnknownFormat { path, .. }
             | Self::TooLarge { path, .. }
-            | Self::NoSpace { path, .. } => path,
+            | Self::NoSpace { path, .. }
+            | Self::Cancelled { path } => path,
         }
     }
 
@@ -182,7 +189,9 @@ mod tests {
         assert_eq!(text.matches("os error 2").count(), 1, "{text}");
         assert!(text.starts_with("x.nii: cannot open: "), "{text}");
 
-        let refused = ffp_core::memory::check_memory("volume", u64::MAX).unwrap_err();
+        let refused = ffp_core::Limits::system()
+            .check("volume", u64::MAX)
+            .unwrap_err();
         let e = IoError::from_core_in_file(Path::new("big.nii"), refused);
         assert!(matches!(e, IoError::TooLarge { .. }), "{e}");
         let text = chain(&e);

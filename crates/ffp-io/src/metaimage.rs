@@ -3,6 +3,7 @@
 //!
 //! Written by hand: the header is `Key = Value` lines ending at `ElementDataFile`.
 
+use ffp_core::Control;
 use std::io::{BufRead, Read};
 use std::path::Path;
 
@@ -50,22 +51,13 @@ fn boolean(v: &str) -> bool {
     matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "1" | "yes")
 }
 
-/// Reads a MetaImage volume with the default [`ReadOptions`]: an `ElementDataFile` outside the
-/// header's folder is refused.
+/// Reads a MetaImage volume; an `ElementDataFile` outside the header's folder is refused unless
+/// `opts.allow_outside_data`.
 ///
 /// # Errors
 /// See [`crate::read_volume`].
-pub fn read_metaimage(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
-    read(path, &ReadOptions::default(), progress)
-}
-
-/// [`read_metaimage`] with options (`allow_outside_data`).
 #[allow(clippy::too_many_lines)]
-pub(crate) fn read(
-    path: &Path,
-    opts: &ReadOptions,
-    progress: &dyn Fn(f32),
-) -> Result<LoadedVolume> {
+pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result<LoadedVolume> {
     let bad = |m: String| IoError::bad_file(path, m);
     let mut r = open(path)?;
     let mut fields: Vec<(String, String)> = Vec::new();
@@ -228,7 +220,8 @@ pub(crate) fn read(
     };
 
     let count = dims.len();
-    ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
+    opts.limits
+        .check("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
     let overflow = || bad("DimSize overflows the byte count".to_owned());
     let volume_bytes = (count as u64)
@@ -293,7 +286,7 @@ pub(crate) fn read(
         )?;
         let mut z = Inflate::new(Format::Zlib, reader);
         skip(&data_path, &mut z, skip_bytes, true)?;
-        let samples = read_samples(&data_path, &mut z, decode, count, progress)?;
+        let samples = read_samples(&data_path, &mut z, decode, count, &opts.limits, control)?;
         inflate::finish(&data_path, &mut z, declared, &detail)?;
         samples
     } else {
@@ -323,7 +316,7 @@ pub(crate) fn read(
             ));
         }
         skip(&data_path, &mut reader, skip_bytes, false)?;
-        read_samples(&data_path, reader, decode, count, progress)?
+        read_samples(&data_path, reader, decode, count, &opts.limits, control)?
     };
     let volume = make_volume(path, dims, spacing, samples)?;
     Ok(LoadedVolume {

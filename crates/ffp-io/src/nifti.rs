@@ -5,6 +5,7 @@
 //! samples is checked before it is allocated, and the samples are streamed through the one decoder
 //! in `sample.rs` with progress.
 
+use ffp_core::Control;
 use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -345,10 +346,12 @@ fn check_data_size(data_path: &Path, stream: &Stream, declared: u64, detail: &st
 /// Reads a NIfTI-1 or NIfTI-2 volume. 4D (and higher) files open their first volume and say so in
 /// the notes; `scl_slope`/`scl_inter` are applied; the orientation is the sform when its code is
 /// set, else the qform, in mm.
-///
-/// # Errors
-/// See [`crate::read_volume`].
-pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
+#[allow(clippy::too_many_lines)]
+pub(crate) fn read(
+    path: &Path,
+    opts: &crate::ReadOptions,
+    control: &Control,
+) -> Result<LoadedVolume> {
     let mut r = Stream::open(path)?;
     let mut head = vec![0u8; 540];
     let got = read_up_to(path, &mut r, &mut head[..348])?;
@@ -469,7 +472,8 @@ pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
         String::new()
     };
     // Memory first: a header asking for more than fits is refused before anything else is read.
-    ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
+    opts.limits
+        .check("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
 
     // `offset`: where the data start in the data stream, which is the `.img` of a pair, else
@@ -509,7 +513,7 @@ pub fn read_nifti(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
         scale,
         compressed: data_compressed,
     };
-    let samples = read_samples(&data_path, &mut data, decode, count, progress)?;
+    let samples = read_samples(&data_path, &mut data, decode, count, &opts.limits, control)?;
     // Nothing may follow the last volume in a compressed stream: more data than the header
     // declares means the header is wrong (a plain file's extra bytes are left unread).
     if let Stream::Gzip(z) = &mut data {

@@ -6,6 +6,7 @@
 //! accepts what NumPy writes for `float32`/`float64` (versions 1.0 to 3.0, either byte order, C
 //! order) and refuses the rest with a clear message.
 
+use ffp_core::Limits;
 use std::path::Path;
 
 use crate::file::{write_all, write_f32_le};
@@ -101,7 +102,7 @@ pub struct NpyArray {
 /// [`IoError::BadFile`] for a wrong magic, malformed header or truncated data,
 /// [`IoError::Unsupported`] for other dtypes or Fortran order, [`IoError::TooLarge`] when the
 /// array does not fit in memory.
-pub fn read_npy_f32(path: &Path) -> Result<NpyArray> {
+pub fn read_npy_f32(path: &Path, limits: &Limits) -> Result<NpyArray> {
     let bytes = std::fs::read(path).map_err(|e| IoError::io(path, "cannot read", e))?;
     let bad = |m: &str| IoError::bad_file(path, m.to_owned());
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
@@ -168,7 +169,8 @@ pub fn read_npy_f32(path: &Path) -> Result<NpyArray> {
             body.len()
         )));
     }
-    let mut data = ffp_core::memory::try_alloc("npy array", count, 0.0_f32)
+    let mut data = limits
+        .alloc("npy array", count, 0.0_f32)
         .map_err(|e| IoError::from_core_in_file(path, e))?;
     for (out, c) in data.iter_mut().zip(body[..want].chunks_exact(size)) {
         #[allow(clippy::cast_possible_truncation)]

@@ -4,6 +4,7 @@
 //! Written by hand: the header is a short list of `field: value` lines, and no NRRD crate was
 //! found that streams large data with a memory check first.
 
+use ffp_core::Control;
 use std::io::{BufRead, Read};
 use std::path::Path;
 
@@ -93,22 +94,13 @@ fn parse_directions(s: &str) -> Option<Vec<Option<[f64; 3]>>> {
     Some(out)
 }
 
-/// Reads a NRRD volume (`.nrrd` or `.nhdr` with its data file) with the default
-/// [`ReadOptions`]: a `data file` outside the header's folder is refused.
+/// Reads a NRRD volume (`.nrrd` or `.nhdr` with its data file); a `data file` outside the
+/// header's folder is refused unless `opts.allow_outside_data`.
 ///
 /// # Errors
 /// See [`crate::read_volume`].
-pub fn read_nrrd(path: &Path, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
-    read(path, &ReadOptions::default(), progress)
-}
-
-/// [`read_nrrd`] with options (`allow_outside_data`).
 #[allow(clippy::too_many_lines)]
-pub(crate) fn read(
-    path: &Path,
-    opts: &ReadOptions,
-    progress: &dyn Fn(f32),
-) -> Result<LoadedVolume> {
+pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result<LoadedVolume> {
     let bad = |m: String| IoError::bad_file(path, m);
     let mut r = open(path)?;
     let mut line = Vec::new();
@@ -291,7 +283,8 @@ pub(crate) fn read(
         .map_or(Ok(0), str::parse)
         .map_err(|_| bad("bad 'byte skip'".to_owned()))?;
     let count = dims.len();
-    ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
+    opts.limits
+        .check("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
     let overflow = || bad("the header's sizes overflow the byte count".to_owned());
     let volume_bytes = (count as u64)
@@ -346,7 +339,7 @@ pub(crate) fn read(
             reader,
             count,
             len.saturating_sub(start),
-            progress,
+            control,
         )?
     } else if compressed {
         // 'byte skip' counts decompressed bytes here; -1 (data at the end) is for raw data only.
@@ -377,7 +370,7 @@ pub(crate) fn read(
         )?;
         let mut gz = Inflate::new(Format::Gzip, reader);
         skip(&data_path, &mut gz, skip_bytes, true)?;
-        let samples = read_samples(&data_path, &mut gz, decode, count, progress)?;
+        let samples = read_samples(&data_path, &mut gz, decode, count, &opts.limits, control)?;
         inflate::finish(&data_path, &mut gz, declared, &detail)?;
         samples
     } else {
@@ -407,7 +400,7 @@ pub(crate) fn read(
             ));
         }
         skip(&data_path, &mut reader, skip_bytes, false)?;
-        read_samples(&data_path, reader, decode, count, progress)?
+        read_samples(&data_path, reader, decode, count, &opts.limits, control)?
     };
     let volume = make_volume(path, dims, spacing, samples)?;
     Ok(LoadedVolume {
@@ -428,7 +421,7 @@ fn read_text_samples<R: BufRead>(
     mut r: R,
     count: usize,
     available: u64,
-    progress: &dyn Fn(f32),
+    control: &Control,
 ) -> Result<Vec<f32>> {
     let least = (count as u64).saturating_mul(2).saturating_sub(1);
     if available < least {
@@ -497,6 +490,6 @@ fn read_text_samples<R: BufRead>(
             format!("truncated: {} of {count} text values", out.len()),
         ));
     }
-    progress(1.0);
+    control.report(1.0);
     Ok(out)
 }

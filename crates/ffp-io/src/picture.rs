@@ -1,5 +1,6 @@
 //! Pictures for people: 8- and 16-bit PNG and animated GIF, after window/level and a LUT.
 
+use ffp_core::Limits;
 use std::borrow::Cow;
 use std::path::Path;
 
@@ -32,6 +33,8 @@ pub struct ImageWriteOptions {
     /// Delay between GIF frames in milliseconds (default 100, i.e. 10 frames a second); GIF
     /// stores hundredths of a second, so this is rounded to 10 ms.
     pub frame_delay_ms: u32,
+    /// The memory budget of the writer's own buffers (default: [`Limits::system`]).
+    pub limits: Limits,
 }
 
 impl Default for ImageWriteOptions {
@@ -41,6 +44,7 @@ impl Default for ImageWriteOptions {
             lut: Lut::Gray,
             png_depth: PngDepth::Eight,
             frame_delay_ms: 100,
+            limits: Limits::system(),
         }
     }
 }
@@ -59,6 +63,7 @@ pub(crate) fn resolve_window(
     path: &Path,
     choice: &WindowChoice,
     frames: &[&ImageF32],
+    limits: &Limits,
 ) -> Result<Window> {
     let window = match (choice, frames) {
         (_, [one]) => choice.resolve(one.data()),
@@ -85,7 +90,8 @@ pub(crate) fn resolve_window(
                 .iter()
                 .map(|f| f.data().iter().filter(|v| v.is_finite()).count())
                 .sum();
-            let mut all = ffp_core::memory::try_alloc("the percentile window", finite, 0.0_f32)
+            let mut all = limits
+                .alloc("the percentile window", finite, 0.0_f32)
                 .map_err(|e| IoError::from_core_in_write(path, e))?;
             let values = frames
                 .iter()
@@ -118,7 +124,7 @@ pub(crate) fn resolve_window(
 /// on write failure, [`IoError::Unsupported`] for sizes beyond `u32`.
 pub fn write_png(path: &Path, image: &ImageF32, opts: &ImageWriteOptions) -> Result<WriteSummary> {
     check_size_fits(path, image.size(), u32::MAX as usize, "PNG")?;
-    let window = resolve_window(path, &opts.window, &[image])?;
+    let window = resolve_window(path, &opts.window, &[image], &opts.limits)?;
     let mut nan_count = 0;
     let (bytes, color) = match (&opts.lut, opts.png_depth) {
         (Lut::Gray, PngDepth::Eight) => {
@@ -203,7 +209,7 @@ pub fn write_gif(
 ) -> Result<WriteSummary> {
     let size = check_stack(path, frames)?;
     check_size_fits(path, size, usize::from(u16::MAX), "GIF")?;
-    let window = resolve_window(path, &opts.window, frames)?;
+    let window = resolve_window(path, &opts.window, frames, &opts.limits)?;
     let (palette, levels): (Vec<u8>, u8) = match &opts.lut {
         Lut::Gray => ((0..=255u8).flat_map(|g| [g, g, g]).collect(), 255),
         Lut::Rgb(map) => {

@@ -1,6 +1,7 @@
 //! Raw samples with a layout the caller gives (`--raw-dims`, `--raw-type`, `--raw-spacing`,
 //! `--raw-endian`).
 
+use ffp_core::{Control, Limits};
 use std::path::Path;
 
 use ffp_core::Spacing;
@@ -18,14 +19,20 @@ use crate::{IoError, Result};
 /// [`IoError::BadArgument`] for zero or overflowing dimensions or a bad spacing (the options are
 /// the caller's), [`IoError::BadFile`] when the file is shorter than the options say, and the
 /// errors of [`crate::read_volume`].
-pub fn read_raw(path: &Path, opts: &RawOptions, progress: &dyn Fn(f32)) -> Result<LoadedVolume> {
+pub fn read_raw(
+    path: &Path,
+    opts: &RawOptions,
+    limits: &Limits,
+    control: &Control,
+) -> Result<LoadedVolume> {
     let dims = header_dims(path, opts.dims)
         .map_err(|e| IoError::bad_argument(path, format!("raw dimensions: {e}")))?;
     let spacing = Spacing::new(opts.spacing_mm)
         .map_err(|e| IoError::bad_argument(path, format!("raw spacing: {e}")))?;
     let count = dims.len();
     let data_bytes = (count as u64).saturating_mul(opts.dtype.size() as u64);
-    ffp_core::memory::check_memory("volume", ffp_core::memory::bytes_for::<f32>(count))
+    limits
+        .check("volume", ffp_core::memory::bytes_for::<f32>(count))
         .map_err(|e| IoError::from_core_in_file(path, e))?;
     let len = file_len(path)?;
     let mut notes = Vec::new();
@@ -54,7 +61,7 @@ pub fn read_raw(path: &Path, opts: &RawOptions, progress: &dyn Fn(f32)) -> Resul
         scale: None,
         compressed: false,
     };
-    let samples = read_samples(path, r, decode, count, progress)?;
+    let samples = read_samples(path, r, decode, count, limits, control)?;
     let volume = make_volume(path, dims, spacing, samples)?;
     Ok(LoadedVolume {
         volume,

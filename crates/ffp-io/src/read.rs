@@ -1,5 +1,6 @@
 //! Reading volumes: the loaded result, the options, and dispatch by extension or magic bytes.
 
+use ffp_core::{Control, Limits};
 use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Component, Path, PathBuf};
@@ -53,6 +54,9 @@ pub struct ReadOptions {
     /// header's folder. Off by default: a header from elsewhere could otherwise name
     /// `/etc/shadow` or `../../private.raw` and show that file's bytes as an image.
     pub allow_outside_data: bool,
+    /// The memory budget: a header asking for more is refused before anything large is read
+    /// (default: [`Limits::system`]).
+    pub limits: Limits,
 }
 
 /// Extensions and inputs [`read_volume`] accepts.
@@ -66,17 +70,18 @@ pub const VOLUME_IN_EXTENSIONS: &str =
 /// One-line [`IoError`]s naming the file: [`IoError::UnknownFormat`], [`IoError::BadFile`] for
 /// malformed, truncated or corrupt files, [`IoError::Unsupported`] for valid but unsupported
 /// content, [`IoError::TooLarge`] (checked from the header, before allocating), [`IoError::Io`].
-pub fn read_volume(
-    path: &Path,
-    opts: &ReadOptions,
-    progress: &dyn Fn(f32),
-) -> Result<LoadedVolume> {
+pub fn read_volume(path: &Path, opts: &ReadOptions, control: &Control) -> Result<LoadedVolume> {
     if let Some(raw_opts) = &opts.raw {
-        return raw::read_raw(path, raw_opts, progress);
+        return raw::read_raw(path, raw_opts, &opts.limits, control);
     }
     if path.is_dir() {
         #[cfg(feature = "dicom")]
-        return crate::dicom::read_dicom_series(path, opts.series.as_deref(), progress);
+        return crate::dicom::read_dicom_series(
+            path,
+            opts.series.as_deref(),
+            &opts.limits,
+            control,
+        );
         #[cfg(not(feature = "dicom"))]
         return Err(IoError::unsupported(
             path,
@@ -107,11 +112,11 @@ pub fn read_volume(
         None => sniff(path)?,
     };
     match kind {
-        Kind::Nifti => nifti::read_nifti(path, progress),
-        Kind::Nrrd => nrrd::read(path, opts, progress),
-        Kind::Meta => metaimage::read(path, opts, progress),
+        Kind::Nifti => nifti::read(path, opts, control),
+        Kind::Nrrd => nrrd::read(path, opts, control),
+        Kind::Meta => metaimage::read(path, opts, control),
         #[cfg(feature = "dicom")]
-        Kind::DicomFile => crate::dicom::read_dicom_file_series(path, progress),
+        Kind::DicomFile => crate::dicom::read_dicom_file_series(path, &opts.limits, control),
         #[cfg(not(feature = "dicom"))]
         Kind::DicomFile => Err(IoError::unsupported(
             path,

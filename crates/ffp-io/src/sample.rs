@@ -1,6 +1,7 @@
 //! Sample types and byte orders of volume files, and the one streaming decoder that turns their
 //! bytes into `f32` (with optional linear scaling) while reporting progress.
 
+use ffp_core::{Control, Limits};
 use std::io::{ErrorKind, Read};
 use std::path::Path;
 
@@ -157,14 +158,16 @@ pub(crate) fn read_samples<R: Read>(
     mut reader: R,
     decode: Decode,
     count: usize,
-    progress: &dyn Fn(f32),
+    limits: &Limits,
+    control: &Control,
 ) -> Result<Vec<f32>> {
     let size = decode.dtype.size();
     let total_bytes = count.checked_mul(size).ok_or_else(|| {
         IoError::bad_file(path, "the header's dimensions overflow the byte count")
     })?;
     let needed = ffp_core::memory::bytes_for::<f32>(count);
-    ffp_core::memory::check_memory("volume", needed)
+    limits
+        .check("volume", needed)
         .map_err(|e| IoError::from_core_in_file(path, e))?;
     let refused = || {
         IoError::from_core_in_file(
@@ -186,7 +189,7 @@ pub(crate) fn read_samples<R: Read>(
     // Whole samples per chunk, about 1 MiB, so progress moves and the buffer stays small.
     let chunk_samples = (1 << 20) / size;
     let mut buf = vec![0u8; chunk_samples * size];
-    progress(0.0);
+    control.report(0.0);
     while out.len() < count {
         let n = chunk_samples.min(count - out.len());
         if out.capacity() < out.len() + n {
@@ -225,10 +228,15 @@ pub(crate) fn read_samples<R: Read>(
             }
         }
         #[allow(clippy::cast_precision_loss)]
-        progress(out.len() as f32 / count.max(1) as f32);
+        control.report(out.len() as f32 / count.max(1) as f32);
+        if control.is_cancelled() {
+            return Err(IoError::Cancelled {
+                path: path.to_owned(),
+            });
+        }
     }
     if count == 0 {
-        progress(1.0);
+        control.report(1.0);
     }
     Ok(out)
 }
@@ -309,7 +317,15 @@ mod tests {
                 scale: None,
                 compressed: false,
             };
-            let v = read_samples(p, b.as_slice(), d, 1, &|_| {}).unwrap();
+            let v = read_samples(
+                p,
+                b.as_slice(),
+                d,
+                1,
+                &Limits::system(),
+                &ffp_core::Control::none(),
+            )
+            .unwrap();
             assert_eq!(v, [want], "{dtype:?}");
         }
         let d = Decode {
@@ -318,7 +334,15 @@ mod tests {
             scale: Some((2.0, -1024.0)),
             compressed: false,
         };
-        let v = read_samples(p, [10u8, 0, 0, 0].as_slice(), d, 2, &|_| {}).unwrap();
+        let v = read_samples(
+            p,
+            [10u8, 0, 0, 0].as_slice(),
+            d,
+            2,
+            &Limits::system(),
+            &Control::none(),
+        )
+        .unwrap();
         assert_eq!(v, [-1004.0, -1024.0]);
     }
 
@@ -330,8 +354,15 @@ mod tests {
             scale: None,
             compressed: false,
         };
-        let err =
-            read_samples(Path::new("f.raw"), [1u8, 2, 3].as_slice(), d, 2, &|_| {}).unwrap_err();
+        let err = read_samples(
+            Path::new("f.raw"),
+            [1u8, 2, 3].as_slice(),
+            d,
+            2,
+            &Limits::system(),
+            &Control::none(),
+        )
+        .unwrap_err();
         assert!(matches!(err, IoError::BadFile { .. }), "{err}");
         assert!(err.to_string().contains("after 3 of 4 bytes"), "{err}");
     }

@@ -40,7 +40,7 @@ fn every_bad_file_gives_one_clear_error() {
             continue;
         }
         let path = bad_dir().join(name);
-        match read_volume(&path, &ReadOptions::default(), &|_| {}) {
+        match read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()) {
             Ok(v) => failures.push(format!("{name}: read as a {} volume", v.volume.dims())),
             Err(e) => {
                 let msg = e.to_string();

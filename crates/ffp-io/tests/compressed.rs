@@ -55,7 +55,7 @@ fn case(file: &'static str) -> Case {
     } else {
         0
     };
-    let original = read_volume(&path, &ReadOptions::default(), &|_| {}).unwrap();
+    let original = read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()).unwrap();
     Case {
         file,
         gzip: !file.ends_with(".mha"),
@@ -86,7 +86,7 @@ impl Case {
     fn read(&self, tag: &str, bytes: &[u8]) -> ffp_io::Result<LoadedVolume> {
         let path = scratch().join(format!("{tag}_{}", self.file));
         std::fs::write(&path, bytes).unwrap();
-        let got = read_volume(&path, &ReadOptions::default(), &|_| {});
+        let got = read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none());
         std::fs::remove_file(&path).unwrap();
         got
     }

@@ -28,7 +28,7 @@ fn copy_ct(name: &str) -> PathBuf {
 }
 
 fn read(dir: &Path) -> ffp_io::Result<ffp_io::LoadedVolume> {
-    read_volume(dir, &ReadOptions::default(), &|_| {})
+    read_volume(dir, &ReadOptions::default(), &ffp_core::Control::none())
 }
 
 #[test]
@@ -106,6 +106,11 @@ fn opening_a_damaged_file_by_name_fails() {
     let dir = copy_ct("by_name");
     let slice = std::fs::read(dir.join("IM0000")).unwrap();
     std::fs::write(dir.join("IM9999.dcm"), &slice[..300]).unwrap();
-    let e = read_volume(&dir.join("IM9999.dcm"), &ReadOptions::default(), &|_| {}).unwrap_err();
+    let e = read_volume(
+        &dir.join("IM9999.dcm"),
+        &ReadOptions::default(),
+        &ffp_core::Control::none(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("IM9999.dcm"), "{e}");
 }

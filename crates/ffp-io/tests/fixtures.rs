@@ -39,7 +39,7 @@ fn every_fixture_matches_its_writer() {
             continue;
         }
         let path = fixtures().join(name);
-        let got = match read_volume(&path, &ReadOptions::default(), &|_| {}) {
+        let got = match read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()) {
             Ok(v) => v,
             Err(e) => {
                 failures.push(format!("{name}: {e}"));

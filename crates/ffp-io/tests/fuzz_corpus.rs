@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+use ffp_core::Limits;
 use ffp_io::{ReadOptions, read_volume};
 
 /// The targets: corpus folder and the extension `fuzz/fuzz_targets/<target>.rs` writes.
@@ -25,25 +26,27 @@ fn corpus(target: &str) -> PathBuf {
         .join(target)
 }
 
+/// The targets' memory budget (`fuzz/fuzz_targets/common.rs`).
+fn limits() -> Limits {
+    Limits::system().with_memory(64 << 20)
+}
+
 /// What the target does with one input: `Err(message)` or `Ok(())`.
 fn read(target: &str, path: &Path) -> Result<(), String> {
     let r = if target == "read_npy" {
-        ffp_io::npy::read_npy_f32(path).map(|_| ())
+        ffp_io::npy::read_npy_f32(path, &limits()).map(|_| ())
     } else {
-        read_volume(path, &ReadOptions::default(), &|_| {}).map(|_| ())
+        let opts = ReadOptions {
+            limits: limits(),
+            ..ReadOptions::default()
+        };
+        read_volume(path, &opts, &ffp_core::Control::none()).map(|_| ())
     };
     r.map_err(|e| e.to_string())
 }
 
-// One test function, so that setting the limit below happens before any reader runs and no other
-// thread of this test binary reads the environment meanwhile.
 #[test]
 fn committed_fuzz_corpora_replay_without_panics() {
-    // SAFETY: the only test in this binary sets the variable before any reader (or thread) runs.
-    #[allow(unsafe_code)]
-    unsafe {
-        std::env::set_var("FFP_MEMORY_LIMIT", "64M");
-    }
     let scratch = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ffp-io-fuzz-replay");
     let mut failures = Vec::new();
     for (target, ext) in TARGETS {

@@ -158,7 +158,8 @@ fn bombs_are_refused_before_their_samples_are_allocated() {
         std::fs::write(&path, &bytes).unwrap();
         assert!(bytes.len() < 2 << 20, "{name}: {} bytes", bytes.len());
         drop(bytes);
-        let (got, peak) = peak_during(|| read_volume(&path, &ReadOptions::default(), &|_| {}));
+        let (got, peak) =
+            peak_during(|| read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()));
         let e = got.unwrap_err();
         // Refused by the 1032:1 bound (bombs), by the verification pass (short), or, on a
         // machine with under 512 MiB free, by the memory check: each before the samples are

@@ -83,7 +83,7 @@ fn damaged_fixtures_never_panic() {
             // each time (auto_da_alloc), which turns a second of work into many.
             let target = dir.join(format!("mutant{k}_{name}"));
             std::fs::write(&target, mutate(&mut rng, &original)).unwrap();
-            match read_volume(&target, &ReadOptions::default(), &|_| {}) {
+            match read_volume(&target, &ReadOptions::default(), &ffp_core::Control::none()) {
                 Ok(v) => {
                     assert_eq!(v.volume.data().len(), v.volume.dims().len());
                     outcomes[0] += 1;
@@ -118,7 +118,7 @@ fn damaged_dicom_slices_never_panic() {
         // A fresh name per mutant, as above (ext4 flushes files rewritten in place).
         let target = dir.join(format!("IM0001_{k}"));
         std::fs::write(&target, mutate(&mut rng, &original)).unwrap();
-        match read_volume(&dir, &ReadOptions::default(), &|_| {}) {
+        match read_volume(&dir, &ReadOptions::default(), &ffp_core::Control::none()) {
             // A damaged slice still decodes, or fails, or drops out (its magic or series UID
             // damaged) with a note saying so; never silently.
             Ok(v) => assert!(

@@ -54,7 +54,7 @@ fn read(header: &Path, allow: bool) -> ffp_io::Result<f32> {
         allow_outside_data: allow,
         ..ReadOptions::default()
     };
-    read_volume(header, &opts, &|_| {}).map(|v| v.volume.at([1, 1, 1]))
+    read_volume(header, &opts, &ffp_core::Control::none()).map(|v| v.volume.at([1, 1, 1]))
 }
 
 fn assert_refused(header: &Path, shown: &str) {

@@ -34,7 +34,7 @@ fn nifti_round_trip_keeps_values_spacing_and_origin() {
     for name in ["rt.nii", "rt.nii.gz"] {
         let path = out(name);
         write_volume(&path, &vol).unwrap();
-        let back = read_volume(&path, &ReadOptions::default(), &|_| {}).unwrap();
+        let back = read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()).unwrap();
         assert_eq!(back.format, "NIfTI-1");
         assert_eq!(back.source_dtype, DataType::F32);
         assert_eq!(back.volume.dims(), vol.dims());
@@ -57,15 +57,21 @@ fn nifti_round_trip_keeps_values_spacing_and_origin() {
 fn progress_runs_from_zero_to_one() {
     let path = out("progress.nii.gz");
     write_volume(&path, &test_volume()).unwrap();
-    let seen = Mutex::new(Vec::new());
-    read_volume(&path, &ReadOptions::default(), &|f| {
-        seen.lock().unwrap().push(f);
-    })
-    .unwrap();
-    let seen = seen.into_inner().unwrap();
+    let seen = std::sync::Arc::new(Mutex::new(Vec::new()));
+    let control = ffp_core::Control::with_progress({
+        let seen = std::sync::Arc::clone(&seen);
+        move |f| seen.lock().unwrap().push(f)
+    });
+    read_volume(&path, &ReadOptions::default(), &control).unwrap();
+    let seen = seen.lock().unwrap().clone();
     assert_eq!(seen.first(), Some(&0.0));
     assert_eq!(seen.last(), Some(&1.0));
     assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+    // A cancelled read stops at its first chunk with an error naming the file, not a volume.
+    control.cancel();
+    let err = read_volume(&path, &ReadOptions::default(), &control).unwrap_err();
+    assert!(matches!(err, IoError::Cancelled { .. }), "{err}");
+    assert!(err.to_string().contains("progress.nii.gz"), "{err}");
 }
 
 #[test]
@@ -86,7 +92,7 @@ fn raw_with_options() {
         raw: Some(raw),
         ..ReadOptions::default()
     };
-    let v = read_volume(&path, &opts, &|_| {}).unwrap();
+    let v = read_volume(&path, &opts, &ffp_core::Control::none()).unwrap();
     assert_eq!(v.volume.at([3, 2, 1]), 23000.0);
     assert_eq!(v.volume.spacing().mm(), [1.0, 1.0, 2.5]);
     assert_eq!(v.orientation, None);
@@ -99,7 +105,7 @@ fn raw_with_options() {
         }),
         ..ReadOptions::default()
     };
-    let err = read_volume(&path, &too_big, &|_| {}).unwrap_err();
+    let err = read_volume(&path, &too_big, &ffp_core::Control::none()).unwrap_err();
     assert!(matches!(err, IoError::BadFile { .. }), "{err}");
     let zero = ReadOptions {
         raw: Some(RawOptions {
@@ -108,10 +114,10 @@ fn raw_with_options() {
         }),
         ..ReadOptions::default()
     };
-    let err = read_volume(&path, &zero, &|_| {}).unwrap_err();
+    let err = read_volume(&path, &zero, &ffp_core::Control::none()).unwrap_err();
     assert!(matches!(err, IoError::BadArgument { .. }), "{err}");
     // Without options a .raw file cannot be read, and the message says what is missing.
-    let err = read_volume(&path, &ReadOptions::default(), &|_| {}).unwrap_err();
+    let err = read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()).unwrap_err();
     assert!(err.to_string().contains("dimensions"), "{err}");
 }
 
@@ -120,7 +126,7 @@ fn missing_file_is_an_io_error_naming_it() {
     let err = read_volume(
         Path::new("/nonexistent/x.nii"),
         &ReadOptions::default(),
-        &|_| {},
+        &ffp_core::Control::none(),
     )
     .unwrap_err();
     assert!(matches!(err, IoError::Io { .. }), "{err}");
@@ -137,7 +143,12 @@ fn sniffs_format_without_extension() {
     write_volume(&path, &test_volume()).unwrap();
     let renamed = out("noext_volume");
     std::fs::copy(&path, &renamed).unwrap();
-    let v = read_volume(&renamed, &ReadOptions::default(), &|_| {}).unwrap();
+    let v = read_volume(
+        &renamed,
+        &ReadOptions::default(),
+        &ffp_core::Control::none(),
+    )
+    .unwrap();
     assert_eq!(v.volume.dims(), test_volume().dims());
 }
 
@@ -154,7 +165,7 @@ fn real_scans_if_present() {
         if !path.to_string_lossy().ends_with(".nii.gz") {
             continue;
         }
-        let v = read_volume(&path, &ReadOptions::default(), &|_| {}).unwrap();
+        let v = read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()).unwrap();
         let stats = v.volume.stats();
         eprintln!(
             "{}: {} {:?} mm {} min {} max {} notes {:?}",
@@ -176,7 +187,12 @@ fn real_scans_if_present() {
 #[test]
 fn one_dicom_file_opens_its_series() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/fixtures/dicom_ct");
-    let v = read_volume(&dir.join("OTHER1"), &ReadOptions::default(), &|_| {}).unwrap();
+    let v = read_volume(
+        &dir.join("OTHER1"),
+        &ReadOptions::default(),
+        &ffp_core::Control::none(),
+    )
+    .unwrap();
     // OTHER1 belongs to the 2-slice scout, not to the larger series beside it.
     assert_eq!(v.volume.dims().get(), [3, 3, 2]);
     assert!(v.notes[0].contains("whole series"), "{:?}", v.notes);
@@ -186,7 +202,7 @@ fn one_dicom_file_opens_its_series() {
         ..ReadOptions::default()
     };
     assert_eq!(
-        read_volume(&dir, &opts, &|_| {})
+        read_volume(&dir, &opts, &ffp_core::Control::none())
             .unwrap()
             .volume
             .dims()
@@ -197,6 +213,6 @@ fn one_dicom_file_opens_its_series() {
         series: Some("1.2.3".to_owned()),
         ..ReadOptions::default()
     };
-    let err = read_volume(&dir, &opts, &|_| {}).unwrap_err();
+    let err = read_volume(&dir, &opts, &ffp_core::Control::none()).unwrap_err();
     assert!(err.to_string().contains("no series 1.2.3"), "{err}");
 }

@@ -55,7 +55,7 @@ fn npy_image_shape_is_rows_then_columns() {
     let at = header_len + 4 * 7;
     let v = f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
     assert_eq!(v, 12.0);
-    let back = ffp_io::npy::read_npy_f32(&path).unwrap();
+    let back = ffp_io::npy::read_npy_f32(&path, &ffp_core::Limits::system()).unwrap();
     assert_eq!(back.shape, vec![3, 5]);
     assert_eq!(back.data, img.data());
 }
@@ -68,7 +68,7 @@ fn npy_stack_and_nan_count() {
     let path = out("stack.npy");
     let summary = write_stack(&path, &frames, &ImageWriteOptions::default()).unwrap();
     assert_eq!(summary.nan_count, 1);
-    let back = ffp_io::npy::read_npy_f32(&path).unwrap();
+    let back = ffp_io::npy::read_npy_f32(&path, &ffp_core::Limits::system()).unwrap();
     assert_eq!(back.shape, vec![2, 3, 5]);
     assert!(back.data[4].is_nan());
     assert_eq!(&back.data[15..], ramp().data());
@@ -323,7 +323,7 @@ fn volume_npy_is_slowest_axis_first() {
     let vol = test_volume();
     let path = out("vol.npy");
     write_volume(&path, &vol).unwrap();
-    let back = ffp_io::npy::read_npy_f32(&path).unwrap();
+    let back = ffp_io::npy::read_npy_f32(&path, &ffp_core::Limits::system()).unwrap();
     assert_eq!(back.shape, vec![2, 3, 4]);
     assert_eq!(back.data, vol.data());
     let err = write_volume(&out("vol.png"), &vol).unwrap_err();

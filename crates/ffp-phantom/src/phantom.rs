@@ -1,6 +1,6 @@
 //! The catalogue of built-in phantoms, and a phantom placed in a volume ([`Scene`]).
 
-use ffp_core::memory::{check_memory, try_alloc};
+use ffp_core::Limits;
 use ffp_core::{Dims, Spacing, Volume};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -130,11 +130,24 @@ impl Phantom {
     ///
     /// # Errors
     /// [`PhantomError::Core`] with [`ffp_core::CoreError::TooMuchMemory`] before anything is
-    /// allocated if the volume does not fit.
+    /// allocated if the volume does not fit the memory the system has available.
     pub fn generate(self, dims: Dims, spacing: Spacing) -> Result<Volume<f32>, PhantomError> {
+        self.generate_within(dims, spacing, &Limits::system())
+    }
+
+    /// [`Phantom::generate`] within the memory budget of `limits`.
+    ///
+    /// # Errors
+    /// As [`Phantom::generate`].
+    pub fn generate_within(
+        self,
+        dims: Dims,
+        spacing: Spacing,
+        limits: &Limits,
+    ) -> Result<Volume<f32>, PhantomError> {
         // Refuse before building anything, so a huge request fails at once.
-        check_memory("phantom volume", dims.bytes_for::<f32>())?;
-        self.scene(dims, spacing).generate()
+        limits.check("phantom volume", dims.bytes_for::<f32>())?;
+        self.scene(dims, spacing).generate_within(limits)
     }
 }
 
@@ -233,13 +246,21 @@ impl Scene {
     /// [`PhantomError::Core`] with [`ffp_core::CoreError::TooMuchMemory`] before allocating if the
     /// volume does not fit.
     pub fn generate(&self) -> Result<Volume<f32>, PhantomError> {
+        self.generate_within(&Limits::system())
+    }
+
+    /// [`Scene::generate`] within the memory budget of `limits`.
+    ///
+    /// # Errors
+    /// As [`Scene::generate`].
+    pub fn generate_within(&self, limits: &Limits) -> Result<Volume<f32>, PhantomError> {
         let frame = self.frame;
         let dims = frame.dims();
         let [n1, n2, _] = dims.get();
         let xs: Vec<f64> = (0..n1)
             .map(|i| frame.voxel_position_mm([i, 0, 0]).x)
             .collect();
-        let mut data = try_alloc("phantom volume", dims.len(), 0.0_f32)?;
+        let mut data = limits.alloc("phantom volume", dims.len(), 0.0_f32)?;
         data.par_chunks_mut(n1)
             .enumerate()
             .for_each_init(Vec::new, |scratch, (r, out)| {

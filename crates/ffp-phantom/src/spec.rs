@@ -86,6 +86,15 @@ impl PhantomSpec {
     pub fn generate(&self) -> Result<Volume<f32>, PhantomError> {
         self.phantom.generate(self.dims, self.spacing)
     }
+
+    /// [`PhantomSpec::generate`] within the memory budget of `limits`.
+    ///
+    /// # Errors
+    /// [`PhantomError::Core`] if the volume does not fit the budget.
+    pub fn generate_within(&self, limits: &ffp_core::Limits) -> Result<Volume<f32>, PhantomError> {
+        self.phantom
+            .generate_within(self.dims, self.spacing, limits)
+    }
 }
 
 /// The canonical form, `phantom:NAME:N1xN2xN3:D1xD2xD3`, which parses back to the same value.

@@ -6,7 +6,7 @@
 //! the brick. A sample there is a convex combination of those voxels, so it lies in the brick's
 //! value range, up to the lookup's rounding, which the stored bounds absorb (see [`Bricks::build`]).
 
-use ffp_core::{Volume, memory::try_alloc};
+use ffp_core::{Limits, Volume};
 use rayon::prelude::*;
 
 use crate::Result;
@@ -42,14 +42,14 @@ impl Bricks {
     ///
     /// # Errors
     /// [`crate::RaycastError::Core`] if the brick arrays do not fit in memory.
-    pub fn build(volume: &Volume<f32>) -> Result<Self> {
+    pub fn build(volume: &Volume<f32>, limits: &Limits) -> Result<Self> {
         let n = volume.dims().get();
         let cells = n.map(|m| m.saturating_sub(1).max(1));
         let nb = cells.map(|c| c.div_ceil(BRICK));
         let count = nb[0] * nb[1] * nb[2];
-        let mut hi = try_alloc("ray-casting bricks", count, 0.0f32)?;
-        let mut lo = try_alloc("ray-casting bricks", count, 0.0f32)?;
-        let mut zero = try_alloc("ray-casting bricks", count, false)?;
+        let mut hi = limits.alloc("ray-casting bricks", count, 0.0f32)?;
+        let mut lo = limits.alloc("ray-casting bricks", count, 0.0f32)?;
+        let mut zero = limits.alloc("ray-casting bricks", count, false)?;
         let data = volume.data();
         let plane = nb[0] * nb[1];
         hi.par_chunks_mut(plane)
@@ -125,7 +125,7 @@ mod tests {
             }
         })
         .unwrap();
-        let bricks = Bricks::build(&vol).unwrap();
+        let bricks = Bricks::build(&vol, &Limits::system()).unwrap();
         assert_eq!(bricks.nb, [3, 1, 2]);
         let view = VolView::new(vol.data(), dims);
         for _ in 0..20_000 {

@@ -1,11 +1,11 @@
 //! The ray caster of one volume: preparation (value range, bricks) and rendering of views and slabs.
 
-use ffp_core::{ImageLattice, Rotation, Volume, memory::try_alloc};
+use ffp_core::{Control, Held, ImageLattice, Limits, Rotation, Volume};
 use rayon::prelude::*;
 
 use crate::bricks::Bricks;
 use crate::clip::Direction;
-use crate::control::{RenderControl, RowCounter};
+use crate::control::RowCounter;
 #[cfg(target_arch = "x86_64")]
 use crate::march::Extremum;
 use crate::march::{
@@ -36,10 +36,22 @@ pub const MAX_TAPS_PER_RENDER: f64 = 4e10;
 /// bricks, computed once so that views cost only their rays.
 #[derive(Debug, Clone)]
 pub struct RayCaster<'v> {
-    volume: &'v Volume<f32>,
+    volume: Held<'v, Volume<f32>>,
     min: f32,
     max: f32,
     bricks: Bricks,
+    limits: Limits,
+}
+
+impl RayCaster<'static> {
+    /// [`RayCaster::with_limits`] for a volume it shares, so the caster owns what it holds (a
+    /// worker thread's, a Python object's).
+    ///
+    /// # Errors
+    /// As [`RayCaster::with_limits`].
+    pub fn shared(volume: std::sync::Arc<Volume<f32>>, limits: Limits) -> Result<Self> {
+        Self::held(Held::Shared(volume), limits)
+    }
 }
 
 impl<'v> RayCaster<'v> {
@@ -47,8 +59,22 @@ impl<'v> RayCaster<'v> {
     /// volume's memory).
     ///
     /// # Errors
-    /// [`RaycastError::Core`] if the bricks do not fit in memory.
+    /// [`RaycastError::Core`] if the bricks do not fit the memory the system has available.
     pub fn new(volume: &'v Volume<f32>) -> Result<Self> {
+        Self::with_limits(volume, Limits::system())
+    }
+
+    /// [`RayCaster::new`] within the memory budget of `limits`, which also bounds the images
+    /// [`RayCaster::render`] and [`RayCaster::render_slab`] allocate.
+    ///
+    /// # Errors
+    /// [`RaycastError::Core`] if the bricks do not fit the budget.
+    pub fn with_limits(volume: &'v Volume<f32>, limits: Limits) -> Result<Self> {
+        Self::held(Held::Borrowed(volume), limits)
+    }
+
+    fn held(volume: Held<'v, Volume<f32>>, limits: Limits) -> Result<Self> {
+        let bricks = Bricks::build(&volume, &limits)?;
         let stats = volume.stats();
         let (min, max) = if stats.min <= stats.max {
             (stats.min, stats.max)
@@ -59,14 +85,21 @@ impl<'v> RayCaster<'v> {
             volume,
             min,
             max,
-            bricks: Bricks::build(volume)?,
+            bricks,
+            limits,
         })
     }
 
     /// The volume.
     #[must_use]
-    pub fn volume(&self) -> &'v Volume<f32> {
-        self.volume
+    pub fn volume(&self) -> &Volume<f32> {
+        &self.volume
+    }
+
+    /// The limits its bricks and images are allocated within.
+    #[must_use]
+    pub fn limits(&self) -> &Limits {
+        &self.limits
     }
 
     /// The edges (mm) of a box around every point any ray reads: the array widened by the
@@ -161,7 +194,7 @@ impl<'v> RayCaster<'v> {
         lattice: &ImageLattice,
         options: &RayOptions,
     ) -> Result<RayImage> {
-        let mut data = try_alloc("ray-cast image", lattice.len(), 0.0f32)?;
+        let mut data = self.limits.alloc("ray-cast image", lattice.len(), 0.0f32)?;
         let stats = self.render_into(rotation, lattice, options, &mut data)?;
         Ok(RayImage {
             size: lattice.size(),
@@ -181,7 +214,7 @@ impl<'v> RayCaster<'v> {
         options: &RayOptions,
         out: &mut [f32],
     ) -> Result<RayStats> {
-        self.render_into_with(rotation, lattice, options, out, &RenderControl::none())
+        self.render_into_with(rotation, lattice, options, out, &Control::none())
     }
 
     /// [`RayCaster::render_into`] with progress and cancel: `control.cancel` is read before each row
@@ -197,7 +230,7 @@ impl<'v> RayCaster<'v> {
         lattice: &ImageLattice,
         options: &RayOptions,
         out: &mut [f32],
-        control: &RenderControl<'_>,
+        control: &Control,
     ) -> Result<RayStats> {
         self.render_impl(
             rotation,
@@ -222,7 +255,7 @@ impl<'v> RayCaster<'v> {
         slab: &SlabOptions,
         sampling: &SamplingOptions,
     ) -> Result<RayImage> {
-        let mut data = try_alloc("ray-cast image", lattice.len(), 0.0f32)?;
+        let mut data = self.limits.alloc("ray-cast image", lattice.len(), 0.0f32)?;
         let stats = self.render_slab_into(rotation, lattice, slab, sampling, &mut data)?;
         Ok(RayImage {
             size: lattice.size(),
@@ -243,14 +276,7 @@ impl<'v> RayCaster<'v> {
         sampling: &SamplingOptions,
         out: &mut [f32],
     ) -> Result<RayStats> {
-        self.render_slab_into_with(
-            rotation,
-            lattice,
-            slab,
-            sampling,
-            out,
-            &RenderControl::none(),
-        )
+        self.render_slab_into_with(rotation, lattice, slab, sampling, out, &Control::none())
     }
 
     /// [`RayCaster::render_slab_into`] with progress and cancel, as [`RayCaster::render_into_with`].
@@ -264,7 +290,7 @@ impl<'v> RayCaster<'v> {
         slab: &SlabOptions,
         sampling: &SamplingOptions,
         out: &mut [f32],
-        control: &RenderControl<'_>,
+        control: &Control,
     ) -> Result<RayStats> {
         let (thickness_mm, depth_mm) = (slab.thickness_mm, slab.depth_mm);
         if !(thickness_mm.is_finite() && thickness_mm >= 0.0 && depth_mm.is_finite()) {
@@ -298,7 +324,7 @@ impl<'v> RayCaster<'v> {
         extent: Extent,
         sampling: &SamplingOptions,
         out: &mut [f32],
-        control: &RenderControl<'_>,
+        control: &Control,
         order: Order,
     ) -> Result<RayStats> {
         if out.len() != lattice.len() {
@@ -381,7 +407,7 @@ impl<'v> RayCaster<'v> {
         } else {
             TapRule::ClampedMissing
         };
-        if control.cancelled() {
+        if control.is_cancelled() {
             return Err(RaycastError::Cancelled);
         }
         let stats = match (cubic, node_lattice) {
@@ -402,7 +428,7 @@ impl<'v> RayCaster<'v> {
         };
         // A row skipped for the flag leaves the image incomplete; a flag set after the last row
         // also counts, so the caller never has to guess which rows are stale.
-        if control.cancelled() {
+        if control.is_cancelled() {
             return Err(RaycastError::Cancelled);
         }
         Ok(stats)
@@ -518,7 +544,7 @@ fn dispatch<S: NodeSampler>(
     s: &S,
     method: RayMethod,
     out: &mut [f32],
-    control: &RenderControl<'_>,
+    control: &Control,
 ) -> RayStats {
     match method {
         RayMethod::Sum => rows::<S, SumAcc>(ctx, geometry, s, out, control),
@@ -546,7 +572,7 @@ fn rows<S: NodeSampler, A: Acc>(
     geometry: &RayGeometry,
     s: &S,
     out: &mut [f32],
-    control: &RenderControl<'_>,
+    control: &Control,
 ) -> RayStats {
     let m1 = geometry.lattice.size()[0];
     let along = match ctx.lattice {
@@ -591,7 +617,7 @@ const BAND: usize = 8;
 fn each_band(
     geometry: &RayGeometry,
     out: &mut [f32],
-    control: &RenderControl<'_>,
+    control: &Control,
     rows: usize,
     band: impl Fn(usize, &mut [f32], &mut RayStats, &mut SkipHint) + Sync,
 ) -> RayStats {
@@ -601,7 +627,7 @@ fn each_band(
         .enumerate()
         .map(|(i, pixels)| {
             let mut st = RayStats::default();
-            if !control.cancelled() {
+            if !control.is_cancelled() {
                 band(i * rows, pixels, &mut st, &mut SkipHint::default());
                 for _ in 0..pixels.len() / m1 {
                     counter.row_done();
@@ -622,7 +648,7 @@ fn tiled(
     s: &SliceNodes,
     method: RayMethod,
     out: &mut [f32],
-    control: &RenderControl<'_>,
+    control: &Control,
 ) -> Option<RayStats> {
     let engine = Engine::vector(ctx.vol.data.len())?;
     match method {
@@ -664,7 +690,7 @@ fn tile_rows<A: Extremum>(
     geometry: &RayGeometry,
     s: &SliceNodes,
     out: &mut [f32],
-    control: &RenderControl<'_>,
+    control: &Control,
 ) -> RayStats {
     let m1 = geometry.lattice.size()[0];
     let along = geometry.tile_axis(ctx, s.axes);
@@ -797,7 +823,7 @@ mod tests {
                                 extent,
                                 &sampling,
                                 &mut out,
-                                &RenderControl::none(),
+                                &Control::none(),
                                 order,
                             )
                             .unwrap();

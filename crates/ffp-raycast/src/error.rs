@@ -79,7 +79,7 @@ pub enum RaycastError {
         got: usize,
     },
     /// The caller's request: the render was cancelled through its
-    /// [`RenderControl`](crate::RenderControl) before it finished.
+    /// [`Control`](ffp_core::Control) before it finished.
     #[error("render cancelled")]
     Cancelled,
     /// A resource limit or bad core value, from `ffp-core` (for example the memory for the image).

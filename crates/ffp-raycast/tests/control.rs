@@ -2,13 +2,11 @@
 //! progress reaches 1 exactly once per row.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::cast_precision_loss)] // test code
 
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
-use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
-use ffp_raycast::{
-    RayCaster, RayMethod, RayOptions, RaycastError, RenderControl, SamplingOptions, SlabOptions,
-};
+use ffp_core::{Angles, Control, Dims, ImageLattice, Rotation, Spacing, Volume};
+use ffp_raycast::{RayCaster, RayMethod, RayOptions, RaycastError, SamplingOptions, SlabOptions};
 
 fn volume() -> Volume<f32> {
     let dims = Dims::new([20, 18, 16]).unwrap();
@@ -30,12 +28,14 @@ fn flag_set_before_start_cancels_render_and_slab() {
     let vol = volume();
     let (rotation, lattice) = view(&vol);
     let caster = RayCaster::new(&vol).unwrap();
-    let cancel = AtomicBool::new(true);
-    let calls = AtomicUsize::new(0);
-    let progress = |_: f32| {
-        calls.fetch_add(1, Ordering::Relaxed);
-    };
-    let control = RenderControl::new(&cancel, &progress);
+    let calls = Arc::new(AtomicUsize::new(0));
+    let control = Control::with_progress({
+        let calls = Arc::clone(&calls);
+        move |_| {
+            calls.fetch_add(1, Ordering::Relaxed);
+        }
+    });
+    control.cancel();
     let mut out = vec![0.0f32; lattice.len()];
     for method in [RayMethod::Sum, RayMethod::Mip] {
         let got = caster.render_into_with(
@@ -72,10 +72,11 @@ fn unset_flag_gives_the_plain_image_bit_for_bit_and_full_progress() {
     let vol = volume();
     let (rotation, lattice) = view(&vol);
     let caster = RayCaster::new(&vol).unwrap();
-    let cancel = AtomicBool::new(false);
-    let seen = Mutex::new(Vec::new());
-    let progress = |f: f32| seen.lock().unwrap().push(f);
-    let control = RenderControl::new(&cancel, &progress);
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let control = Control::with_progress({
+        let seen = Arc::clone(&seen);
+        move |f| seen.lock().unwrap().push(f)
+    });
     let rows = lattice.size()[1];
     for method in [
         RayMethod::Sum,
@@ -133,10 +134,13 @@ fn flag_set_during_the_render_cancels() {
     let vol = volume();
     let (rotation, lattice) = view(&vol);
     let caster = RayCaster::new(&vol).unwrap();
-    let cancel = AtomicBool::new(false);
+    let cancel = Arc::new(AtomicBool::new(false));
     // The first finished row raises the flag, as an Esc arriving mid-render would.
-    let progress = |_: f32| cancel.store(true, Ordering::Relaxed);
-    let control = RenderControl::new(&cancel, &progress);
+    let control = Control::with_progress({
+        let cancel = Arc::clone(&cancel);
+        move |_| cancel.store(true, Ordering::Relaxed)
+    })
+    .with_cancel_flag(cancel);
     let mut out = vec![0.0f32; lattice.len()];
     let got = caster.render_into_with(
         &rotation,

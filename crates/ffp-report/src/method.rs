@@ -1,6 +1,5 @@
 //! The methods under test, each with its setting, and one timed, measured view of each.
 
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use ffp_core::{ImageLattice, Rotation, Volume};
@@ -141,8 +140,7 @@ pub fn measure(
                     preprocess,
                     ..PrepareOptions::default()
                 },
-                &|_| {},
-                &AtomicBool::new(false),
+                &ffp_core::Control::none(),
             )?;
             let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
             let mut projector = Projector::new(&spectrum);

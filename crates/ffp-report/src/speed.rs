@@ -132,7 +132,11 @@ pub fn run(
                     continue;
                 }
                 ctx.say(&format!("speed: {name}"));
-                match ffp_io::read_volume(&path, &ffp_io::ReadOptions::default(), &|_| {}) {
+                match ffp_io::read_volume(
+                    &path,
+                    &ffp_io::ReadOptions::default(),
+                    &ffp_core::Control::none(),
+                ) {
                     Ok(loaded) => {
                         let v = &loaded.volume;
                         let lattice = ImageLattice::covering(v, &rotation, None)?;

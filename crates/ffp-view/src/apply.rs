@@ -185,8 +185,8 @@ pub enum Command {
 /// What the live renderer uses.
 #[derive(Debug, Clone)]
 pub enum Renderer {
-    /// Fourier projection of this spectrum.
-    Ffp(Arc<Spectrum>),
+    /// Fourier projection of this spectrum (of this volume).
+    Ffp(Arc<Volume<f32>>, Arc<Spectrum>),
     /// Ray casting of this volume.
     Ray(Arc<Volume<f32>>, RayMethod),
 }
@@ -320,7 +320,7 @@ pub enum JobEvent {
         /// Which request.
         generation: u64,
         /// The volume, or why not.
-        result: Result<Loaded, Arc<ViewError>>,
+        result: Result<Box<Loaded>, Arc<ViewError>>,
     },
     /// A spectrum was prepared.
     Prepared {
@@ -682,10 +682,10 @@ fn request_live(state: &mut State, fx: &mut Vec<Effect>) {
     };
     let Some(lattice) = lattice else { return };
     let renderer = match state.method {
-        LiveMethod::Ffp => match &state.spectrum {
-            Some(s) => Renderer::Ffp(Arc::clone(s)),
+        LiveMethod::Ffp => match (state.volume(), &state.spectrum) {
+            (Some(v), Some(s)) => Renderer::Ffp(Arc::clone(v), Arc::clone(s)),
             // Preparing: the image comes when the spectrum does.
-            None => return,
+            _ => return,
         },
         LiveMethod::Ray(m) => match state.volume() {
             Some(v) => Renderer::Ray(Arc::clone(v), m),
@@ -784,7 +784,7 @@ fn export_cine(state: &mut State, path: PathBuf, frames: usize, fx: &mut Vec<Eff
         return;
     }
     let renderer = match (state.method, &state.spectrum, state.volume()) {
-        (LiveMethod::Ffp, Some(s), _) => Renderer::Ffp(Arc::clone(s)),
+        (LiveMethod::Ffp, Some(s), Some(v)) => Renderer::Ffp(Arc::clone(v), Arc::clone(s)),
         (LiveMethod::Ray(m), _, Some(v)) => Renderer::Ray(Arc::clone(v), m),
         _ => {
             state.say(
@@ -893,7 +893,7 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
                     for n in &loaded.notes {
                         state.say(Level::Info, n.clone());
                     }
-                    state.loaded = Some(loaded);
+                    state.loaded = Some(*loaded);
                     state.spectrum = None;
                     state.spectrum_info = None;
                     state.images = crate::state::Images::default();

@@ -1,7 +1,6 @@
 //! Unit tests of [`apply`]: no threads, events made by hand.
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use ffp_fourier::Spectrum;
 use ffp_raycast::RayMethod;
@@ -9,7 +8,7 @@ use ffp_raycast::RayMethod;
 use crate::apply::{Command, Effect, JobEvent, apply};
 use crate::arcball::StandardView;
 use crate::display::{Preset, WindowSetting, WindowTarget};
-use crate::source::{Source, load};
+use crate::source::Source;
 use crate::state::{
     Compare, Frame, JobKind, LiveMethod, MIN_PREVIEW_SCALE, Mode, MprPane, State,
     adapt_preview_scale,
@@ -24,12 +23,14 @@ fn loaded_state() -> (State, Vec<Effect>) {
     let Effect::Load { generation, source } = &fx[0] else {
         panic!("{fx:?}")
     };
-    let loaded = load(source, &|_| {}).unwrap();
+    let loaded = source
+        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
+        .unwrap();
     let fx = apply(
         &mut s,
         Command::Job(JobEvent::Loaded {
             generation: *generation,
-            result: Ok(loaded),
+            result: Ok(Box::new(loaded)),
         }),
     );
     (s, fx)
@@ -52,8 +53,7 @@ fn ready_state() -> (State, u64) {
     let spectrum = Spectrum::prepare(
         s.volume().unwrap(),
         &settings.prepare_options(),
-        &|_| {},
-        &AtomicBool::new(false),
+        &ffp_core::Control::none(),
     )
     .unwrap();
     let fx = apply(
@@ -114,12 +114,14 @@ fn a_failed_load_is_a_message_not_a_crash() {
     let Effect::Load { generation, source } = &fx[0] else {
         panic!()
     };
-    let err = load(source, &|_| {}).unwrap_err();
+    let err = source
+        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
+        .unwrap_err();
     apply(
         &mut s,
         Command::Job(JobEvent::Loaded {
             generation: *generation,
-            result: Err(Arc::new(err)),
+            result: Err(Arc::new(err.into())),
         }),
     );
     assert!(s.loaded.is_none() && s.loading.is_none());
@@ -139,12 +141,14 @@ fn a_volume_no_image_can_cover_is_a_message() {
     let Effect::Load { generation, source } = &fx[0] else {
         panic!("{fx:?}")
     };
-    let loaded = load(source, &|_| {}).unwrap();
+    let loaded = source
+        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
+        .unwrap();
     let fx = apply(
         &mut s,
         Command::Job(JobEvent::Loaded {
             generation: *generation,
-            result: Ok(loaded),
+            result: Ok(Box::new(loaded)),
         }),
     );
     assert!(s.base_lattice().is_none());

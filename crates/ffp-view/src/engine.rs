@@ -3,35 +3,37 @@
 //! Threads:
 //! - three long-lived workers, for the live projection, the refinement and the MPR panes. Each has
 //!   a one-slot mailbox where a new request replaces one not yet started ("latest wins"), so a fast
-//!   drag never queues up stale work. A worker keeps what it built for the current volume or
-//!   spectrum (the projector's FFT plans and buffers, the ray caster's bricks) until that changes.
+//!   drag never queues up stale work. A worker keeps the library renderer
+//!   ([`ffp_engine::Renderer`]) it built for the current volume or spectrum (the projector's FFT
+//!   plans and buffers, the ray caster's bricks) until that changes.
 //! - one short-lived thread per load, preparation and export.
 //!
+//! Loading, preparing, rendering and the cine go through the library surface (`ffp-engine`), the
+//! very code the command line runs; this module only schedules it.
+//!
 //! Every job carries its generation; the state decides what is stale (see [`crate::JobStatus`]).
-//! Cancel sets the job's flag: preparation and cine export stop at their next check, a
+//! Cancel sets the job's flag: loading, preparation and cine export stop at their next check, a
 //! refinement stops at its next row of rays (and reports real progress by rows); whatever still
-//! finishes is dropped by generation.
+//! finishes is dropped by generation. A job whose thread cannot be started ends at once with an
+//! error saying so.
 //! Each event wakes the UI through the `wake` callback (egui's `request_repaint`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use ffp_core::memory::try_alloc;
-use ffp_core::mpr::{Mpr, MprOptions};
-use ffp_core::{ImageLattice, KernelSpec, Rotation, Volume};
-use ffp_fourier::{Projector, Spectrum, ViewReport};
-use ffp_io::{ImageF32, WindowChoice};
-use ffp_raycast::{
-    RayCaster, RayMethod, RayOptions, RayStats, RaycastError, RenderControl, SamplingOptions,
-    SlabOptions,
-};
+use ffp_core::{Control, ImageLattice, KernelSpec, Limits, Rotation, Volume};
+use ffp_engine::{Image, Method, Renderer as Engine3, View};
+use ffp_fourier::Spectrum;
+use ffp_io::{ReadOptions, WindowChoice};
+use ffp_raycast::{RayMethod, SamplingOptions};
 
 use crate::ViewError;
 use crate::apply::{Effect, JobEvent, PaneRequest, Renderer};
-use crate::display::{WindowTarget, export_options, finite_range};
-use crate::source::{Source, load};
+use crate::display::finite_range;
+use crate::display::{WindowTarget, export_options};
+use crate::source::Source;
 use crate::state::{FfpSettings, Frame, JobKind, ray_target};
 
 /// Wakes the UI when a job reports.
@@ -96,7 +98,7 @@ impl Outbox {
     }
 
     /// A progress callback that reports each whole percent once.
-    fn progress(&self, kind: JobKind, generation: u64) -> impl Fn(f32) + Sync + use<> {
+    fn progress(&self, kind: JobKind, generation: u64) -> impl Fn(f32) + Send + Sync + use<> {
         let out = Mutex::new((self.clone(), -1i32));
         move |f: f32| {
             #[allow(clippy::cast_possible_truncation)]
@@ -111,6 +113,11 @@ impl Outbox {
                 });
             }
         }
+    }
+
+    /// The library's [`Control`] of a job: its progress events and its cancel flag.
+    fn control(&self, kind: JobKind, generation: u64, cancel: Arc<AtomicBool>) -> Control {
+        Control::with_progress(self.progress(kind, generation)).with_cancel_flag(cancel)
     }
 }
 
@@ -139,51 +146,81 @@ struct MprJob {
     slab: Option<(f64, RayMethod)>,
 }
 
+/// A long-lived worker: its mailbox, or why its thread could not be started.
+struct Worker<T> {
+    mailbox: Arc<Mailbox<T>>,
+    failed: Option<String>,
+}
+
+impl<T: Send + 'static> Worker<T> {
+    fn start(
+        name: &str,
+        out: &Outbox,
+        limits: Limits,
+        work: fn(&Mailbox<T>, &Outbox, &Limits),
+    ) -> Self {
+        let mailbox = Arc::new(Mailbox::new());
+        let failed = spawn(name, {
+            let (mb, out) = (Arc::clone(&mailbox), out.clone());
+            move || work(&mb, &out, &limits)
+        })
+        .err();
+        Self { mailbox, failed }
+    }
+
+    /// Hands `job` to the worker, or, if it has no thread, the error to report instead.
+    fn put(&self, job: T) -> Result<(), Arc<ViewError>> {
+        match &self.failed {
+            Some(why) => Err(Arc::new(ViewError::Unavailable(why.clone()))),
+            None => {
+                self.mailbox.put(job);
+                Ok(())
+            }
+        }
+    }
+}
+
 /// Runs effects in the background; see the module docs.
 pub struct Engine {
     out: Outbox,
     rx: Receiver<JobEvent>,
-    live: Arc<Mailbox<LiveJob>>,
-    refine: Arc<Mailbox<RefineJob>>,
-    mpr: Arc<Mailbox<MprJob>>,
+    limits: Limits,
+    live: Worker<LiveJob>,
+    refine: Worker<RefineJob>,
+    mpr: Worker<MprJob>,
     flags: Vec<(JobKind, u64, Arc<AtomicBool>)>,
 }
 
 impl Engine {
-    /// Starts the workers. `wake` is called after every event.
+    /// Starts the workers, within the memory the system has available. `wake` is called after
+    /// every event.
     #[must_use]
     pub fn new(wake: Waker) -> Self {
+        Self::with_limits(wake, Limits::system())
+    }
+
+    /// Starts the workers; every load, preparation and view is checked against `limits`.
+    #[must_use]
+    pub fn with_limits(wake: Waker, limits: Limits) -> Self {
         let (tx, rx) = channel();
         let out = Outbox { tx, wake };
-        let live = Arc::new(Mailbox::new());
-        let refine = Arc::new(Mailbox::new());
-        let mpr = Arc::new(Mailbox::new());
-        spawn("ffp-live", {
-            let (mb, out) = (Arc::clone(&live), out.clone());
-            move || live_worker(&mb, &out)
-        });
-        spawn("ffp-refine", {
-            let (mb, out) = (Arc::clone(&refine), out.clone());
-            move || refine_worker(&mb, &out)
-        });
-        spawn("ffp-mpr", {
-            let (mb, out) = (Arc::clone(&mpr), out.clone());
-            move || mpr_worker(&mb, &out)
-        });
         Self {
+            live: Worker::start("ffp-live", &out, limits, live_worker),
+            refine: Worker::start("ffp-refine", &out, limits, refine_worker),
+            mpr: Worker::start("ffp-mpr", &out, limits, mpr_worker),
             out,
             rx,
-            live,
-            refine,
-            mpr,
+            limits,
             flags: Vec::new(),
         }
     }
 
     /// Carries out one effect (returns at once).
+    #[allow(clippy::too_many_lines)]
     pub fn run(&mut self, effect: Effect) {
         // Forget the flags of jobs that ended (their thread dropped its handle).
         self.flags.retain(|(_, _, f)| Arc::strong_count(f) > 1);
+        let limits = self.limits;
         match effect {
             Effect::Cancel { kind, generation } => {
                 for (k, g, f) in &self.flags {
@@ -193,11 +230,18 @@ impl Engine {
                 }
             }
             Effect::Load { generation, source } => {
-                let cancel = self.flag(JobKind::Load, generation);
+                let flag = self.flag(JobKind::Load, generation);
+                let control = self.out.control(JobKind::Load, generation, flag);
                 let out = self.out.clone();
-                spawn("ffp-load", move || {
-                    load_job(generation, &source, &cancel, &out);
+                let started = spawn("ffp-load", move || {
+                    load_job(generation, &source, &control, &limits, &out);
                 });
+                if let Err(why) = started {
+                    self.out.send(JobEvent::Loaded {
+                        generation,
+                        result: Err(Arc::new(ViewError::Unavailable(why))),
+                    });
+                }
             }
             Effect::Prepare {
                 generation,
@@ -205,16 +249,25 @@ impl Engine {
                 options,
                 settings,
             } => {
-                let cancel = self.flag(JobKind::Prepare, generation);
+                let flag = self.flag(JobKind::Prepare, generation);
+                let control = self.out.control(JobKind::Prepare, generation, flag);
                 let out = self.out.clone();
-                spawn("ffp-prepare", move || {
-                    let progress = out.progress(JobKind::Prepare, generation);
-                    let result = Spectrum::prepare(&volume, &options, &progress, &cancel)
-                        .map(Arc::new)
-                        .map_err(|e| Arc::new(ViewError::from(e)));
-                    drop(cancel);
+                let started = spawn("ffp-prepare", move || {
+                    let result = Engine3::prepare(volume, Method::Ffp(options), &limits, &control)
+                        .map_err(ViewError::from)
+                        .and_then(|r| {
+                            r.spectrum().cloned().ok_or_else(|| {
+                                ViewError::Unavailable("internal: no spectrum".into())
+                            })
+                        })
+                        .map_err(Arc::new);
+                    drop(control);
                     send_prepared(&out, generation, settings, result);
                 });
+                if let Err(why) = started {
+                    let result = Err(Arc::new(ViewError::Unavailable(why)));
+                    send_prepared(&self.out, generation, settings, result);
+                }
             }
             Effect::Project {
                 generation,
@@ -223,13 +276,19 @@ impl Engine {
                 lattice,
                 preview,
             } => {
-                self.live.put(LiveJob {
+                let job = LiveJob {
                     generation,
                     renderer,
                     views,
                     lattice,
                     preview,
-                });
+                };
+                if let Err(result) = self.live.put(job) {
+                    self.out.send(JobEvent::Projected {
+                        generation,
+                        result: Err(result),
+                    });
+                }
             }
             Effect::Refine {
                 generation,
@@ -239,14 +298,20 @@ impl Engine {
                 method,
             } => {
                 let cancel = self.flag(JobKind::Refine, generation);
-                self.refine.put(RefineJob {
+                let job = RefineJob {
                     generation,
                     volume,
                     views,
                     lattice,
                     method,
                     cancel,
-                });
+                };
+                if let Err(result) = self.refine.put(job) {
+                    self.out.send(JobEvent::Refined {
+                        generation,
+                        result: Err(result),
+                    });
+                }
             }
             Effect::Mpr {
                 generation,
@@ -255,13 +320,19 @@ impl Engine {
                 lattice,
                 slab,
             } => {
-                self.mpr.put(MprJob {
+                let job = MprJob {
                     generation,
                     volume,
                     panes,
                     lattice,
                     slab,
-                });
+                };
+                if let Err(result) = self.mpr.put(job) {
+                    self.out.send(JobEvent::MprRendered {
+                        generation,
+                        result: Err(result),
+                    });
+                }
             }
             Effect::ExportPicture {
                 generation,
@@ -271,17 +342,24 @@ impl Engine {
                 lut,
             } => {
                 let out = self.out.clone();
-                spawn("ffp-export", move || {
-                    let result = ImageF32::new(frame.lattice.size(), frame.data.to_vec())
+                let started = spawn("ffp-export", move || {
+                    let result = ffp_io::ImageF32::new(frame.lattice.size(), frame.data.to_vec())
                         .ok_or_else(|| ViewError::Unavailable("internal: frame size".into()))
                         .and_then(|img| {
-                            ffp_io::write_image(&path, &img, &export_options(window, lut, 100))
-                                .map_err(ViewError::from)
+                            let mut opts = export_options(window, lut, 100);
+                            opts.limits = limits;
+                            ffp_io::write_image(&path, &img, &opts).map_err(ViewError::from)
                         })
                         .map(|_| path)
                         .map_err(Arc::new);
                     out.send(JobEvent::Exported { generation, result });
                 });
+                if let Err(why) = started {
+                    self.out.send(JobEvent::Exported {
+                        generation,
+                        result: Err(Arc::new(ViewError::Unavailable(why))),
+                    });
+                }
             }
             Effect::ExportCine {
                 generation,
@@ -293,28 +371,35 @@ impl Engine {
                 lut,
                 frame_delay_ms,
             } => {
-                let cancel = self.flag(JobKind::Export, generation);
+                let flag = self.flag(JobKind::Export, generation);
+                let control = self.out.control(JobKind::Export, generation, flag);
                 let out = self.out.clone();
-                spawn("ffp-cine", move || {
-                    let progress = out.progress(JobKind::Export, generation);
+                let started = spawn("ffp-cine", move || {
                     let mut opts = export_options(
                         window.unwrap_or(ffp_io::Window::from_range(0.0, 1.0)),
                         lut,
                         frame_delay_ms,
                     );
+                    opts.limits = limits;
                     if window.is_none() {
                         opts.window = WindowChoice::Auto;
                     }
                     let result = check_cine_output(&path, &lattice, views.len(), &opts)
-                        .and_then(|()| cine_job(&renderer, &views, &lattice, &progress, &cancel))
+                        .and_then(|()| cine_job(&renderer, &views, &lattice, &limits, &control))
                         .and_then(|frames| {
                             ffp_io::write_stack(&path, &frames, &opts).map_err(ViewError::from)
                         })
                         .map(|_| path)
                         .map_err(Arc::new);
-                    drop(cancel);
+                    drop(control);
                     out.send(JobEvent::Exported { generation, result });
                 });
+                if let Err(why) = started {
+                    self.out.send(JobEvent::Exported {
+                        generation,
+                        result: Err(Arc::new(ViewError::Unavailable(why))),
+                    });
+                }
             }
         }
     }
@@ -348,19 +433,22 @@ impl Engine {
 
 impl Drop for Engine {
     fn drop(&mut self) {
-        self.live.close();
-        self.refine.close();
-        self.mpr.close();
+        self.live.mailbox.close();
+        self.refine.mailbox.close();
+        self.mpr.mailbox.close();
         for (_, _, f) in &self.flags {
             f.store(true, Ordering::Relaxed);
         }
     }
 }
 
-fn spawn(name: &str, f: impl FnOnce() + Send + 'static) {
-    // If the system cannot start a thread the job never reports; the state shows it running and
-    // the user can cancel it. There is nothing better to do without a thread.
-    let _ = std::thread::Builder::new().name(name.to_owned()).spawn(f);
+/// Starts a named thread, or says why the system would not.
+fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> Result<(), String> {
+    std::thread::Builder::new()
+        .name(name.to_owned())
+        .spawn(f)
+        .map(drop)
+        .map_err(|e| format!("cannot start the {name} thread: {e}"))
 }
 
 fn send_prepared(
@@ -376,333 +464,221 @@ fn send_prepared(
     });
 }
 
-fn load_job(generation: u64, source: &Source, cancel: &AtomicBool, out: &Outbox) {
-    let progress = out.progress(JobKind::Load, generation);
-    let result = load(source, &progress);
-    if cancel.load(Ordering::Relaxed) {
+fn load_job(generation: u64, source: &Source, control: &Control, limits: &Limits, out: &Outbox) {
+    let options = ReadOptions {
+        limits: *limits,
+        ..ReadOptions::default()
+    };
+    let result = source.load(&options, control);
+    if control.is_cancelled() {
         return;
     }
     out.send(JobEvent::Loaded {
         generation,
-        result: result.map_err(Arc::new),
+        result: result.map(Box::new).map_err(|e| Arc::new(e.into())),
     });
 }
 
-fn ms_since(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
-
-/// Builds a frame from rendered pixels.
-#[allow(clippy::too_many_arguments)]
-fn frame(
-    data: Vec<f32>,
-    lattice: ImageLattice,
-    rotation: Rotation,
-    method: String,
-    target: WindowTarget,
-    ms: f64,
-    preview: bool,
-    skipped: String,
-) -> Frame {
+/// A frame from a rendered image.
+fn frame(image: Image, rotation: Rotation, target: WindowTarget, preview: bool) -> Frame {
     Frame {
-        range: finite_range(&data),
-        data: data.into(),
-        lattice,
+        range: finite_range(&image.data),
+        skipped: image.report.skipped(),
+        method: image.report.method,
+        ms: image.report.view_ms,
+        data: image.data.into(),
+        lattice: image.lattice,
         rotation,
-        method,
         target,
-        ms,
         preview,
-        skipped,
     }
 }
 
-fn ffp_skipped(r: &ViewReport) -> String {
-    let all = r.plane_samples + r.mirrored_samples;
-    #[allow(clippy::cast_precision_loss)]
-    let pct = if all > 0 {
-        100.0 * r.mirrored_samples as f64 / all as f64
-    } else {
-        0.0
-    };
-    format!("{pct:.0}% of plane samples mirrored (Hermitian), not interpolated")
+/// The window each method's frames use.
+fn target_of(method: &Method) -> WindowTarget {
+    match method {
+        Method::Ffp(_) => WindowTarget::Projection,
+        Method::Ray(o) => ray_target(o.method),
+        Method::SumBandLimited(_) => WindowTarget::Projection,
+        Method::Slab { mode, .. } => ray_target(*mode),
+        Method::Mpr(_) => WindowTarget::Value,
+    }
 }
 
-fn ray_skipped(s: &RayStats) -> String {
-    format!(
-        "{:.0}% of samples skipped (bricks), {:.0}% of rays missed",
-        100.0 * s.skipped_fraction(),
-        100.0 * s.missed_fraction()
-    )
-}
-
-fn ray_frame(
-    caster: &RayCaster<'_>,
-    rotation: &Rotation,
-    lattice: &ImageLattice,
-    method: RayMethod,
-    preview: bool,
-    control: &RenderControl<'_>,
-) -> Result<Frame, ViewError> {
-    let t = Instant::now();
-    let mut data = try_alloc("ray-cast image", lattice.len(), 0.0f32)?;
-    let stats = caster
-        .render_into_with(
-            rotation,
-            lattice,
-            &RayOptions::new(method),
-            &mut data,
-            control,
-        )
-        .map_err(|e| match e {
-            RaycastError::Cancelled => ViewError::Cancelled,
-            e => ViewError::from(e),
-        })?;
-    Ok(frame(
-        data,
-        *lattice,
-        *rotation,
-        method.name().to_owned(),
-        ray_target(method),
-        ms_since(t),
-        preview,
-        ray_skipped(&stats),
-    ))
-}
-
-fn ffp_frame(
-    projector: &mut Projector<'_>,
-    rotation: &Rotation,
+/// Renders `rotations` on `lattice` by `renderer`, one frame each.
+fn frames(
+    renderer: &mut Engine3,
+    rotations: &[Rotation],
     lattice: &ImageLattice,
     preview: bool,
-) -> Result<Frame, ViewError> {
-    let (image, r) = projector.render_image(rotation, lattice)?;
-    Ok(frame(
-        image,
-        *lattice,
-        *rotation,
-        "ffp".to_owned(),
-        WindowTarget::Projection,
-        r.view_ms,
-        preview,
-        ffp_skipped(&r),
-    ))
+    control: &Control,
+) -> Result<Vec<Frame>, ViewError> {
+    let target = target_of(renderer.method());
+    rotations
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let view = View::new(*r, *lattice);
+            let image = renderer.render_with(&view, &control.part(k, rotations.len()))?;
+            Ok(frame(image, *r, target, preview))
+        })
+        .collect()
 }
 
-fn same_renderer(a: &Renderer, b: &Renderer) -> bool {
+/// The method of a live or cine request (a Fourier request's options are its spectrum's).
+fn method_of(r: &Renderer) -> Method {
+    match r {
+        Renderer::Ffp(..) => Method::Ffp(ffp_fourier::PrepareOptions::default()),
+        Renderer::Ray(_, m) => Method::ray(*m),
+    }
+}
+
+/// A library renderer for `request`: over its spectrum, or a ray caster of its volume (sharing
+/// the bricks of `reuse` when that casts rays through the same volume).
+fn engine_renderer(
+    request: &Renderer,
+    reuse: Option<&Engine3>,
+    limits: &Limits,
+) -> Result<Engine3, ViewError> {
+    Ok(match request {
+        Renderer::Ffp(volume, spectrum) => {
+            Engine3::with_spectrum(Arc::clone(volume), Arc::clone(spectrum), limits)?
+        }
+        Renderer::Ray(volume, m) => match reuse {
+            Some(r) if Arc::ptr_eq(r.volume(), volume) => {
+                r.with_method(Method::ray(*m), &Control::none())?
+            }
+            _ => Engine3::prepare(
+                Arc::clone(volume),
+                Method::ray(*m),
+                limits,
+                &Control::none(),
+            )?,
+        },
+    })
+}
+
+fn same_source(a: &Renderer, b: &Renderer) -> bool {
     match (a, b) {
-        (Renderer::Ffp(x), Renderer::Ffp(y)) => Arc::ptr_eq(x, y),
+        (Renderer::Ffp(_, x), Renderer::Ffp(_, y)) => Arc::ptr_eq(x, y),
         (Renderer::Ray(x, _), Renderer::Ray(y, _)) => Arc::ptr_eq(x, y),
         _ => false,
     }
 }
 
-fn live_worker(mb: &Mailbox<LiveJob>, out: &Outbox) {
-    let Some(mut job) = mb.take() else { return };
-    loop {
-        let renderer = job.renderer.clone();
-        match &renderer {
-            Renderer::Ffp(spectrum) => {
-                // One projector per quality: each keeps the plans and buffers of its image size.
-                let mut full = Projector::new(spectrum);
-                let mut preview = Projector::new(spectrum);
-                loop {
-                    let p = if job.preview { &mut preview } else { &mut full };
-                    let frames = job
-                        .views
-                        .iter()
-                        .map(|r| ffp_frame(p, r, &job.lattice, job.preview))
-                        .collect::<Result<Vec<_>, _>>()
-                        .map_err(Arc::new);
-                    out.send(JobEvent::Projected {
-                        generation: job.generation,
-                        result: frames,
-                    });
-                    let Some(next) = mb.take() else { return };
-                    job = next;
-                    if !same_renderer(&job.renderer, &renderer) {
-                        break;
-                    }
+fn live_worker(mb: &Mailbox<LiveJob>, out: &Outbox, limits: &Limits) {
+    // One renderer per quality for Fourier projection: each keeps the plans and buffers of its
+    // image size. Ray casting has no per-size state; both share the caster.
+    let mut current: Option<(Renderer, Engine3, Engine3)> = None;
+    while let Some(job) = mb.take() {
+        let fresh = match current.take() {
+            Some((key, full, preview)) if same_source(&key, &job.renderer) => {
+                if matches!(job.renderer, Renderer::Ffp(..))
+                    || method_of(&job.renderer) == *full.method()
+                {
+                    Ok((full, preview))
+                } else {
+                    engine_renderer(&job.renderer, Some(&full), limits)
+                        .and_then(|f| Ok((engine_renderer(&job.renderer, Some(&f), limits)?, f)))
+                        .map(|(p, f)| (f, p))
                 }
             }
-            Renderer::Ray(volume, _) => {
-                let caster = match RayCaster::new(volume) {
-                    Ok(c) => Some(c),
-                    Err(e) => {
-                        out.send(JobEvent::Projected {
-                            generation: job.generation,
-                            result: Err(Arc::new(e.into())),
-                        });
-                        None
-                    }
-                };
-                loop {
-                    if let (Some(c), Renderer::Ray(_, method)) = (&caster, &job.renderer) {
-                        let result = job
-                            .views
-                            .iter()
-                            .map(|r| {
-                                ray_frame(
-                                    c,
-                                    r,
-                                    &job.lattice,
-                                    *method,
-                                    job.preview,
-                                    &RenderControl::none(),
-                                )
-                            })
-                            .collect::<Result<Vec<_>, _>>()
-                            .map_err(Arc::new);
-                        out.send(JobEvent::Projected {
-                            generation: job.generation,
-                            result,
-                        });
-                    }
-                    let Some(next) = mb.take() else { return };
-                    job = next;
-                    if !same_renderer(&job.renderer, &renderer) {
-                        break;
-                    }
-                }
-            }
-        }
-    }
-}
-
-fn refine_worker(mb: &Mailbox<RefineJob>, out: &Outbox) {
-    let Some(mut job) = mb.take() else { return };
-    loop {
-        let volume = Arc::clone(&job.volume);
-        let caster = RayCaster::new(&volume).map_err(|e| Arc::new(ViewError::from(e)));
-        loop {
-            let mut frames = Vec::with_capacity(job.views.len());
-            let mut result = Ok(());
-            let report = out.progress(JobKind::Refine, job.generation);
-            #[allow(clippy::cast_precision_loss)]
-            let eyes = job.views.len().max(1) as f32;
-            for (k, r) in job.views.iter().enumerate() {
-                if job.cancel.load(Ordering::Relaxed) {
-                    result = Err(Arc::new(ViewError::Cancelled));
-                    break;
-                }
-                // Each eye is an equal share of the whole refinement (stereo has two).
-                #[allow(clippy::cast_precision_loss)]
-                let progress = |f: f32| report((k as f32 + f) / eyes);
-                let control = RenderControl::new(&job.cancel, &progress);
-                match &caster {
-                    Ok(c) => match ray_frame(c, r, &job.lattice, job.method, false, &control) {
-                        Ok(f) => frames.push(f),
-                        Err(e) => {
-                            result = Err(Arc::new(e));
-                            break;
-                        }
-                    },
-                    Err(e) => {
-                        result = Err(Arc::clone(e));
-                        break;
-                    }
-                }
-            }
-            let generation = job.generation;
-            // Release the cancel handle before reporting, so the engine forgets finished jobs.
-            drop(std::mem::replace(
-                &mut job.cancel,
-                Arc::new(AtomicBool::new(false)),
-            ));
-            out.send(JobEvent::Refined {
-                generation,
-                result: result.map(|()| frames),
-            });
-            let Some(next) = mb.take() else { return };
-            job = next;
-            if !Arc::ptr_eq(&job.volume, &volume) {
-                break;
-            }
-        }
-    }
-}
-
-fn mpr_worker(mb: &Mailbox<MprJob>, out: &Outbox) {
-    let Some(mut job) = mb.take() else { return };
-    loop {
-        let volume = Arc::clone(&job.volume);
-        let mpr = Mpr::new(&volume);
-        let mut caster: Option<RayCaster<'_>> = None;
-        loop {
-            let result = mpr_panes(&job, &mpr, &mut caster, &volume).map_err(Arc::new);
-            out.send(JobEvent::MprRendered {
-                generation: job.generation,
-                result,
-            });
-            let Some(next) = mb.take() else { return };
-            job = next;
-            if !Arc::ptr_eq(&job.volume, &volume) {
-                break;
-            }
-        }
-    }
-}
-
-fn mpr_panes<'v>(
-    job: &MprJob,
-    mpr: &Mpr<'v>,
-    caster: &mut Option<RayCaster<'v>>,
-    volume: &'v Volume<f32>,
-) -> Result<Vec<Frame>, ViewError> {
-    let mut frames = Vec::with_capacity(job.panes.len());
-    for p in &job.panes {
-        let t = Instant::now();
-        let f = match job.slab {
-            None => {
-                let opts = MprOptions {
-                    depth_mm: p.depth_mm,
-                    kernel: KernelSpec::Linear,
-                };
-                let data = mpr.render(&p.rotation, &job.lattice, &opts)?;
-                frame(
-                    data,
-                    job.lattice,
-                    p.rotation,
-                    "mpr".to_owned(),
-                    WindowTarget::Value,
-                    ms_since(t),
-                    false,
-                    String::new(),
-                )
-            }
-            Some((thickness_mm, mode)) => {
-                if caster.is_none() {
-                    *caster = Some(RayCaster::new(volume)?);
-                }
-                let Some(c) = caster.as_ref() else {
-                    unreachable!("caster was just built")
-                };
-                let slab = SlabOptions {
-                    thickness_mm,
-                    depth_mm: p.depth_mm,
-                    mode,
-                };
-                let img = c.render_slab(
-                    &p.rotation,
-                    &job.lattice,
-                    &slab,
-                    &SamplingOptions::default(),
-                )?;
-                frame(
-                    img.data,
-                    job.lattice,
-                    p.rotation,
-                    format!("slab {} {thickness_mm:.1} mm", mode.name()),
-                    ray_target(mode),
-                    ms_since(t),
-                    false,
-                    ray_skipped(&img.stats),
-                )
-            }
+            _ => engine_renderer(&job.renderer, None, limits).and_then(|f| {
+                let p = engine_renderer(&job.renderer, Some(&f), limits)?;
+                Ok((f, p))
+            }),
         };
-        frames.push(f);
+        let result = fresh.and_then(|(mut full, mut preview)| {
+            let r = if job.preview { &mut preview } else { &mut full };
+            let result = frames(r, &job.views, &job.lattice, job.preview, &Control::none());
+            current = Some((job.renderer.clone(), full, preview));
+            result
+        });
+        out.send(JobEvent::Projected {
+            generation: job.generation,
+            result: result.map_err(Arc::new),
+        });
     }
-    Ok(frames)
+}
+
+fn refine_worker(mb: &Mailbox<RefineJob>, out: &Outbox, limits: &Limits) {
+    let mut current: Option<Engine3> = None;
+    while let Some(mut job) = mb.take() {
+        let request = Renderer::Ray(Arc::clone(&job.volume), job.method);
+        let result = engine_renderer(&request, current.as_ref(), limits).and_then(|mut r| {
+            // Each eye is an equal share of the whole refinement (stereo has two).
+            let control = out.control(JobKind::Refine, job.generation, Arc::clone(&job.cancel));
+            let result = frames(&mut r, &job.views, &job.lattice, false, &control);
+            current = Some(r);
+            result
+        });
+        // Release the cancel handle before reporting, so the engine forgets finished jobs.
+        drop(std::mem::replace(
+            &mut job.cancel,
+            Arc::new(AtomicBool::new(false)),
+        ));
+        out.send(JobEvent::Refined {
+            generation: job.generation,
+            result: result.map_err(Arc::new),
+        });
+    }
+}
+
+fn mpr_worker(mb: &Mailbox<MprJob>, out: &Outbox, limits: &Limits) {
+    // The slicer and the slab caster of the current volume.
+    let mut slicer: Option<Engine3> = None;
+    let mut slabs: Option<Engine3> = None;
+    while let Some(job) = mb.take() {
+        let result = mpr_panes(&job, &mut slicer, &mut slabs, limits).map_err(Arc::new);
+        out.send(JobEvent::MprRendered {
+            generation: job.generation,
+            result,
+        });
+    }
+}
+
+/// The renderer of `method` for `volume`: `cached` when it is that, else one sharing what
+/// `cached` prepared for the same volume, else a new one.
+fn cached_renderer<'c>(
+    cached: &'c mut Option<Engine3>,
+    volume: &Arc<Volume<f32>>,
+    method: Method,
+    limits: &Limits,
+) -> Result<&'c mut Engine3, ViewError> {
+    let renderer = match cached.take() {
+        Some(r) if Arc::ptr_eq(r.volume(), volume) && *r.method() == method => r,
+        Some(r) if Arc::ptr_eq(r.volume(), volume) => r.with_method(method, &Control::none())?,
+        _ => Engine3::prepare(Arc::clone(volume), method, limits, &Control::none())?,
+    };
+    Ok(cached.insert(renderer))
+}
+
+fn mpr_panes(
+    job: &MprJob,
+    slicer: &mut Option<Engine3>,
+    slabs: &mut Option<Engine3>,
+    limits: &Limits,
+) -> Result<Vec<Frame>, ViewError> {
+    let renderer = match job.slab {
+        None => cached_renderer(slicer, &job.volume, Method::Mpr(KernelSpec::Linear), limits)?,
+        Some((thickness_mm, mode)) => {
+            let method = Method::Slab {
+                thickness_mm,
+                mode,
+                sampling: SamplingOptions::default(),
+            };
+            cached_renderer(slabs, &job.volume, method, limits)?
+        }
+    };
+    let target = target_of(renderer.method());
+    job.panes
+        .iter()
+        .map(|p| {
+            let view = View::new(p.rotation, job.lattice).at_depth(p.depth_mm);
+            let image = renderer.render(&view)?;
+            Ok(frame(image, p.rotation, target, false))
+        })
+        .collect()
 }
 
 /// Refuses before the rendering a cine that could not be written: the output (folder, format,
@@ -719,49 +695,24 @@ fn check_cine_output(
     let needed = pixels
         .saturating_mul(frames as u64)
         .saturating_add(plan.writer_bytes);
-    ffp_core::memory::check_memory("the cine frames and their writing", needed)?;
+    opts.limits
+        .check("the cine frames and their writing", needed)?;
     Ok(())
 }
 
 fn cine_job(
     renderer: &Renderer,
-    views: &[Rotation],
+    rotations: &[Rotation],
     lattice: &ImageLattice,
-    progress: &dyn Fn(f32),
-    cancel: &AtomicBool,
-) -> Result<Vec<ImageF32>, ViewError> {
-    let mut frames = Vec::with_capacity(views.len());
-    #[allow(clippy::cast_precision_loss)]
-    let n = views.len().max(1) as f32;
-    let mut push = |data: Vec<f32>, k: usize| -> Result<(), ViewError> {
-        let img = ImageF32::new(lattice.size(), data)
-            .ok_or_else(|| ViewError::Unavailable("internal: frame size".into()))?;
-        frames.push(img);
-        #[allow(clippy::cast_precision_loss)]
-        progress((k + 1) as f32 / n);
-        Ok(())
-    };
-    match renderer {
-        Renderer::Ffp(spectrum) => {
-            let mut p = Projector::new(spectrum);
-            for (k, r) in views.iter().enumerate() {
-                if cancel.load(Ordering::Relaxed) {
-                    return Err(ViewError::Cancelled);
-                }
-                push(p.render_image(r, lattice)?.0, k)?;
-            }
-        }
-        Renderer::Ray(volume, method) => {
-            let c = RayCaster::new(volume)?;
-            for (k, r) in views.iter().enumerate() {
-                if cancel.load(Ordering::Relaxed) {
-                    return Err(ViewError::Cancelled);
-                }
-                push(c.render(r, lattice, &RayOptions::new(*method))?.data, k)?;
-            }
-        }
-    }
-    Ok(frames)
+    limits: &Limits,
+    control: &Control,
+) -> Result<Vec<ffp_io::ImageF32>, ViewError> {
+    let mut r = engine_renderer(renderer, None, limits)?;
+    let views: Vec<View> = rotations.iter().map(|&q| View::new(q, *lattice)).collect();
+    Ok(r.render_all(&views, control)?
+        .into_iter()
+        .map(Image::into_io)
+        .collect())
 }
 
 #[cfg(test)]
@@ -806,7 +757,7 @@ mod tests {
         });
         let worker = std::thread::spawn({
             let mb = Arc::clone(&mb);
-            move || refine_worker(&mb, &out)
+            move || refine_worker(&mb, &out, &Limits::system())
         });
         let mut progress = Vec::new();
         loop {

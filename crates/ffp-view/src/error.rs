@@ -21,6 +21,9 @@ pub enum ViewError {
     /// A core value (lattice, angles) was invalid, or memory ran short.
     #[error(transparent)]
     Core(#[from] ffp_core::CoreError),
+    /// The library surface: loading, preparing or rendering (each names its cause).
+    #[error(transparent)]
+    Engine(#[from] ffp_engine::EngineError),
     /// The caller's argument: a request that cannot be carried out in the current state.
     #[error("{0}")]
     Unavailable(String),
@@ -38,6 +41,7 @@ impl ViewError {
             Self::Cancelled
                 | Self::Fourier(ffp_fourier::FourierError::Cancelled)
                 | Self::Raycast(ffp_raycast::RaycastError::Cancelled)
-        )
+                | Self::Io(ffp_io::IoError::Cancelled { .. })
+        ) || matches!(self, Self::Engine(e) if e.is_cancel())
     }
 }
