@@ -2,28 +2,16 @@
 
 use thiserror::Error;
 
-/// What can go wrong in a workstation job. Each variant says whose fault it is.
+use ffp_engine::EngineError;
+
+/// What can go wrong in a workstation job: the library's error (loading, preparing, rendering,
+/// writing, each naming its cause), a request the state cannot carry out, or a cancel.
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ViewError {
-    /// The input file: unreadable, malformed, unsupported or too large (ffp-io names the file).
+    /// The library surface: the input file, the phantom, the renderers, the writers, memory.
     #[error(transparent)]
-    Io(#[from] ffp_io::IoError),
-    /// The user's input: a phantom specification that names no phantom or a bad size.
-    #[error(transparent)]
-    Phantom(#[from] ffp_phantom::PhantomError),
-    /// Fourier projection: a bad accuracy request, not enough memory, or cancelled.
-    #[error(transparent)]
-    Fourier(#[from] ffp_fourier::FourierError),
-    /// Ray casting: a bad slab or sampling, or not enough memory.
-    #[error(transparent)]
-    Raycast(#[from] ffp_raycast::RaycastError),
-    /// A core value (lattice, angles) was invalid, or memory ran short.
-    #[error(transparent)]
-    Core(#[from] ffp_core::CoreError),
-    /// The library surface: loading, preparing or rendering (each names its cause).
-    #[error(transparent)]
-    Engine(#[from] ffp_engine::EngineError),
+    Engine(#[from] EngineError),
     /// The caller's argument: a request that cannot be carried out in the current state.
     #[error("{0}")]
     Unavailable(String),
@@ -36,12 +24,29 @@ impl ViewError {
     /// Whether this is a cancellation (not worth an error message).
     #[must_use]
     pub fn is_cancel(&self) -> bool {
-        matches!(
-            self,
-            Self::Cancelled
-                | Self::Fourier(ffp_fourier::FourierError::Cancelled)
-                | Self::Raycast(ffp_raycast::RaycastError::Cancelled)
-                | Self::Io(ffp_io::IoError::Cancelled { .. })
-        ) || matches!(self, Self::Engine(e) if e.is_cancel())
+        match self {
+            Self::Cancelled => true,
+            Self::Engine(e) => e.is_cancel(),
+            Self::Unavailable(_) => false,
+        }
     }
 }
+
+/// The crates' own errors reach the window through the library's.
+macro_rules! through_engine {
+    ($($t:ty),*) => {$(
+        impl From<$t> for ViewError {
+            fn from(e: $t) -> Self {
+                Self::Engine(e.into())
+            }
+        }
+    )*};
+}
+
+through_engine!(
+    ffp_io::IoError,
+    ffp_phantom::PhantomError,
+    ffp_fourier::FourierError,
+    ffp_raycast::RaycastError,
+    ffp_core::CoreError
+);

@@ -1,0 +1,263 @@
+//! The library surface renders exactly what the crates it wraps render, refuses what they
+//! refuse, and honours its Control and Limits.
+
+// Test code: a failed unwrap is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::num::NonZeroUsize;
+use std::sync::Arc;
+
+use ffp_core::mpr::{Mpr, MprOptions};
+use ffp_engine::{
+    Angles, Control, EngineError, ImageLattice, KernelSpec, Limits, Method, RayMethod, RayOptions,
+    Renderer, Rotation, SamplingOptions, Source, View, ViewDetails, Volume,
+};
+use ffp_fourier::{Projector, Spectrum};
+use ffp_raycast::{RayCaster, SlabOptions};
+
+fn volume() -> Arc<Volume<f32>> {
+    Source::parse("phantom:blobs:24x20x16")
+        .load(&Default::default(), &Control::none())
+        .unwrap()
+        .volume
+}
+
+fn oblique(v: &Volume<f32>) -> View {
+    View::covering(
+        v,
+        Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap()),
+        None,
+    )
+    .unwrap()
+}
+
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+fn render(v: &Arc<Volume<f32>>, method: Method, view: &View) -> Vec<f32> {
+    Renderer::prepare(Arc::clone(v), method, &Limits::system(), &Control::none())
+        .unwrap()
+        .render(view)
+        .unwrap()
+        .data
+}
+
+#[test]
+fn every_method_gives_the_image_of_the_crate_it_wraps_bit_for_bit() {
+    let v = volume();
+    let view = oblique(&v);
+    let (r, l) = (&view.rotation, &view.lattice);
+
+    let spectrum = Spectrum::prepare(&v, &Default::default(), &Control::none()).unwrap();
+    let (direct, _) = Projector::new(&spectrum).render_image(r, l).unwrap();
+    assert!(
+        same_bits(&render(&v, Method::ffp(1e-3), &view), &direct),
+        "ffp"
+    );
+
+    let caster = RayCaster::new(&v).unwrap();
+    for m in [
+        RayMethod::Sum,
+        RayMethod::Mip,
+        RayMethod::Minip,
+        RayMethod::Mean,
+    ] {
+        let direct = caster.render(r, l, &RayOptions::new(m)).unwrap().data;
+        assert!(
+            same_bits(&render(&v, Method::ray(m), &view), &direct),
+            "{m}"
+        );
+    }
+
+    let slab = View {
+        depth_mm: 2.5,
+        ..view
+    };
+    let direct = caster
+        .render_slab(
+            r,
+            l,
+            &SlabOptions {
+                thickness_mm: 6.0,
+                depth_mm: 2.5,
+                mode: RayMethod::Mip,
+            },
+            &SamplingOptions::default(),
+        )
+        .unwrap()
+        .data;
+    let method = Method::Slab {
+        thickness_mm: 6.0,
+        mode: RayMethod::Mip,
+        sampling: SamplingOptions::default(),
+    };
+    assert!(same_bits(&render(&v, method, &slab), &direct), "slab");
+
+    let options = MprOptions {
+        depth_mm: 2.5,
+        kernel: KernelSpec::Cubic,
+    };
+    let direct = Mpr::new(&v).render(r, l, &options).unwrap();
+    let got = render(&v, Method::Mpr(KernelSpec::Cubic), &slab);
+    assert!(same_bits(&got, &direct), "mpr");
+
+    let (direct, _) = ffp_fourier::bandlimit::band_limited(
+        &v,
+        r,
+        l,
+        &Limits::system(),
+        |fine: &ImageLattice| -> Result<Vec<f32>, EngineError> {
+            Ok(caster
+                .render(r, fine, &RayOptions::new(RayMethod::Sum))?
+                .data)
+        },
+    )
+    .unwrap();
+    let got = render(
+        &v,
+        Method::SumBandLimited(SamplingOptions::default()),
+        &view,
+    );
+    assert!(same_bits(&got, &direct), "band-limited sum");
+}
+
+#[test]
+fn a_pool_of_one_thread_gives_the_same_images() {
+    let v = volume();
+    let view = oblique(&v);
+    let one = Limits::system().with_threads(NonZeroUsize::new(1));
+    for method in [Method::ffp(1e-4), Method::ray(RayMethod::Mip)] {
+        let mut r =
+            Renderer::prepare(Arc::clone(&v), method.clone(), &one, &Control::none()).unwrap();
+        let image = r.render(&view).unwrap();
+        assert!(same_bits(&image.data, &render(&v, method, &view)));
+    }
+}
+
+#[test]
+fn render_into_checks_the_buffer_and_a_depth_needs_a_slice() {
+    let v = volume();
+    let view = oblique(&v);
+    let mut r = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ffp(1e-3),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap();
+    let mut short = vec![0.0f32; view.lattice.len() - 1];
+    let e = r
+        .render_into(&view, &mut short, &Control::none())
+        .unwrap_err();
+    assert!(matches!(e, EngineError::Core(_)), "{e}");
+    let e = r.render(&view.at_depth(3.0)).unwrap_err();
+    assert!(e.to_string().contains("depth"), "{e}");
+    let mut buf = vec![7.0f32; view.lattice.len()];
+    let report = r.render_into(&view, &mut buf, &Control::none()).unwrap();
+    assert!(matches!(report.details, ViewDetails::Ffp(_)));
+    assert!(same_bits(&buf, &r.render(&view).unwrap().data));
+    let mut mpr = r.with_method(Method::mpr(), &Control::none()).unwrap();
+    assert!(mpr.render(&view.at_depth(f64::NAN)).is_err());
+}
+
+#[test]
+fn the_memory_budget_refuses_before_the_work_and_names_the_bytes() {
+    let v = volume();
+    let tiny = Limits::system().with_memory(4096);
+    let e =
+        Renderer::prepare(Arc::clone(&v), Method::ffp(1e-3), &tiny, &Control::none()).unwrap_err();
+    assert!(e.to_string().contains("bytes"), "{e}");
+    // Bricks fit in 4 KiB here (a 3x3x2 grid of bricks), the image does not.
+    let mut r = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ray(RayMethod::Mip),
+        &tiny,
+        &Control::none(),
+    )
+    .unwrap();
+    let big = View::new(
+        Rotation::identity(),
+        ImageLattice::new([64, 64], [1.0, 1.0]).unwrap(),
+    );
+    let e = r.render(&big).unwrap_err();
+    assert!(e.to_string().contains("16384 bytes"), "{e}");
+    let views = vec![oblique(&v); 40];
+    let e = r.render_all(&views, &Control::none()).unwrap_err();
+    assert!(e.to_string().contains("the frames"), "{e}");
+}
+
+#[test]
+fn a_cancelled_control_stops_preparation_and_cines() {
+    let v = volume();
+    let control = Control::none();
+    control.cancel();
+    let e = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ffp(1e-3),
+        &Limits::system(),
+        &control,
+    )
+    .unwrap_err();
+    assert!(e.is_cancel(), "{e}");
+    let mut r = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ray(RayMethod::Sum),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap();
+    let e = r.render_all(&[oblique(&v)], &control).unwrap_err();
+    assert!(e.is_cancel(), "{e}");
+    let e = Source::parse("phantom:blobs:8")
+        .load(&Default::default(), &control)
+        .unwrap_err();
+    assert!(e.is_cancel(), "{e}");
+}
+
+#[test]
+fn another_method_shares_the_bricks_and_renders_as_a_fresh_renderer() {
+    let v = volume();
+    let view = oblique(&v);
+    let mip = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ray(RayMethod::Mip),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap();
+    let mut sum = mip
+        .with_method(Method::ray(RayMethod::Sum), &Control::none())
+        .unwrap();
+    assert_eq!(sum.prepare_report().prepare_ms, 0.0);
+    assert_eq!(sum.prepare_report().method, "sum");
+    assert!(same_bits(
+        &sum.render(&view).unwrap().data,
+        &render(&v, Method::ray(RayMethod::Sum), &view)
+    ));
+}
+
+#[test]
+fn a_turntable_shares_one_lattice_that_covers_every_angle() {
+    let v = volume();
+    let views = View::turntable(&v, 8);
+    let views = views.unwrap();
+    assert_eq!(views.len(), 8);
+    for view in &views {
+        assert_eq!(view.lattice, views[0].lattice);
+        let own = ImageLattice::covering(&v, &view.rotation, None).unwrap();
+        assert!(own.size()[0] <= view.lattice.size()[0] && own.size()[1] <= view.lattice.size()[1]);
+    }
+    let frames = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ffp(1e-3),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap()
+    .render_all(&views, &Control::none())
+    .unwrap();
+    assert_eq!(frames.len(), 8);
+    assert_eq!(frames[3].size(), views[0].lattice.size());
+    assert!(ffp_engine::turntable(Angles::default(), 4, 10.0, 3).is_err());
+}
