@@ -22,13 +22,17 @@ pub fn progress_bar(what: &str) -> ProgressBar {
 }
 
 /// The limits of this run: the memory the system has available, or `FFP_MEMORY_LIMIT` (bytes, or
-/// with a K/M/G/T suffix) where it is set. The library never reads the environment; this is the
-/// command line's mapping onto [`Limits`].
+/// with a K/M/G/T suffix) where it is set; `FFP_NO_AVX2` (set to anything) keeps every AVX2 path
+/// off (the images are the same bits, only slower). The library never reads the environment;
+/// this is the command line's mapping onto [`Limits`].
 ///
 /// # Errors
 /// When `FFP_MEMORY_LIMIT` is set but is not a byte count.
 pub fn limits() -> Result<Limits> {
-    let limits = Limits::system();
+    let limits = Limits {
+        avx2: std::env::var_os("FFP_NO_AVX2").is_none(),
+        ..Limits::system()
+    };
     match std::env::var("FFP_MEMORY_LIMIT") {
         Ok(text) => match ffp_core::memory::parse_bytes(&text) {
             Some(bytes) => Ok(limits.with_memory(bytes)),

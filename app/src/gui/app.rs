@@ -110,11 +110,11 @@ pub struct WorkstationApp {
 }
 
 impl WorkstationApp {
-    /// A new app; opens `input` (if given) in the background.
-    pub fn new(ctx: &egui::Context, input: Option<&str>) -> Self {
+    /// A new app whose jobs run within `limits`; opens `input` (if given) in the background.
+    pub fn with_limits(ctx: &egui::Context, input: Option<&str>, limits: ffp_core::Limits) -> Self {
         theme::apply(ctx);
         let repaint = ctx.clone();
-        let mut ws = Workstation::new(Arc::new(move || repaint.request_repaint()));
+        let mut ws = Workstation::with_limits(Arc::new(move || repaint.request_repaint()), limits);
         let open_text = input.unwrap_or(Source::DEFAULT).to_owned();
         if let Some(i) = input {
             ws.dispatch(Command::Open(Source::parse(i)));

@@ -31,10 +31,17 @@ pub fn run(input: &str) -> anyhow::Result<()> {
         ..eframe::NativeOptions::default()
     };
     let input = input.to_owned();
+    let limits = crate::input::limits()?;
     eframe::run_native(
         "ffp workstation",
         options,
-        Box::new(move |cc| Ok(Box::new(WorkstationApp::new(&cc.egui_ctx, Some(&input))))),
+        Box::new(move |cc| {
+            Ok(Box::new(WorkstationApp::with_limits(
+                &cc.egui_ctx,
+                Some(&input),
+                limits,
+            )))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("cannot open the workstation window: {e}"))
 }

@@ -15,7 +15,7 @@ const TIMEOUT: Duration = Duration::from_secs(120);
 
 fn harness(input: &str) -> Harness<'static, WorkstationApp> {
     let ctx = egui::Context::default();
-    let app = WorkstationApp::new(&ctx, Some(input));
+    let app = WorkstationApp::with_limits(&ctx, Some(input), ffp_core::Limits::system());
     let mut h = Harness::builder()
         .with_size([1280.0, 1100.0]) // tall enough for the whole side panel
         .build_ui_state(|ui, app: &mut WorkstationApp| app.ui(ui), app);

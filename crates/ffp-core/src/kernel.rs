@@ -15,25 +15,11 @@
 //!   dividing the volume by their Fourier transform (deapodization) and oversampling the grid, the
 //!   error of a plane sample falls exponentially with `w`.
 
+use crate::simd::Avx2;
 use crate::{CoreError, Result};
 
 /// The widest kernel supported, in taps per axis.
 pub const MAX_WIDTH: usize = 16;
-
-/// Proof that this CPU has AVX2, for [`Kernel::weights3_exact_avx2`]. Only ffp-core makes one,
-/// after detecting AVX2 at run time.
-#[doc(hidden)]
-#[derive(Debug, Clone, Copy)]
-pub struct Avx2Proof {
-    _detected: (),
-}
-
-impl Avx2Proof {
-    /// The proof; callers must have detected AVX2 on this CPU.
-    pub(crate) const fn detected() -> Self {
-        Self { _detected: () }
-    }
-}
 
 /// The first tap `ceil(x - width / 2)` of a kernel of `width` taps at coordinate `x`, as a float
 /// (exact): the one rule of every kernel's weights and of the resampler's prefetch.
@@ -92,14 +78,14 @@ pub trait Kernel: Copy + Send + Sync {
 
     /// [`Kernel::weights3_exact`] in AVX2 registers where the kernel has a vector path (the
     /// polynomial kernels): the same operations lane by lane, so the same values. `avx2` proves
-    /// that this CPU has AVX2; only ffp-core's resampler can make one.
+    /// that this CPU has AVX2 and the caller allowed it ([`Avx2::detect`]).
     #[doc(hidden)]
     #[inline(always)]
     fn weights3_exact_avx2<const W: usize>(
         &self,
         g: [f64; 3],
         out: &mut [[f32; W]; 3],
-        avx2: Avx2Proof,
+        avx2: Avx2,
     ) -> [i64; 3] {
         let _ = avx2;
         self.weights3_exact(g, out)
@@ -215,7 +201,7 @@ macro_rules! tap_polynomial_weights {
             &self,
             g: [f64; 3],
             out: &mut [[f32; W]; 3],
-            avx2: Avx2Proof,
+            avx2: Avx2,
         ) -> [i64; 3] {
             self.taps.weights3_exact(self.width, g, out, Some(avx2))
         }
@@ -475,7 +461,7 @@ impl TapPolynomials {
         w: usize,
         g: [f64; 3],
         out: &mut [[f32; W]; 3],
-        avx2: Option<Avx2Proof>,
+        avx2: Option<Avx2>,
     ) -> [i64; 3] {
         if w != W {
             let [o0, o1, o2] = out;
@@ -505,7 +491,7 @@ impl TapPolynomials {
         degree: usize,
         s: [f64; 3],
         out: &mut [[f32; W]; 3],
-        avx2: Option<Avx2Proof>,
+        avx2: Option<Avx2>,
     ) {
         match avx2 {
             Some(proof) => self.horner3_avx2::<L, W>(degree, s, out, proof),
@@ -523,7 +509,7 @@ impl TapPolynomials {
         degree: usize,
         s: [f64; 3],
         out: &mut [[f32; W]; 3],
-        avx2: Avx2Proof,
+        avx2: Avx2,
     ) {
         #[cfg(target_arch = "x86_64")]
         {
@@ -533,7 +519,7 @@ impl TapPolynomials {
             };
             let _ = avx2;
             let quads = L / 4;
-            // SAFETY (every block here): an `Avx2Proof` exists only where AVX2 was detected on
+            // SAFETY (every block here): an `Avx2` exists only where AVX2 was detected on
             // this CPU; the loads read `row[4 q .. 4 q + 4]`, bounds-checked slices.
             let mut acc = [[unsafe { _mm256_setzero_pd() }; MAX_WIDTH / 4]; 3];
             let sv = s.map(|x| unsafe { _mm256_set1_pd(x) });
@@ -930,12 +916,11 @@ mod tests {
     fn avx2_weights_are_the_portable_bits() {
         #[cfg(target_arch = "x86_64")]
         {
-            if !std::arch::is_x86_feature_detected!("avx2") {
-                eprintln!("no AVX2 on this CPU: only the portable path exists here");
+            let Some(proof) = Avx2::detect(&crate::Limits::system()) else {
+                eprintln!("SKIPPED: no AVX2 on this CPU, so there is no second path to compare");
                 return;
-            }
-            fn same<K: Kernel, const W: usize>(k: &K) {
-                let proof = Avx2Proof::detected();
+            };
+            fn same<K: Kernel, const W: usize>(k: &K, proof: Avx2) {
                 for i in 0..=300 {
                     let x = -7.0 + f64::from(i) * 0.0737;
                     let g = [x, 2.5 - x, 0.3 * x + 1.0 / 3.0];
@@ -952,8 +937,8 @@ mod tests {
             macro_rules! widths {
                 ($($w:literal)*) => {$(
                     for sigma in [1.25, 2.0] {
-                        same::<_, $w>(&ExpSemicircle::for_oversampling($w, sigma).unwrap());
-                        same::<_, $w>(&KaiserBessel::for_oversampling($w, sigma).unwrap());
+                        same::<_, $w>(&ExpSemicircle::for_oversampling($w, sigma).unwrap(), proof);
+                        same::<_, $w>(&KaiserBessel::for_oversampling($w, sigma).unwrap(), proof);
                     }
                 )*};
             }

@@ -22,6 +22,7 @@ pub mod lattice;
 pub mod memory;
 pub mod mpr;
 pub mod resample;
+pub mod simd;
 pub mod volume;
 
 pub use control::Control;

@@ -42,6 +42,9 @@ pub struct Limits {
     /// Worker threads for rendering; `None` runs on rayon's global pool (one thread per core
     /// unless `RAYON_NUM_THREADS` says otherwise, which is rayon's rule, not ours).
     pub threads: Option<std::num::NonZeroUsize>,
+    /// Whether AVX2 code may run where the CPU has it (default true; the images are the same
+    /// bits either way, only the speed differs). The command line maps `FFP_NO_AVX2` onto it.
+    pub avx2: bool,
 }
 
 impl Default for Limits {
@@ -57,6 +60,7 @@ impl Limits {
         Self {
             memory_bytes: available_memory().unwrap_or(8 << 30),
             threads: None,
+            avx2: true,
         }
     }
 

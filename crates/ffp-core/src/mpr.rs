@@ -148,6 +148,7 @@ impl<'v> Mpr<'v> {
             &options.kernel,
             &self.plane(rotation, lattice, options),
             out,
+            crate::simd::Avx2::detect(&self.limits),
         );
         Ok(())
     }

@@ -21,6 +21,7 @@ use rayon::prelude::*;
 
 use crate::kernel::{Kernel, KernelSpec, MAX_WIDTH, WithKernel};
 use crate::memory::prefetch;
+use crate::simd::Avx2;
 
 /// A value the resampler can interpolate: real voxels or complex spectrum samples.
 pub trait Sample:
@@ -168,7 +169,9 @@ impl<T: Sample> PlaneSampling<T> {
     }
 }
 
-/// Fills `out` (row-major, `size[1]` rows of `size[0]` columns) with the grid resampled on `plane`.
+/// Fills `out` (row-major, `size[1]` rows of `size[0]` columns) with the grid resampled on `plane`,
+/// by the AVX2 compilation of the loop when `simd` is given ([`Avx2::detect`]), else the portable
+/// one: the same bits either way.
 ///
 /// # Panics
 /// If `out.len()` is not `size[0] * size[1]`.
@@ -177,19 +180,26 @@ pub fn resample_plane<T: Sample>(
     kernel: &KernelSpec,
     plane: &PlaneSampling<T>,
     out: &mut [T],
+    simd: Option<Avx2>,
 ) {
     struct Op<'g, 'o, T: Sample> {
         grid: &'g Grid3<'g, T>,
         plane: &'g PlaneSampling<T>,
         out: &'o mut [T],
+        simd: Option<Avx2>,
     }
     impl<T: Sample> WithKernel for Op<'_, '_, T> {
         type Output = ();
         fn run<K: Kernel>(self, kernel: K) {
-            resample_plane_with(self.grid, kernel, self.plane, self.out);
+            resample_plane_with(self.grid, kernel, self.plane, self.out, self.simd);
         }
     }
-    kernel.with(Op { grid, plane, out });
+    kernel.with(Op {
+        grid,
+        plane,
+        out,
+        simd,
+    });
 }
 
 /// [`resample_plane`] for a concrete kernel type (one compiled loop per kernel).
@@ -201,6 +211,7 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
     kernel: K,
     plane: &PlaneSampling<T>,
     out: &mut [T],
+    simd: Option<Avx2>,
 ) {
     let [m1, m2] = plane.size;
     assert_eq!(out.len(), m1 * m2, "output length must be the lattice size");
@@ -209,22 +220,22 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
     }
     // One compiled loop per kernel width, so that the tap loops have constant trip counts.
     match kernel.width() {
-        1 => fill::<T, K, 1>(grid, &kernel, plane, out),
-        2 => fill::<T, K, 2>(grid, &kernel, plane, out),
-        3 => fill::<T, K, 3>(grid, &kernel, plane, out),
-        4 => fill::<T, K, 4>(grid, &kernel, plane, out),
-        5 => fill::<T, K, 5>(grid, &kernel, plane, out),
-        6 => fill::<T, K, 6>(grid, &kernel, plane, out),
-        7 => fill::<T, K, 7>(grid, &kernel, plane, out),
-        8 => fill::<T, K, 8>(grid, &kernel, plane, out),
-        9 => fill::<T, K, 9>(grid, &kernel, plane, out),
-        10 => fill::<T, K, 10>(grid, &kernel, plane, out),
-        11 => fill::<T, K, 11>(grid, &kernel, plane, out),
-        12 => fill::<T, K, 12>(grid, &kernel, plane, out),
-        13 => fill::<T, K, 13>(grid, &kernel, plane, out),
-        14 => fill::<T, K, 14>(grid, &kernel, plane, out),
-        15 => fill::<T, K, 15>(grid, &kernel, plane, out),
-        _ => fill::<T, K, MAX_WIDTH>(grid, &kernel, plane, out),
+        1 => fill::<T, K, 1>(grid, &kernel, plane, out, simd),
+        2 => fill::<T, K, 2>(grid, &kernel, plane, out, simd),
+        3 => fill::<T, K, 3>(grid, &kernel, plane, out, simd),
+        4 => fill::<T, K, 4>(grid, &kernel, plane, out, simd),
+        5 => fill::<T, K, 5>(grid, &kernel, plane, out, simd),
+        6 => fill::<T, K, 6>(grid, &kernel, plane, out, simd),
+        7 => fill::<T, K, 7>(grid, &kernel, plane, out, simd),
+        8 => fill::<T, K, 8>(grid, &kernel, plane, out, simd),
+        9 => fill::<T, K, 9>(grid, &kernel, plane, out, simd),
+        10 => fill::<T, K, 10>(grid, &kernel, plane, out, simd),
+        11 => fill::<T, K, 11>(grid, &kernel, plane, out, simd),
+        12 => fill::<T, K, 12>(grid, &kernel, plane, out, simd),
+        13 => fill::<T, K, 13>(grid, &kernel, plane, out, simd),
+        14 => fill::<T, K, 14>(grid, &kernel, plane, out, simd),
+        15 => fill::<T, K, 15>(grid, &kernel, plane, out, simd),
+        _ => fill::<T, K, MAX_WIDTH>(grid, &kernel, plane, out, simd),
     }
 }
 
@@ -234,15 +245,14 @@ fn fill<T: Sample, K: Kernel, const W: usize>(
     kernel: &K,
     plane: &PlaneSampling<T>,
     out: &mut [T],
+    simd: Option<Avx2>,
 ) {
     let m1 = plane.size[0];
-    let wide = simd::wide_vectors();
-    let band = |(band, rows): (usize, &mut [T])| {
-        if wide {
-            simd::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows);
-        } else {
-            fill_band::<T, K, W, _>(grid, kernel, plane, band * BAND_ROWS, rows, Portable);
+    let band = |(band, rows): (usize, &mut [T])| match simd {
+        Some(proof) => {
+            wide::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows, proof);
         }
+        None => fill_band::<T, K, W, _>(grid, kernel, plane, band * BAND_ROWS, rows, Portable),
     };
     // Bands of rows in parallel, each walked in tiles of columns: neighbouring lattice points read
     // overlapping kernel stencils, and a tile keeps the grid lines they share in cache (and their
@@ -300,29 +310,11 @@ fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
 /// The same loop compiled a second time for the wider vector units most x86-64 CPUs have (AVX2),
 /// chosen at run time. Only the instruction set differs: no fused multiply-add, no reassociation,
 /// so both compilations produce bit-identical samples (tested).
-mod simd {
+mod wide {
     use super::{Grid3, Kernel, PlaneSampling, Sample, TapEngine, fill_band};
-    #[cfg(target_arch = "x86_64")]
-    use crate::kernel::Avx2Proof;
+    use crate::simd::Avx2;
 
-    /// Whether [`band_wide`] may use AVX2 on this CPU (`FFP_NO_AVX2` set turns it off, for
-    /// comparisons).
-    pub(super) fn wide_vectors() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            static WIDE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-            *WIDE.get_or_init(|| {
-                std::env::var_os("FFP_NO_AVX2").is_none()
-                    && std::arch::is_x86_feature_detected!("avx2")
-            })
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
-        }
-    }
-
-    /// [`fill_band`] with AVX2 enabled; callers check [`wide_vectors`] first.
+    /// [`fill_band`] with AVX2 enabled, which `proof` allows.
     #[inline]
     #[allow(unsafe_code)]
     pub(super) fn band_wide<T: Sample, K: Kernel, const W: usize>(
@@ -331,6 +323,7 @@ mod simd {
         plane: &PlaneSampling<T>,
         b0: usize,
         rows: &mut [T],
+        proof: Avx2,
     ) {
         #[cfg(target_arch = "x86_64")]
         {
@@ -341,21 +334,23 @@ mod simd {
                 plane: &PlaneSampling<T>,
                 b0: usize,
                 rows: &mut [T],
+                proof: Avx2,
             ) {
-                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, Avx2Proof::detected());
+                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, proof);
             }
-            assert!(wide_vectors(), "band_wide called without AVX2");
-            // SAFETY: the CPU supports AVX2: `wide_vectors` detected it at run time (asserted).
-            unsafe { band_avx2::<T, K, W>(grid, kernel, plane, b0, rows) }
+            // SAFETY: the CPU supports AVX2: `proof` exists only where `Avx2::detect` found it.
+            unsafe { band_avx2::<T, K, W>(grid, kernel, plane, b0, rows, proof) }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, super::Portable);
+        {
+            let _ = proof;
+            fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, super::Portable);
+        }
     }
 
-    /// The AVX2 engine: an [`Avx2Proof`], which only ffp-core makes, here in [`band_wide`] after
-    /// detecting AVX2.
+    /// The AVX2 engine: an [`Avx2`] proof, which only [`Avx2::detect`] makes.
     #[cfg(target_arch = "x86_64")]
-    impl TapEngine for Avx2Proof {
+    impl TapEngine for Avx2 {
         /// [`super::interior_taps`] with each chunk of a line in one AVX2 register: the same
         /// multiplies and adds lane by lane in the same order (no fused multiply-add), so the same
         /// bits. Written with intrinsics because the compiler, left to itself, splits the portable
@@ -385,7 +380,7 @@ mod simd {
             let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
             for (c, out) in col.iter_mut().enumerate().take(chunks) {
                 let mut at_slab = T::LANES * base + c * CHUNK;
-                // SAFETY (the intrinsics below): an `Avx2Proof` exists only where AVX2 was
+                // SAFETY (the intrinsics below): an `Avx2` exists only where AVX2 was
                 // detected on this CPU.
                 let mut acc = unsafe { _mm256_setzero_ps() };
                 for &wz in &w[2] {
@@ -421,7 +416,7 @@ mod simd {
 }
 
 /// How a band computes an interior point's weights and sums its taps: [`Portable`], or in AVX2
-/// registers (a [`crate::kernel::Avx2Proof`]). Both give the same bits.
+/// registers (a [`crate::simd::Avx2`]). Both give the same bits.
 trait TapEngine: Copy {
     /// The value of the interior point whose first tap is `base`, with weights `w` per axis.
     fn interior<T: Sample, const W: usize>(
@@ -959,7 +954,7 @@ mod tests {
             for edge in [Edge::Zero, Edge::Clamp, Edge::Wrap] {
                 let plane = oblique_plane(dims, [edge; 3], -9.0f32, None);
                 let mut out = vec![0.0f32; 13 * 11];
-                resample_plane(&grid, &k, &plane, &mut out);
+                resample_plane(&grid, &k, &plane, &mut out, None);
                 for b in 0..11 {
                     for a in 0..13 {
                         let want = naive(&data, dims, &k, &plane, a, b);
@@ -992,7 +987,7 @@ mod tests {
                 Some([2.0, 0.0, 0.0]),
             );
             let mut out = vec![Complex::default(); 13 * 11];
-            resample_plane(&grid, &k, &plane, &mut out);
+            resample_plane(&grid, &k, &plane, &mut out, None);
             let mut reflected = 0;
             for b in 0..11 {
                 for a in 0..13 {
@@ -1016,10 +1011,10 @@ mod tests {
     #[test]
     fn wide_vector_compilation_is_bit_identical() {
         // The AVX2 compilation of the loop must not change a single bit (no FMA, no reassociation).
-        if !simd::wide_vectors() {
-            eprintln!("no AVX2 on this CPU: only the portable loop exists here");
+        let Some(proof) = Avx2::detect(&crate::Limits::system()) else {
+            eprintln!("SKIPPED: no AVX2 on this CPU, so there is no second compilation to compare");
             return;
-        }
+        };
         let dims = [11, 9, 10];
         let mut rng = StdRng::seed_from_u64(3);
         let data: Vec<Complex<f32>> = (0..dims.iter().product())
@@ -1033,7 +1028,7 @@ mod tests {
                 Complex::new(0.0, 0.0),
                 Some([3.0, 0.0, 0.0]),
             );
-            struct Both<'a, T: Sample>(&'a Grid3<'a, T>, &'a PlaneSampling<T>);
+            struct Both<'a, T: Sample>(&'a Grid3<'a, T>, &'a PlaneSampling<T>, Avx2);
             impl<T: Sample + PartialEq + std::fmt::Debug> WithKernel for Both<'_, T> {
                 type Output = ();
                 fn run<K: Kernel>(self, kernel: K) {
@@ -1047,7 +1042,9 @@ mod tests {
                         &mut narrow,
                         Portable,
                     );
-                    simd::band_wide::<T, K, MAX_WIDTH>(self.0, &kernel, self.1, 0, &mut wide);
+                    wide::band_wide::<T, K, MAX_WIDTH>(
+                        self.0, &kernel, self.1, 0, &mut wide, self.2,
+                    );
                     assert_eq!(narrow, wide);
                     // And the constant-width fast path of the kernels' own widths.
                     fn exact<T: Sample, K: Kernel, const W: usize>(
@@ -1055,24 +1052,25 @@ mod tests {
                         k: &K,
                         p: &PlaneSampling<T>,
                         out: [&mut [T]; 2],
+                        proof: Avx2,
                     ) {
                         let [narrow, wide] = out;
                         fill_band::<T, K, W, _>(g, k, p, 0, narrow, Portable);
-                        simd::band_wide::<T, K, W>(g, k, p, 0, wide);
+                        wide::band_wide::<T, K, W>(g, k, p, 0, wide, proof);
                     }
                     let out = [&mut narrow[..], &mut wide[..]];
                     match kernel.width() {
-                        1 => exact::<T, K, 1>(self.0, &kernel, self.1, out),
-                        2 => exact::<T, K, 2>(self.0, &kernel, self.1, out),
-                        4 => exact::<T, K, 4>(self.0, &kernel, self.1, out),
-                        7 => exact::<T, K, 7>(self.0, &kernel, self.1, out),
-                        8 => exact::<T, K, 8>(self.0, &kernel, self.1, out),
+                        1 => exact::<T, K, 1>(self.0, &kernel, self.1, out, self.2),
+                        2 => exact::<T, K, 2>(self.0, &kernel, self.1, out, self.2),
+                        4 => exact::<T, K, 4>(self.0, &kernel, self.1, out, self.2),
+                        7 => exact::<T, K, 7>(self.0, &kernel, self.1, out, self.2),
+                        8 => exact::<T, K, 8>(self.0, &kernel, self.1, out, self.2),
                         w => panic!("add width {w} to this test"),
                     }
                     assert_eq!(narrow, wide);
                 }
             }
-            k.with(Both(&Grid3::new(&data, dims), &plane));
+            k.with(Both(&Grid3::new(&data, dims), &plane, proof));
             let real_plane = PlaneSampling {
                 fill: 0.0f32,
                 hermitian_centre: None,
@@ -1083,7 +1081,7 @@ mod tests {
                 edges: plane.edges,
                 domain: plane.domain,
             };
-            k.with(Both(&Grid3::new(&real, dims), &real_plane));
+            k.with(Both(&Grid3::new(&real, dims), &real_plane, proof));
         }
     }
 
@@ -1149,7 +1147,7 @@ mod tests {
             hermitian_centre: None,
         };
         let mut out = vec![0.0f32; 400];
-        resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out);
+        resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out, None);
         let mut inside = 0;
         for b in 0..20 {
             for a in 0..20 {
@@ -1188,7 +1186,7 @@ mod tests {
             hermitian_centre: None,
         };
         let mut out = vec![0.0f32; 9];
-        resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out);
+        resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out, None);
         assert!(out[4].is_nan());
         assert_eq!(out.iter().filter(|v| v.is_nan()).count(), 1, "{out:?}");
     }

@@ -261,3 +261,33 @@ fn a_turntable_shares_one_lattice_that_covers_every_angle() {
     assert_eq!(frames[3].size(), views[0].lattice.size());
     assert!(ffp_engine::turntable(Angles::default(), 4, 10.0, 3).is_err());
 }
+
+#[test]
+fn turning_avx2_off_gives_the_same_bits() {
+    if ffp_core::simd::Avx2::detect(&Limits::system()).is_none() {
+        eprintln!("SKIPPED: no AVX2 on this CPU, so both runs take the portable code");
+        return;
+    }
+    let v = volume();
+    let view = oblique(&v);
+    let off = Limits {
+        avx2: false,
+        ..Limits::system()
+    };
+    let methods = [
+        Method::ffp(1e-5),
+        Method::ray(RayMethod::Mip),
+        Method::ray(RayMethod::Minip),
+        Method::Mpr(KernelSpec::Cubic),
+    ];
+    for method in methods {
+        let mut r =
+            Renderer::prepare(Arc::clone(&v), method.clone(), &off, &Control::none()).unwrap();
+        let portable = r.render(&view).unwrap().data;
+        assert!(
+            same_bits(&portable, &render(&v, method.clone(), &view)),
+            "{}",
+            method.name()
+        );
+    }
+}

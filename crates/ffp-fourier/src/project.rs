@@ -325,7 +325,8 @@ fn render_full(
         hermitian_centre: Some([h, 0.0, 0.0]),
     };
     let grid = Grid3::new(&s.half.data, s.half.stored);
-    resample_plane(&grid, &s.setting.kernel, &plane, &mut ws.half);
+    let simd = ffp_core::simd::Avx2::detect(&s.limits);
+    resample_plane(&grid, &s.setting.kernel, &plane, &mut ws.half, simd);
     // The zero frequency is the mass of the transformed box, known exactly: use it, so that every
     // view conserves mass to float precision whatever the tolerance.
     ws.half[f1] = C32::new(s.dc, 0.0);
@@ -343,7 +344,7 @@ fn render_full(
             size: [1, m2],
             ..plane
         };
-        resample_plane(&grid, &s.setting.kernel, &column, &mut ws.nyquist);
+        resample_plane(&grid, &s.setting.kernel, &column, &mut ws.nyquist, simd);
     }
     let t1 = Instant::now();
 

@@ -416,7 +416,10 @@ impl<'v> RayCaster<'v> {
                 let s = SliceNodes { axes };
                 let tiled = match order {
                     #[cfg(target_arch = "x86_64")]
-                    Order::Fastest => tiled(&ctx, &geometry, &s, method, out, control),
+                    Order::Fastest => {
+                        let simd = ffp_core::simd::Avx2::detect(&self.limits);
+                        tiled(&ctx, &geometry, &s, method, out, control, simd)
+                    }
                     // Without the vector engine (not x86-64) every view goes ray by ray.
                     _ => None,
                 };
@@ -649,8 +652,9 @@ fn tiled(
     method: RayMethod,
     out: &mut [f32],
     control: &Control,
+    simd: Option<ffp_core::simd::Avx2>,
 ) -> Option<RayStats> {
-    let engine = Engine::vector(ctx.vol.data.len())?;
+    let engine = Engine::vector(ctx.vol.data.len(), simd)?;
     match method {
         RayMethod::Mip => Some(tile_rows::<MaxAcc>(engine, ctx, geometry, s, out, control)),
         RayMethod::Minip => Some(tile_rows::<MinAcc>(engine, ctx, geometry, s, out, control)),
@@ -768,6 +772,12 @@ mod tests {
     /// multiple of the tile.
     #[test]
     fn tiles_are_ray_by_ray_bit_for_bit() {
+        // Without the vector engine `Order::Fastest` is the ray-by-ray loop itself, and this
+        // test would compare that loop with itself.
+        if ffp_core::simd::Avx2::detect(&Limits::system()).is_none() {
+            eprintln!("SKIPPED: no AVX2 on this CPU, so there are no tiles to compare");
+            return;
+        }
         let mut rng = StdRng::seed_from_u64(41);
         let dims = [
             [17, 12, 9],

@@ -3,6 +3,8 @@
 //! the tile, eight lanes per AVX2 register. x86-64 only: a scalar tile loop measured slower than
 //! the ray-by-ray one, so other CPUs (and CPUs without AVX2) go ray by ray.
 
+use ffp_core::simd::Avx2;
+
 use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
 use crate::clip::{Direction, TOUCH_MM, greater, lesser};
@@ -15,15 +17,15 @@ use crate::march::{
 /// each slice.
 pub(crate) const TILE: usize = 8;
 
-/// The vector engine: proof that this CPU has AVX2.
+/// The vector engine: proof that this CPU has AVX2 and the caller allowed it.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Engine(avx2::Avx2);
+pub(crate) struct Engine(Avx2);
 
 impl Engine {
-    /// The vector engine, if this CPU runs it and voxel indices fit in 32 bits (a volume of
-    /// `len` voxels).
-    pub fn vector(len: usize) -> Option<Self> {
-        let proof = avx2::Avx2::detect()?;
+    /// The vector engine, if `simd` allows it ([`Avx2::detect`]) and voxel indices fit in 32
+    /// bits (a volume of `len` voxels).
+    pub fn vector(len: usize, simd: Option<Avx2>) -> Option<Self> {
+        let proof = simd?;
         i32::try_from(len).is_ok().then_some(Self(proof))
     }
 }
@@ -411,7 +413,7 @@ mod avx2 {
         _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
     };
 
-    use super::{FIXED_BITS, Setup, TILE, Tile, TileRays};
+    use super::{Avx2, FIXED_BITS, Setup, TILE, Tile, TileRays};
     use crate::march::{Ctx, Extremum, SweepRay};
     use crate::sampler::VolView;
 
@@ -469,16 +471,6 @@ mod avx2 {
                 tap(7),
             )
         }};
-    }
-
-    /// Proof that this CPU has AVX2: made only by [`Avx2::detect`].
-    #[derive(Debug, Clone, Copy)]
-    pub(crate) struct Avx2(());
-
-    impl Avx2 {
-        pub fn detect() -> Option<Self> {
-            std::arch::is_x86_feature_detected!("avx2").then_some(Self(()))
-        }
     }
 
     /// A tile's lanes in [`LANE`] order, as the vector kernel keeps them between groups of

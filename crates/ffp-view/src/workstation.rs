@@ -17,9 +17,15 @@ impl Workstation {
     /// A workstation with nothing loaded; `wake` is called whenever a job reports.
     #[must_use]
     pub fn new(wake: Waker) -> Self {
+        Self::with_limits(wake, ffp_core::Limits::system())
+    }
+
+    /// [`Workstation::new`] whose jobs load, prepare and render within `limits`.
+    #[must_use]
+    pub fn with_limits(wake: Waker, limits: ffp_core::Limits) -> Self {
         Self {
             state: State::default(),
-            engine: Engine::new(wake),
+            engine: Engine::with_limits(wake, limits),
         }
     }
 
