@@ -153,6 +153,24 @@ impl Rotation {
     }
 }
 
+/// Coordinates within this of an integer are snapped to it by [`snap`]: 1e-9 voxel, far below any
+/// interpolation error.
+pub const SNAP: f64 = 1e-9;
+
+/// `x` snapped to the nearest integer if it lies within [`SNAP`] of it. The candidate integer is
+/// `(x + 1.5 2^52) - 1.5 2^52`, the nearest integer for `|x| < 2^51` in two additions (ties go to
+/// even, unlike libm's `round`, a call here; a tie is half a voxel from any integer, where both
+/// leave `x` unchanged). For larger `|x|`, NaN and infinities the candidate is `x` itself or
+/// differs from it by at least an ulp of `x`, far more than [`SNAP`], so `x` is returned as is.
+#[inline(always)]
+#[must_use]
+pub fn snap(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    // The sign keeps -0.0 (and values a hair below 0) snapping to -0.0, as `round` does.
+    let r = ((x + MAGIC) - MAGIC).copysign(x);
+    if (x - r).abs() < SNAP { r } else { x }
+}
+
 /// Builds a `DMat3` whose `(i, j)` element is `m[i][j]`, so that the paper's formulas read as written.
 #[must_use]
 pub fn paper_matrix(m: [[f64; 3]; 3]) -> DMat3 {
@@ -177,53 +195,130 @@ pub struct ViewTransform {
 }
 
 impl ViewTransform {
-    /// `S_S = diag(d1, d2, d3)`, mm per sample.
+    /// The view of `rotation` on pixels of `pixel_mm` through a volume of `spacing`.
     #[must_use]
-    pub fn s_s(&self) -> DMat3 {
-        DMat3::from_diagonal(DVec3::from_array(self.spacing.mm()))
+    pub fn new(rotation: Rotation, spacing: Spacing, pixel_mm: [f64; 2]) -> Self {
+        Self {
+            rotation,
+            spacing,
+            pixel_mm,
+        }
     }
 
-    /// `S_R = diag(p1, p2, 1)`, mm per image unit (depth in mm).
-    #[must_use]
-    pub fn s_r(&self) -> DMat3 {
-        DMat3::from_diagonal(DVec3::new(self.pixel_mm[0], self.pixel_mm[1], 1.0))
-    }
-
-    /// `T = S_R R S_S^-1`: image units (row vector) to sample index offsets from the centre voxel.
+    /// The paper's `T = S_R R S_S^-1` (`S_R = diag(p1, p2, 1)`, `S_S = diag(d1, d2, d3)`): image
+    /// units (row vector `(u, v, t)`, pixels and mm) to voxel index offsets. Its rows are
+    /// [`ViewTransform::voxel_steps`] and `r3 / d`.
     #[must_use]
     pub fn t(&self) -> DMat3 {
-        self.s_r() * self.rotation.paper_matrix() * self.s_s().inverse()
+        let s_r = DMat3::from_diagonal(DVec3::new(self.pixel_mm[0], self.pixel_mm[1], 1.0));
+        let s_s = DMat3::from_diagonal(DVec3::from_array(self.spacing.mm()));
+        s_r * self.rotation.paper_matrix() * s_s.inverse()
     }
 
-    /// `T^-T = S_R^-1 R S_S`, computed in closed form: plane frequency (cycles per image unit, row
-    /// vector) to sample frequency (cycles per sample).
+    /// `T^-T = S_R^-1 R S_S`: plane frequency (cycles per image unit, row vector) to voxel
+    /// frequency (cycles per sample). Its rows, times the padded size over the image size, are
+    /// [`ViewTransform::kspace_steps`].
     #[must_use]
     pub fn t_inv_transpose(&self) -> DMat3 {
-        self.s_r().inverse() * self.rotation.paper_matrix() * self.s_s()
+        let s_r = DMat3::from_diagonal(DVec3::new(self.pixel_mm[0], self.pixel_mm[1], 1.0));
+        let s_s = DMat3::from_diagonal(DVec3::from_array(self.spacing.mm()));
+        s_r.inverse() * self.rotation.paper_matrix() * s_s
     }
 
-    /// `|det T^-1| = d1 d2 d3 / (p1 p2)`, the spectral scale of the linear transformation theorem.
+    /// The continuous voxel index of the view point `(s1, s2, t)` mm, for a volume whose centre
+    /// voxel `floor(n / 2)` is `centre`: `centre + x / d` with `x = s1 r1 + s2 r2 + t r3`
+    /// (CONVENTIONS.md). MPR and slabs sample their planes here.
     #[must_use]
-    pub fn abs_det_t_inv(&self) -> f64 {
-        self.spacing.voxel_volume_mm3() / (self.pixel_mm[0] * self.pixel_mm[1])
+    #[allow(clippy::cast_precision_loss)]
+    pub fn voxel_from_view(&self, s_mm: [f64; 2], t_mm: f64, centre: [usize; 3]) -> [f64; 3] {
+        let d = self.spacing.mm();
+        let x = self.rotation.world_from_view(s_mm[0], s_mm[1], t_mm);
+        [0, 1, 2].map(|a| centre[a] as f64 + x[a] / d[a])
     }
 
-    /// Sample index offset (from the centre voxel) of image point `y = (u, v, t)`: `y T`.
+    /// The voxel index steps of one pixel along u and along v: `p1 r1 / d` and `p2 r2 / d`, the
+    /// first two rows of [`ViewTransform::t`].
     #[must_use]
-    pub fn sample_from_image(&self, y: DVec3) -> DVec3 {
-        row_times(y, self.t())
+    pub fn voxel_steps(&self) -> [[f64; 3]; 2] {
+        let d = self.spacing.mm();
+        let [p1, p2] = self.pixel_mm;
+        let (r1, r2) = (self.rotation.u_axis(), self.rotation.v_axis());
+        [
+            [0, 1, 2].map(|a| p1 * r1[a] / d[a]),
+            [0, 1, 2].map(|a| p2 * r2[a] / d[a]),
+        ]
     }
 
-    /// Sample frequency (cycles per sample) of plane frequency `nu` (cycles per image unit): `nu T^-T`.
+    /// The steps, in the coordinates of a spectrum zero-padded to `padded`, of one frequency
+    /// sample of an `M1 x M2` image along u and along v: `kappa = nu T^-T` scaled by the padded
+    /// size, `r1 d L / (M1 p1)` and `r2 d L / (M2 p2)` componentwise. Fourier projection
+    /// samples its central plane here.
     #[must_use]
-    pub fn sample_freq_from_plane_freq(&self, nu: DVec3) -> DVec3 {
-        row_times(nu, self.t_inv_transpose())
+    #[allow(clippy::cast_precision_loss)]
+    pub fn kspace_steps(&self, size: [usize; 2], padded: [usize; 3]) -> [[f64; 3]; 2] {
+        let d = self.spacing.mm();
+        let [p1, p2] = self.pixel_mm;
+        let (m1, m2) = (size[0] as f64, size[1] as f64);
+        let (r1, r2) = (self.rotation.u_axis(), self.rotation.v_axis());
+        [
+            [0, 1, 2].map(|k| r1[k] / (m1 * p1) * d[k] * padded[k] as f64),
+            [0, 1, 2].map(|k| r2[k] / (m2 * p2) * d[k] * padded[k] as f64),
+        ]
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    /// The definition `snap` replaces: libm's `round`, then the same window.
+    fn snap_by_round(x: f64) -> f64 {
+        let r = x.round();
+        if (x - r).abs() < SNAP { r } else { x }
+    }
+
+    #[test]
+    fn snap_agrees_with_rounding_everywhere() {
+        let same = |x: f64| {
+            let (a, b) = (snap(x), snap_by_round(x));
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{x:e}: {a:e} vs {b:e}"
+            );
+        };
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            2.5,
+            -3.5,
+            0.499_999_999_999_999_94,
+            1.0 - 1e-10,
+            -1.0 + 1e-10,
+            7.0 + 0.9e-9,
+            7.0 + 1.1e-9,
+            (1u64 << 51) as f64 + 0.5,
+            (1u64 << 52) as f64 + 1.0,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut rng = StdRng::seed_from_u64(7);
+        for _ in 0..100_000 {
+            let base = f64::from(rng.random_range(-5000i32..5000));
+            let scale = 10f64.powi(rng.random_range(-12i32..1));
+            cases.push(base + scale * rng.random_range(-1.0..1.0));
+        }
+        for x in cases {
+            same(x);
+        }
+    }
 
     fn assert_mat_eq(a: DMat3, b: [[f64; 3]; 3], tol: f64) {
         for (i, row) in b.iter().enumerate() {
@@ -298,43 +393,51 @@ mod tests {
     }
 
     #[test]
-    fn inverse_transpose_matches_numeric_inverse() {
+    #[allow(clippy::cast_precision_loss)]
+    fn named_transforms_are_the_papers_t_and_t_inverse_transpose() {
         for (angles, d, p) in [
             ([30.0, 20.0, 10.0], [1.0, 1.0, 1.0], [1.0, 1.0]),
             ([-47.0, 88.0, 133.0], [0.3, 0.3, 5.0], [0.3, 0.7]),
             ([0.0, 90.0, 0.0], [0.9, 1.1, 2.5], [0.5, 0.5]),
         ] {
-            let vt = ViewTransform {
-                rotation: Rotation::from_angles(
-                    Angles::new(angles[0], angles[1], angles[2]).unwrap(),
-                ),
-                spacing: Spacing::new(d).unwrap(),
-                pixel_mm: p,
-            };
+            let rotation =
+                Rotation::from_angles(Angles::new(angles[0], angles[1], angles[2]).unwrap());
+            let vt = ViewTransform::new(rotation, Spacing::new(d).unwrap(), p);
             let numeric = vt.t().inverse().transpose();
             assert!(
                 vt.t_inv_transpose().abs_diff_eq(numeric, 1e-12),
                 "{angles:?}"
             );
-            let det = vt.t().inverse().determinant().abs();
-            assert!((vt.abs_det_t_inv() - det).abs() <= 1e-12 * det);
+            // Voxel steps are T's rows; a view point is centre + (u, v, t) T.
+            let t = vt.t();
+            for (k, step) in vt.voxel_steps().iter().enumerate() {
+                let row = t.row(k);
+                assert!(
+                    (DVec3::from_array(*step) - row).length() < 1e-12,
+                    "{angles:?}"
+                );
+            }
+            let (u, v, depth) = (3.0, -2.0, 1.5);
+            let g = vt.voxel_from_view([u * p[0], v * p[1]], depth, [4, 5, 6]);
+            let want = row_times(DVec3::new(u, v, depth), t) + DVec3::new(4.0, 5.0, 6.0);
+            assert!((DVec3::from_array(g) - want).length() < 1e-12, "{angles:?}");
+            // k-space steps are T^-T's rows times L / M.
+            let (size, padded) = ([24, 30], [40, 36, 50]);
+            let tit = vt.t_inv_transpose();
+            for (k, step) in vt.kspace_steps(size, padded).iter().enumerate() {
+                let want = tit.row(k)
+                    * DVec3::new(padded[0] as f64, padded[1] as f64, padded[2] as f64)
+                    / size[k] as f64;
+                assert!(
+                    (DVec3::from_array(*step) - want).length() < 1e-12,
+                    "{angles:?}"
+                );
+            }
+            // Phase invariance: nu . y == kappa . i (cycles), the linear transformation theorem.
+            let nu = DVec3::new(0.11, -0.27, 0.0);
+            let i = row_times(DVec3::new(u, v, depth), t);
+            let kappa = row_times(nu, tit);
+            assert!((nu.dot(DVec3::new(u, v, depth)) - kappa.dot(i)).abs() < 1e-12);
         }
-    }
-
-    #[test]
-    fn transform_maps_image_points_to_samples() {
-        let vt = ViewTransform {
-            rotation: Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap()),
-            spacing: Spacing::new([0.5, 1.0, 2.0]).unwrap(),
-            pixel_mm: [0.25, 0.75],
-        };
-        let (u, v, t) = (3.0, -2.0, 1.5);
-        let x = vt.rotation.world_from_view(u * 0.25, v * 0.75, t);
-        let i = vt.sample_from_image(DVec3::new(u, v, t));
-        assert!((i - x / DVec3::new(0.5, 1.0, 2.0)).length() < 1e-12);
-        // Phase invariance: nu . y == kappa . i for any pair.
-        let nu = DVec3::new(0.11, -0.27, 0.0);
-        let kappa = vt.sample_freq_from_plane_freq(nu);
-        assert!((nu.dot(DVec3::new(u, v, t)) - kappa.dot(i)).abs() < 1e-12);
     }
 }

@@ -20,6 +20,7 @@ pub mod held;
 pub mod kernel;
 pub mod lattice;
 pub mod memory;
+pub mod metrics;
 pub mod mpr;
 pub mod resample;
 pub mod simd;

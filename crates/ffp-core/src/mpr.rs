@@ -5,8 +5,11 @@
 //! as CONVENTIONS.md fixes. NaN (missing) voxels that a point's nonzero taps touch make a NaN pixel:
 //! missing stays visibly missing.
 
+use crate::geometry::snap;
 use crate::resample::{Edge, Grid3, PlaneSampling, resample_plane};
-use crate::{CoreError, Held, ImageLattice, KernelSpec, Limits, Result, Rotation, Volume};
+use crate::{
+    CoreError, Held, ImageLattice, KernelSpec, Limits, Result, Rotation, ViewTransform, Volume,
+};
 
 /// Points this far outside the box of voxel centres, relative to its extent in voxels, still belong
 /// to it (and take the edge voxel's value). Spacings read from files are float32 (NIfTI's `pixdim`):
@@ -94,17 +97,15 @@ impl<'v> Mpr<'v> {
         lattice: &ImageLattice,
         options: &MprOptions,
     ) -> PlaneSampling<f32> {
-        let d = self.volume.spacing().mm();
         let n = self.volume.dims().get();
-        let c = self.volume.dims().centre();
-        let [p1, p2] = lattice.pixel_mm();
+        let view = ViewTransform::new(*rotation, self.volume.spacing(), lattice.pixel_mm());
         let s0 = lattice.position_mm(0, 0);
-        let x0 = rotation.world_from_view(s0[0], s0[1], options.depth_mm);
-        let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
+        let origin = view.voxel_from_view(s0, options.depth_mm, self.volume.dims().centre());
+        let [step_u, step_v] = view.voxel_steps();
         PlaneSampling {
-            origin: [0, 1, 2].map(|a| snap(c[a] as f64 + x0[a] / d[a])),
-            step_u: [0, 1, 2].map(|a| snap(p1 * r1[a] / d[a])),
-            step_v: [0, 1, 2].map(|a| snap(p2 * r2[a] / d[a])),
+            origin: origin.map(snap),
+            step_u: step_u.map(snap),
+            step_v: step_v.map(snap),
             size: lattice.size(),
             edges: [Edge::Clamp; 3],
             domain: [0, 1, 2].map(|a| {
@@ -167,14 +168,6 @@ impl<'v> Mpr<'v> {
         self.render_into(rotation, lattice, options, &mut out)?;
         Ok(out)
     }
-}
-
-/// Rounds coordinates within 1e-9 of an integer to it, so that a depth of `k d` mm or a pixel of
-/// exactly one voxel lands exactly on the voxel plane despite decimal spacings such as 0.7 mm; 1e-9
-/// voxel is far below any interpolation error.
-fn snap(x: f64) -> f64 {
-    let r = x.round();
-    if (x - r).abs() < 1e-9 { r } else { x }
 }
 
 #[cfg(test)]

@@ -485,40 +485,6 @@ const BAND_ROWS: usize = 8;
 /// Columns per cache tile of [`resample_plane_with`].
 const TILE_COLUMNS: usize = 32;
 
-/// One lattice point: symmetry, domain, then interpolation. Shared by the parallel loop and by callers
-/// that need a single point (ray casters), so the rules live in one place.
-///
-/// # Panics
-/// If the kernel is wider than [`MAX_WIDTH`].
-#[inline]
-#[must_use]
-pub fn sample_at<T: Sample, K: Kernel>(
-    grid: &Grid3<'_, T>,
-    kernel: &K,
-    plane: &PlaneSampling<T>,
-    g: [f64; 3],
-) -> T {
-    assert!(kernel.width() <= MAX_WIDTH, "kernel wider than MAX_WIDTH");
-    sample_at_w::<T, K, MAX_WIDTH>(grid, kernel, plane, g)
-}
-
-/// [`sample_at`] for a kernel of at most `W` taps (exactly `W` on the fast paths).
-#[inline(always)]
-fn sample_at_w<T: Sample, K: Kernel, const W: usize>(
-    grid: &Grid3<'_, T>,
-    kernel: &K,
-    plane: &PlaneSampling<T>,
-    g: [f64; 3],
-) -> T {
-    execute::<T, K, W, _>(
-        grid,
-        kernel,
-        plane,
-        &plan::<T, K, W, _>(grid, kernel, plane, g, Portable),
-        Portable,
-    )
-}
-
 /// What one lattice point needs, worked out ahead of its taps (symmetry, domain, weights, first
 /// tap), so that its grid lines can be prefetched a few points early without working it out twice.
 #[derive(Clone, Copy)]

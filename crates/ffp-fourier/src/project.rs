@@ -11,7 +11,7 @@ use rustfft::{Fft, FftPlanner};
 use ffp_core::lattice::covering_size;
 use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
 use ffp_core::{Held, Limits};
-use ffp_core::{ImageLattice, Rotation};
+use ffp_core::{ImageLattice, Rotation, ViewTransform};
 
 use crate::Result;
 use crate::fft3::C32;
@@ -288,15 +288,14 @@ fn render_full(
     let m2h = m2 / 2 + 1;
     let [p1, p2] = lattice.pixel_mm();
     let [f1, f2] = lattice.centre();
-    let d = s.spacing.mm();
     let l = s.half.padded;
     let h = s.half.margin as f64;
     let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
 
     // Plane point (a, b) in stored grid coordinates: kappa = (a/(M1 p1) r1 + b/(M2 p2) r2) o d o L,
-    // shifted by the h mirrored planes on the first axis. This is nu T^-T scaled by the padded size.
-    let du = [0, 1, 2].map(|k| r1[k] / (m1 as f64 * p1) * d[k] * l[k] as f64);
-    let dv = [0, 1, 2].map(|k| r2[k] / (m2 as f64 * p2) * d[k] * l[k] as f64);
+    // shifted by the h mirrored planes on the first axis: nu T^-T scaled by the padded size.
+    let view = ViewTransform::new(*rotation, s.spacing, lattice.pixel_mm());
+    let [du, dv] = view.kspace_steps([m1, m2], l);
     let a0 = -(f1 as f64);
     let plane = PlaneSampling {
         origin: [a0 * du[0] + h, a0 * du[1], a0 * du[2]],

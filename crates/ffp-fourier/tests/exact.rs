@@ -7,18 +7,10 @@ use ffp_fourier::accuracy::width_for;
 use ffp_fourier::reference::{axis_filling_slab, exact_projection};
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
+/// The relative L2 error and the pixel where the images differ most (for messages).
 fn rel_l2(got: &[f32], want: &[f64]) -> (f64, usize) {
-    let (mut num, mut den, mut worst, mut worst_i) = (0.0, 0.0, 0.0, 0);
-    for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        let e = (f64::from(*g) - w).abs();
-        if e > worst {
-            worst = e;
-            worst_i = i;
-        }
-        num += e * e;
-        den += w * w;
-    }
-    ((num / den).sqrt(), worst_i)
+    let (worst, _) = ffp_core::metrics::worst_pixel(got, want);
+    (ffp_core::metrics::rel_l2(got, want), worst)
 }
 
 /// A test object with hard edges (an off-centre ellipsoid), smooth structure (a Gaussian), and

@@ -26,16 +26,6 @@ impl PhantomSpec {
     /// The prefix that marks a phantom among volume inputs.
     pub const PREFIX: &'static str = "phantom:";
 
-    /// `phantom` at the default size and 1 mm spacing.
-    #[must_use]
-    pub fn with_defaults(phantom: Phantom) -> Self {
-        Self {
-            phantom,
-            dims: default_dims(),
-            spacing: Spacing::isotropic_mm(1.0),
-        }
-    }
-
     /// Whether `input` names a phantom rather than a file (it starts with `phantom:`).
     #[must_use]
     pub fn is_spec(input: &str) -> bool {

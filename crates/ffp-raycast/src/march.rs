@@ -21,28 +21,16 @@ use crate::clip::{Direction, clip, greater, lesser};
 use crate::sampler::{TapRule, VolView};
 use crate::{RayMethod, RayStats};
 
-/// Coordinates within this of an integer are snapped to it (as ffp-core's MPR does), so that
-/// axis-aligned rays and chord ends on voxel planes read voxels exactly; 1e-9 voxel is far below any
-/// interpolation error.
-const SNAP: f64 = 1e-9;
+/// [`snap`]'s window: coordinates within this of an integer are snapped to it (as MPR's are),
+/// so that axis-aligned rays and chord ends on voxel planes read voxels exactly.
+const SNAP: f64 = ffp_core::geometry::SNAP;
 
 /// Points within this many voxels of the centre box count as inside it (for mip, minip, mean and
 /// the fast lookups), so that a ray lying in a face of the box, such as every ray through a
 /// one-voxel-thick volume seen edge-on, is not lost to a direction component of 1e-17 instead of 0.
 pub(crate) const INSIDE_VOX: f64 = SNAP;
 
-/// `x` snapped to the nearest integer if it lies within [`SNAP`] of it. The candidate integer is
-/// `(x + 1.5 2^52) - 1.5 2^52`, the nearest integer for `|x| < 2^51` in two additions (ties go to
-/// even, unlike libm's `round`, a call here; a tie is half a voxel from any integer, where both
-/// leave `x` unchanged). For larger `|x|`, NaN and infinities the candidate is `x` itself or
-/// differs from it by at least an ulp of `x`, far more than [`SNAP`], so `x` is returned as is.
-#[inline(always)]
-pub(crate) fn snap(x: f64) -> f64 {
-    const MAGIC: f64 = 6_755_399_441_055_744.0;
-    // The sign keeps -0.0 (and values a hair below 0) snapping to -0.0, as `round` does.
-    let r = ((x + MAGIC) - MAGIC).copysign(x);
-    if (x - r).abs() < SNAP { r } else { x }
-}
+pub(crate) use ffp_core::geometry::snap;
 
 /// `[f(0), f(1), f(2)]`, written out: `[0, 1, 2].map(f)` left a call per use in the per-ray
 /// code of slab rays (`array::try_map`, a fifth of their instructions with the snaps it wraps).
@@ -1309,60 +1297,6 @@ impl Ctx<'_> {
             s.careful(&self.vol, p.pos(k), TapRule::ZeroPadded)
         } else {
             self.eval::<S, A>(s, p, k)
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::{Rng, SeedableRng, rngs::StdRng};
-
-    /// The definition `snap` replaces: libm's `round`, then the same window.
-    fn snap_by_round(x: f64) -> f64 {
-        let r = x.round();
-        if (x - r).abs() < SNAP { r } else { x }
-    }
-
-    #[test]
-    fn snap_agrees_with_rounding_everywhere() {
-        let same = |x: f64| {
-            let (a, b) = (snap(x), snap_by_round(x));
-            assert!(
-                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
-                "{x:e}: {a:e} vs {b:e}"
-            );
-        };
-        let mut cases = vec![
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            2.5,
-            -3.5,
-            0.499_999_999_999_999_94,
-            1.0 - 1e-10,
-            -1.0 + 1e-10,
-            7.0 + 0.9e-9,
-            7.0 + 1.1e-9,
-            (1u64 << 51) as f64 + 0.5,
-            (1u64 << 52) as f64 + 1.0,
-            1e300,
-            -1e300,
-            f64::MAX,
-            f64::MIN_POSITIVE,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-        ];
-        let mut rng = StdRng::seed_from_u64(7);
-        for _ in 0..100_000 {
-            let base = f64::from(rng.random_range(-5000i32..5000));
-            let scale = 10f64.powi(rng.random_range(-12i32..1));
-            cases.push(base + scale * rng.random_range(-1.0..1.0));
-        }
-        for x in cases {
-            same(x);
         }
     }
 }

@@ -2,29 +2,7 @@
 
 use std::time::Instant;
 
-/// Relative L2 norm `||p - r|| / ||r||` in f64. When the reference is all zeros, the absolute norm
-/// `||p||` (so an all-zero answer scores 0). Non-finite pixels make it non-finite.
-#[must_use]
-pub fn rel_l2(p: &[f32], r: &[f64]) -> f64 {
-    assert_eq!(p.len(), r.len(), "image and reference differ in size");
-    let (mut num, mut den) = (0.0f64, 0.0f64);
-    for (&a, &b) in p.iter().zip(r) {
-        num += (f64::from(a) - b).powi(2);
-        den += b * b;
-    }
-    if den > 0.0 {
-        (num / den).sqrt()
-    } else {
-        num.sqrt()
-    }
-}
-
-/// [`rel_l2`] against an f32 reference.
-#[must_use]
-pub fn rel_l2_f32(p: &[f32], r: &[f32]) -> f64 {
-    let r64: Vec<f64> = r.iter().map(|&x| f64::from(x)).collect();
-    rel_l2(p, &r64)
-}
+pub use ffp_core::metrics::rel_l2;
 
 /// The image's mass `sum P p1 p2` in f64.
 #[must_use]
