@@ -15,12 +15,7 @@
 //! 512^3, whose 512^2 image samples the volume more finely, so that its figure overstates the
 //! bytes). A fraction near 1 would mean the caster runs at memory speed; the taps themselves
 //! (16 bytes a sample) come mostly from cache, as neighbouring rays share them.
-#![allow(
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation,
-    clippy::unwrap_used,
-    missing_docs
-)]
+#![allow(clippy::unwrap_used, missing_docs)]
 
 use std::time::{Duration, Instant};
 

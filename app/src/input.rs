@@ -60,7 +60,6 @@ pub fn load(args: &InputArgs) -> Result<Loaded> {
     let bar = progress_bar("reading");
     let control = Control::with_progress({
         let bar = bar.clone();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         move |f| bar.set_position((f * 1000.0) as u64)
     });
     let loaded = source.load(&opts, &control);

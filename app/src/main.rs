@@ -138,7 +138,6 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     let input = input::load(&a.input)?;
     let volume = &input.volume;
     let (angles0, _, lattice) = render::geometry(volume, &a.view)?;
-    #[allow(clippy::cast_precision_loss)]
     let step = a.step.unwrap_or(360.0 / a.frames as f64);
     if !step.is_finite() {
         bail!("--step must be finite");
@@ -163,7 +162,6 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     let bar = input::progress_bar("views");
     let control = ffp_engine::Control::with_progress({
         let bar = bar.clone();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         move |f| bar.set_position((f * 1000.0) as u64)
     });
     let images = renderer.render_all(&views, &control);
@@ -173,7 +171,6 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     let frames: Vec<_> = images.into_iter().map(ffp_engine::Image::into_io).collect();
     ffp_io::write_stack(&a.output, &frames, &picture)?;
     if a.json {
-        #[allow(clippy::cast_precision_loss)]
         let mean = times.iter().sum::<f64>() / times.len() as f64;
         let mut obj = json!({
             "method": a.method.method.name(),

@@ -21,7 +21,6 @@ pub fn finite_f32(text: &str) -> Result<f32, String> {
     if x.abs() > f64::from(f32::MAX) {
         return Err(format!("'{text}' is beyond float32's range (3.4e38)"));
     }
-    #[allow(clippy::cast_possible_truncation)]
     Ok(x as f32)
 }
 

@@ -175,7 +175,6 @@ pub fn prepare(
     });
     let control = Control::with_progress({
         let bar = bar.clone();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         move |f| bar.set_position((f * 1000.0) as u64)
     });
     let renderer = Renderer::prepare(volume, method, &limits, &control);

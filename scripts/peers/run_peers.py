@@ -2,7 +2,7 @@
 """Times the outside peers against ffp on the same volumes, views and images, and writes the JSON
 that `ffp report --peers FILE.json` reads.
 
-Peers (see ../shared/PEERS.md for how each is lined up with CONVENTIONS.md):
+Peers (docs/PEERS.md says how each is lined up with docs/CONVENTIONS.md):
   RTK Joseph forward projector (sum) and RTK maximum intensity projection, parallel beam;
   VTK vtkImageReslice slab sum; scipy.ndimage.affine_transform (order 1) + sum along the ray;
   FINUFFT type 2 on the k-space plane + 2D inverse FFT (one view per call, eps = 1e-3).

@@ -424,7 +424,6 @@ pub fn status_line(ws: &Workstation, ui_ms: f64) -> String {
             let predicted = i
                 .predicted_error
                 .map_or(String::new(), |e| format!(", predicted {e:.1e}"));
-            #[allow(clippy::cast_precision_loss)]
             let skipped =
                 100.0 * r.voxels_skipped as f64 / s.volume().map_or(1.0, |v| v.dims().len() as f64);
             parts.push(format!(

@@ -20,7 +20,6 @@ use super::theme;
 /// Where a lattice's image lands in `rect` at `zoom` and `pan` (fractions of the fitted size),
 /// keeping its physical aspect ratio.
 #[must_use]
-#[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
 pub fn image_rect(rect: Rect, lattice: &ImageLattice, zoom: f64, pan: [f64; 2]) -> Rect {
     let [m1, m2] = lattice.size();
     let [p1, p2] = lattice.pixel_mm();
@@ -33,7 +32,6 @@ pub fn image_rect(rect: Rect, lattice: &ImageLattice, zoom: f64, pan: [f64; 2]) 
 
 /// Screen position of image coordinates `(s1, s2)` mm.
 #[must_use]
-#[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
 pub fn screen_of(img: Rect, lattice: &ImageLattice, s: [f64; 2]) -> Pos2 {
     let [m1, m2] = lattice.size();
     let [p1, p2] = lattice.pixel_mm();
@@ -48,7 +46,6 @@ pub fn screen_of(img: Rect, lattice: &ImageLattice, s: [f64; 2]) -> Pos2 {
 
 /// Image coordinates `(s1, s2)` mm under a screen position.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn image_of(img: Rect, lattice: &ImageLattice, p: Pos2) -> [f64; 2] {
     let [m1, m2] = lattice.size();
     let [p1, p2] = lattice.pixel_mm();
@@ -248,12 +245,10 @@ pub fn projection(app: &mut WorkstationApp, ui: &mut egui::Ui) {
         centred_note(ui, area, note);
         return;
     }
-    #[allow(clippy::cast_precision_loss)]
     let w = area.width() / shown.len() as f32;
     let mut target = WindowTarget::Projection;
     let mut fitted = area.size();
     for (k, (slot, f, title)) in shown.iter().enumerate() {
-        #[allow(clippy::cast_precision_loss)]
         let sub = Rect::from_min_size(area.min + vec2(w * k as f32, 0.0), vec2(w, area.height()));
         let img = image_rect(sub, &f.lattice, zoom, pan);
         draw_frame(app, ui, slot, f, img, sub);
@@ -287,7 +282,6 @@ pub fn mpr(app: &mut WorkstationApp, ui: &mut egui::Ui) {
     app.hovered_mpr = None;
     for pane in MprPane::ALL {
         let i = pane.index();
-        #[allow(clippy::cast_precision_loss)]
         let rect = Rect::from_min_size(
             area.min + vec2((i % 2) as f32 * half.x, (i / 2) as f32 * half.y),
             half,
@@ -338,7 +332,6 @@ pub fn mpr(app: &mut WorkstationApp, ui: &mut egui::Ui) {
         if resp.hovered() {
             let lines = wheel_lines(ui);
             if lines != 0.0 {
-                #[allow(clippy::cast_possible_truncation)]
                 let steps = lines.round() as i32;
                 let steps = if steps == 0 {
                     lines.signum() as i32

@@ -38,7 +38,6 @@ fn number(ui: &mut Ui, label: &str, value: f64, speed: f64, suffix: &str) -> Opt
 }
 
 /// The side panel's controls.
-#[allow(clippy::too_many_lines)]
 pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
     let mut cmds = Vec::new();
     let s = &app.ws.state;
@@ -269,7 +268,6 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
     if let Some(t) = s.ffp.threshold
         && let Some(v) = number(ui, "below", f64::from(t), speed, "")
     {
-        #[allow(clippy::cast_possible_truncation)]
         cmds.push(Command::SetThreshold(Some(v as f32)));
     }
     let mut on = s.ffp.background.is_some();
@@ -279,7 +277,6 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
     if let Some(b) = s.ffp.background
         && let Some(v) = number(ui, "level", f64::from(b), speed, "")
     {
-        #[allow(clippy::cast_possible_truncation)]
         cmds.push(Command::SetBackground(Some(v as f32)));
     }
     let mut hu = s.ffp.hounsfield;
@@ -310,7 +307,6 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
             .selected_text(["alpha", "beta", "gamma"][usize::from(s.cine.axis.clamp(1, 3) - 1)])
             .show_ui(ui, |ui| {
                 for (k, n) in ["alpha", "beta", "gamma"].iter().enumerate() {
-                    #[allow(clippy::cast_possible_truncation)]
                     let axis = k as u8 + 1;
                     if ui.selectable_label(s.cine.axis == axis, *n).clicked() {
                         cmds.push(Command::SetCineAxis(axis));
@@ -388,7 +384,6 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
             });
         }
         if ui.button("Export cine GIF").clicked() {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let frames = (360.0 / s.cine.step_deg.abs()).round().clamp(1.0, 3600.0) as usize;
             cmds.push(Command::ExportCine {
                 path: dir.join("ffp-cine.gif"),

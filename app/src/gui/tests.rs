@@ -53,7 +53,6 @@ fn drag(h: &mut Harness<'static, WorkstationApp>, button: PointerButton, from: P
     });
     h.step();
     for k in 1..=5 {
-        #[allow(clippy::cast_precision_loss)]
         let t = k as f32 / 5.0;
         h.event(Event::PointerMoved(from + (to - from) * t));
         h.step();
@@ -281,11 +280,8 @@ fn the_open_dialog_browses_to_a_volume_file_and_loads_it() {
         Dims::new([20, 18, 16]).unwrap(),
         Spacing::isotropic_mm(1.0),
         |i| {
-            #[allow(clippy::cast_precision_loss)]
             let r2: f64 = i.iter().map(|&x| (x as f64 - 9.0).powi(2)).sum();
-            #[allow(clippy::cast_possible_truncation)]
-            let v = (-r2 / 20.0).exp() as f32;
-            v
+            (-r2 / 20.0).exp() as f32
         },
     )
     .unwrap();

@@ -99,7 +99,6 @@ impl Control {
     /// The control of part `k` of `n` equal parts: the same flag, and progress mapped into the
     /// `k`-th `1/n` of this control's range.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn part(&self, k: usize, n: usize) -> Self {
         let n = n.max(1) as f32;
         let (lo, hi) = self.span;

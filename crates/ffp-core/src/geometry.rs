@@ -229,7 +229,6 @@ impl ViewTransform {
     /// voxel `floor(n / 2)` is `centre`: `centre + x / d` with `x = s1 r1 + s2 r2 + t r3`
     /// (CONVENTIONS.md). MPR and slabs sample their planes here.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn voxel_from_view(&self, s_mm: [f64; 2], t_mm: f64, centre: [usize; 3]) -> [f64; 3] {
         let d = self.spacing.mm();
         let x = self.rotation.world_from_view(s_mm[0], s_mm[1], t_mm);
@@ -254,7 +253,6 @@ impl ViewTransform {
     /// size, `r1 d L / (M1 p1)` and `r2 d L / (M2 p2)` componentwise. Fourier projection
     /// samples its central plane here.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn kspace_steps(&self, size: [usize; 2], padded: [usize; 3]) -> [[f64; 3]; 2] {
         let d = self.spacing.mm();
         let [p1, p2] = self.pixel_mm;
@@ -393,7 +391,6 @@ mod tests {
     }
 
     #[test]
-    #[allow(clippy::cast_precision_loss)]
     fn named_transforms_are_the_papers_t_and_t_inverse_transpose() {
         for (angles, d, p) in [
             ([30.0, 20.0, 10.0], [1.0, 1.0, 1.0], [1.0, 1.0]),

@@ -25,7 +25,6 @@ pub const MAX_WIDTH: usize = 16;
 /// (exact): the one rule of every kernel's weights and of the resampler's prefetch.
 #[inline(always)]
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn first_tap(x: f64, width: usize) -> f64 {
     (x - 0.5 * width as f64).ceil()
 }
@@ -41,7 +40,6 @@ pub trait Kernel: Copy + Send + Sync {
     /// Writes the `width()` tap weights for continuous coordinate `x` into `out` and returns the
     /// index of the first tap, `ceil(x - width / 2)`.
     #[inline(always)]
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         let w = self.width();
         let start = first_tap(x, w);
@@ -95,7 +93,6 @@ pub trait Kernel: Copy + Send + Sync {
     /// kernels are even). The default integrates numerically, exactly enough for deapodization:
     /// composite 16-point Gauss-Legendre on each unit interval of the support, whose ends are the
     /// kernels' knots.
-    #[allow(clippy::cast_precision_loss)]
     fn fourier(&self, xi: f64) -> f64 {
         let (nodes, weights) = gauss_legendre_16();
         let half = 0.5 * self.width() as f64;
@@ -126,7 +123,6 @@ impl Kernel for Nearest {
         if z > -0.5 && z <= 0.5 { 1.0 } else { 0.0 }
     }
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         out[0] = 1.0;
         first_tap(x, 1) as i64
@@ -149,7 +145,6 @@ impl Kernel for Linear {
         (1.0 - z.abs()).max(0.0)
     }
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         let start = first_tap(x, 2);
         let f = x - start; // in (0, 1]
@@ -222,7 +217,6 @@ impl ExpSemicircle {
     ///
     /// # Errors
     /// [`CoreError::BadKernel`] unless `2 <= width <= MAX_WIDTH` and `beta` is positive and finite.
-    #[allow(clippy::cast_precision_loss)]
     pub fn new(width: usize, beta: f64) -> Result<Self> {
         check_width(width, beta)?;
         let mut k = Self {
@@ -240,7 +234,6 @@ impl ExpSemicircle {
     ///
     /// # Errors
     /// As [`ExpSemicircle::new`], or if `sigma <= 1`.
-    #[allow(clippy::cast_precision_loss)]
     pub fn for_oversampling(width: usize, sigma: f64) -> Result<Self> {
         if !(sigma.is_finite() && sigma > 1.0) {
             return Err(CoreError::BadKernel(format!(
@@ -295,7 +288,6 @@ impl KaiserBessel {
     ///
     /// # Errors
     /// [`CoreError::BadKernel`] unless `2 <= width <= MAX_WIDTH` and `beta` is positive and finite.
-    #[allow(clippy::cast_precision_loss)]
     pub fn new(width: usize, beta: f64) -> Result<Self> {
         check_width(width, beta)?;
         let mut k = Self {
@@ -313,7 +305,6 @@ impl KaiserBessel {
     ///
     /// # Errors
     /// As [`KaiserBessel::new`], or if `sigma <= 1`.
-    #[allow(clippy::cast_precision_loss)]
     pub fn for_oversampling(width: usize, sigma: f64) -> Result<Self> {
         if !(sigma.is_finite() && sigma > 1.0) {
             return Err(CoreError::BadKernel(format!(
@@ -378,7 +369,6 @@ impl TapPolynomials {
         }
     }
 
-    #[allow(clippy::cast_precision_loss)]
     fn fit<K: Kernel>(kernel: &K) -> Self {
         let w = kernel.width();
         let degree = degree_for(w);
@@ -431,7 +421,6 @@ impl TapPolynomials {
 
     /// The `out.len()` weights (`w`, or fewer) of a kernel of `w` taps at `x`, and the first tap.
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
     fn weights(&self, w: usize, x: f64, out: &mut [f32]) -> i64 {
         let (start, s) = Self::offset(w, x);
         // Horner over whole vectors of lanes (4 f64 are one AVX2 register) so the loop vectorizes;
@@ -455,7 +444,6 @@ impl TapPolynomials {
     /// in AVX2 registers when `avx2` is given. Lane by lane the operations of three separate
     /// evaluations, so the same bits either way.
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
     fn weights3_exact<const W: usize>(
         &self,
         w: usize,
@@ -549,7 +537,6 @@ impl TapPolynomials {
 
     /// Horner over `L` lanes for three variables at once, the first `W <= L` lanes to `out`.
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
     fn horner3<const L: usize, const W: usize>(
         &self,
         degree: usize,
@@ -558,7 +545,9 @@ impl TapPolynomials {
     ) {
         let mut acc = [[0.0f64; L]; 3];
         for row in &self.coef[..=degree] {
-            let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
+            // Callers take L <= MAX_WIDTH, the row's length, so the conversion cannot fail.
+            #[allow(clippy::expect_used)]
+            let c: &[f64; L] = row[..L].try_into().expect("L <= MAX_WIDTH coefficients");
             for (acc, &s) in acc.iter_mut().zip(&s) {
                 for j in 0..L {
                     // Not `mul_add`, as in `horner`.
@@ -575,18 +564,18 @@ impl TapPolynomials {
 
     /// The first tap of `x` and the polynomial variable `s = 2t - 1` of the type's docs.
     #[inline(always)]
-    #[allow(clippy::cast_precision_loss)]
     fn offset(w: usize, x: f64) -> (f64, f64) {
         let start = first_tap(x, w);
         (start, 2.0 * (x - start - (0.5 * w as f64 - 1.0)) - 1.0)
     }
 
     #[inline(always)]
-    #[allow(clippy::cast_possible_truncation)]
     fn horner<const L: usize>(&self, s: f64, out: &mut [f32]) {
         let mut acc = [0.0f64; L];
         for row in &self.coef[..=self.degree] {
-            let c: &[f64; L] = row[..L].try_into().unwrap_or_else(|_| unreachable!());
+            // Callers take L <= MAX_WIDTH, the row's length, so the conversion cannot fail.
+            #[allow(clippy::expect_used)]
+            let c: &[f64; L] = row[..L].try_into().expect("L <= MAX_WIDTH coefficients");
             for j in 0..L {
                 // Not `mul_add`: without a target FMA unit it is a slow libm call.
                 acc[j] = acc[j] * s + c[j];
@@ -699,7 +688,6 @@ pub fn sinc(x: f64) -> f64 {
 /// The modified Bessel function `I0` by its power series (converges for all arguments; used only
 /// with `x` below about 60, where 1e-15 relative accuracy takes fewer than 100 terms).
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn bessel_i0(x: f64) -> f64 {
     let q = 0.25 * x * x;
     let mut term = 1.0;
@@ -767,7 +755,6 @@ mod tests {
         fn run<K: Kernel>(self, k: K) -> Self::Output {
             let mut w = [0.0f32; MAX_WIDTH];
             let start = k.weights(self.0, &mut w);
-            #[allow(clippy::cast_precision_loss)]
             let direct = (0..k.width())
                 .map(|j| k.eval(self.0 - (start + j as i64) as f64))
                 .collect();
@@ -784,7 +771,6 @@ mod tests {
         struct Edge;
         impl WithKernel for Edge {
             type Output = f64;
-            #[allow(clippy::cast_precision_loss)]
             fn run<K: Kernel>(self, k: K) -> f64 {
                 k.eval(0.5 * k.width() as f64)
             }
@@ -800,7 +786,6 @@ mod tests {
         for spec in all_kernels() {
             for x in [-3.7, -0.5, 0.0, 0.25, 0.5, 1.0, 2.999, 17.3] {
                 let (start, fast, direct) = spec.with(WeightsOf(x));
-                #[allow(clippy::cast_precision_loss)]
                 let span = (
                     x - start as f64,
                     x - start as f64 - spec.width() as f64 + 1.0,

@@ -25,7 +25,6 @@ impl ImageLattice {
     ///
     /// # Errors
     /// [`CoreError::BadImageSize`], [`CoreError::ImageTooLarge`] or [`CoreError::BadPixelSpacing`].
-    #[allow(clippy::cast_precision_loss)]
     pub fn new(size: [usize; 2], pixel_mm: [f64; 2]) -> Result<Self> {
         if size.contains(&0) {
             return Err(CoreError::BadImageSize(size[0], size[1]));
@@ -103,7 +102,6 @@ impl ImageLattice {
 
     /// Image coordinates `(s1, s2)` in mm of pixel `(u, v)`.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn position_mm(&self, u: usize, v: usize) -> [f64; 2] {
         let c = self.centre();
         [
@@ -118,11 +116,6 @@ impl ImageLattice {
     /// # Errors
     /// [`CoreError::BadImageSize`] if the factor is not positive, [`CoreError::ImageTooLarge`] if
     /// the scaled lattice would have more than [`MAX_IMAGE_PIXELS`] pixels.
-    #[allow(
-        clippy::cast_precision_loss,
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss
-    )]
     pub fn scaled(&self, factor: f64) -> Result<Self> {
         if !(factor.is_finite() && factor > 0.0) {
             return Err(CoreError::BadImageSize(0, 0));
@@ -174,7 +167,6 @@ pub fn covering_box_size(
     }
     let m1 = covering_size(range[0][0], range[0][1], pixel_mm[0])?;
     let m2 = covering_size(range[1][0], range[1][1], pixel_mm[1])?;
-    #[allow(clippy::cast_precision_loss)]
     if m1.saturating_mul(m2) > MAX_IMAGE_PIXELS {
         return Err(CoreError::ImageTooLarge {
             pixels: [m1 as f64, m2 as f64],
@@ -192,11 +184,6 @@ pub fn covering_box_size(
 /// worked out in `f64` first, so a spacing of `1e-30` mm cannot overflow it),
 /// [`CoreError::NotFinite`] or [`CoreError::BadPixelSpacing`] if `lo`, `hi` or `p` is not finite
 /// (or `p` not positive).
-#[allow(
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss,
-    clippy::cast_precision_loss
-)]
 pub fn covering_size(lo: f64, hi: f64, p: f64) -> Result<usize> {
     if !(p.is_finite() && p > 0.0) {
         return Err(CoreError::BadPixelSpacing(p, p));

@@ -4,7 +4,6 @@ use crate::{CoreError, Result};
 
 /// Formats a byte count for humans (binary units), e.g. `1.50 GiB`.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn human_bytes(bytes: u64) -> String {
     const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
     let mut value = bytes as f64;

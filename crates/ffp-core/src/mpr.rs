@@ -90,7 +90,6 @@ impl<'v> Mpr<'v> {
 
     /// The sampling plane of a slice, in voxel index coordinates.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn plane(
         &self,
         rotation: &Rotation,
@@ -175,7 +174,6 @@ mod tests {
     use super::*;
     use crate::{Angles, Dims, Spacing};
 
-    #[allow(clippy::cast_precision_loss)]
     fn ramp(dims: [usize; 3], d: [f64; 3]) -> Volume<f32> {
         Volume::from_fn(Dims::new(dims).unwrap(), Spacing::new(d).unwrap(), |i| {
             (i[0] * 7 + i[1] * 131 + i[2] * 1009) as f32 % 97.0 - 20.0
@@ -195,7 +193,6 @@ mod tests {
             let mpr = Mpr::new(&v);
             let c = v.dims().centre();
             for k in 0..dims[2] {
-                #[allow(clippy::cast_precision_loss)]
                 let depth_mm = (k as f64 - c[2] as f64) * d[2];
                 for kernel in [KernelSpec::Nearest, KernelSpec::Linear, KernelSpec::Cubic] {
                     let img = mpr

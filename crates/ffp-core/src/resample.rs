@@ -151,7 +151,6 @@ impl<T: Sample> PlaneSampling<T> {
     /// Grid coordinates of lattice point `(a, b)`.
     #[must_use]
     #[inline(always)]
-    #[allow(clippy::cast_precision_loss)]
     pub fn point(&self, a: usize, b: usize) -> [f64; 3] {
         let (a, b) = (a as f64, b as f64);
         [0, 1, 2].map(|k| self.origin[k] + a * self.step_u[k] + b * self.step_v[k])
@@ -559,11 +558,6 @@ struct AxisTaps<const W: usize> {
 }
 
 #[inline(always)]
-#[allow(
-    clippy::cast_possible_wrap,
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss
-)]
 fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge) -> AxisTaps<W> {
     let mut raw = [0.0f32; MAX_WIDTH];
     let start = kernel.weights(x, &mut raw);
@@ -633,7 +627,6 @@ fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge
 /// samples: `start` itself inside the grid, or on a periodic axis the wrapped start when the run
 /// does not straddle the seam (the negative frequencies of a spectrum in FFT order).
 #[inline(always)]
-#[allow(clippy::cast_possible_wrap, clippy::cast_sign_loss)]
 fn interior_start(start: i64, w: usize, n: usize, edge: Edge) -> Option<usize> {
     let (n, w) = (n as i64, w as i64);
     let start = if edge == Edge::Wrap && (start < 0 || start + w > n) {
@@ -711,9 +704,9 @@ fn interior_taps<T: Sample, const W: usize>(
             let mut slab = [0.0f32; CHUNK];
             for (j1, &wy) in w[1].iter().enumerate() {
                 let at = start + T::LANES * n0 * (j1 + n1 * j2);
-                let v: &[f32; CHUNK] = data[at..at + CHUNK]
-                    .try_into()
-                    .unwrap_or_else(|_| unreachable!());
+                // A range CHUNK long is a [f32; CHUNK]: the conversion cannot fail.
+                #[allow(clippy::expect_used)]
+                let v: &[f32; CHUNK] = data[at..at + CHUNK].try_into().expect("a CHUNK-long range");
                 for (p, &v) in slab.iter_mut().zip(v) {
                     *p += v * wy;
                 }
@@ -768,9 +761,9 @@ fn interpolate_general<T: Sample, K: Kernel, const W: usize>(
             let base = n0 * (i1 + n1 * i2);
             if t0.full {
                 let first = base + t0.idx[0];
-                let taps: &[T; W] = data[first..first + W]
-                    .try_into()
-                    .unwrap_or_else(|_| unreachable!());
+                // A range W long is a [T; W]: the conversion cannot fail.
+                #[allow(clippy::expect_used)]
+                let taps: &[T; W] = data[first..first + W].try_into().expect("a W-long range");
                 for (p, &v) in slab.iter_mut().zip(taps) {
                     *p += v * w1;
                 }
@@ -816,11 +809,6 @@ mod tests {
 
     /// The slow, obviously right twin: sum over every grid point of the kernel product, with the edge
     /// rule applied by brute force over an extended index range.
-    #[allow(
-        clippy::cast_precision_loss,
-        clippy::cast_possible_wrap,
-        clippy::cast_sign_loss
-    )]
     fn naive<T: Sample>(
         data: &[T],
         dims: [usize; 3],
@@ -894,7 +882,6 @@ mod tests {
         fill: T,
         herm: Option<[f64; 3]>,
     ) -> PlaneSampling<T> {
-        #[allow(clippy::cast_precision_loss)]
         let n = dims.map(|d| d as f64);
         PlaneSampling {
             origin: [-1.3, -0.7, 0.35 * n[2]],
@@ -1088,13 +1075,11 @@ mod tests {
     #[test]
     fn trilinear_reproduces_linear_functions() {
         let dims = [9, 8, 7];
-        #[allow(clippy::cast_precision_loss)]
         let f = |x: f64, y: f64, z: f64| 0.5 + 0.25 * x - 0.125 * y + 0.0625 * z;
         let mut data = vec![0.0f32; 9 * 8 * 7];
         for i2 in 0..7 {
             for i1 in 0..8 {
                 for i0 in 0..9 {
-                    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
                     {
                         data[i0 + 9 * (i1 + 8 * i2)] = f(i0 as f64, i1 as f64, i2 as f64) as f32;
                     }
@@ -1124,7 +1109,6 @@ mod tests {
                     continue;
                 }
                 inside += 1;
-                #[allow(clippy::cast_possible_truncation)]
                 let want = f(g[0], g[1], g[2]) as f32;
                 // Weights and values are f32: a few ulps of values up to ~3.
                 assert!(

@@ -151,7 +151,6 @@ impl<T> Volume<T> {
 
     /// The absolute position (mm) of voxel `i`: `(i_a - floor(n_a/2)) * d_a`.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn position_mm(&self, i: [usize; 3]) -> [f64; 3] {
         let c = self.dims.centre();
         let d = self.spacing.mm();
@@ -365,7 +364,6 @@ mod tests {
     #[test]
     fn from_fn_layout() {
         let d = Dims::new([3, 4, 5]).unwrap();
-        #[allow(clippy::cast_precision_loss)]
         let v = Volume::from_fn(d, Spacing::isotropic_mm(1.0), |i| {
             (i[0] + 10 * i[1] + 100 * i[2]) as f32
         })

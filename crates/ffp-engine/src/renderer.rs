@@ -57,7 +57,6 @@ impl View {
     /// # Errors
     /// [`EngineError::Core`] for an image with too many pixels.
     pub fn turntable(volume: &Volume<f32>, frames: usize) -> Result<Vec<Self>> {
-        #[allow(clippy::cast_precision_loss)]
         let step = 360.0 / frames.max(1) as f64;
         let rotations = turntable(ffp_core::Angles::default(), 2, step, frames)?;
         let lattice = covering_all(volume, &rotations, None)?;
@@ -138,7 +137,6 @@ impl ViewReport {
         match &self.details {
             ViewDetails::Ffp(r) => {
                 let all = r.plane_samples + r.mirrored_samples;
-                #[allow(clippy::cast_precision_loss)]
                 let pct = if all > 0 {
                     100.0 * r.mirrored_samples as f64 / all as f64
                 } else {
@@ -703,7 +701,6 @@ pub fn turntable(
     (0..frames)
         .map(|k| {
             let mut a = start.to_array();
-            #[allow(clippy::cast_precision_loss)]
             let turn = step_deg * k as f64;
             a[axis - 1] += turn;
             Ok(Rotation::from_angles(ffp_core::Angles::new(

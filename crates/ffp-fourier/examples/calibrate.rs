@@ -6,7 +6,6 @@ use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 use ffp_fourier::reference::{axis_filling_slab, exact_projection};
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
 
-#[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
 fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
     let dims = Dims::new(n).unwrap();
     let c = dims.centre();
@@ -28,7 +27,6 @@ fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
 /// The exact answer of an axial view of 1 mm voxels on the voxel grid (pixel = voxel column), which
 /// CONVENTIONS.md's exact discrete answer equals there: the plain f64 sum along axis 3. Large thin
 /// volumes are calibrated this way, where the direct DFT would take hours.
-#[allow(clippy::cast_possible_wrap, clippy::cast_sign_loss)]
 fn axis_sum(v: &Volume<f32>, lattice: &ImageLattice) -> Vec<f64> {
     let n = v.dims().get();
     let c = v.dims().centre();

@@ -51,7 +51,6 @@ fn main() {
                 let mut p = Projector::new(&s);
                 let mut each = Vec::with_capacity(FRAMES);
                 for k in 0..=FRAMES {
-                    #[allow(clippy::cast_precision_loss)]
                     let beta = 20.0 + 360.0 * k as f64 / FRAMES as f64;
                     let r = Rotation::from_angles(Angles::new(30.0, beta, 10.0).unwrap());
                     let (_, rep) = p.render_image(&r, &lattice).unwrap();

@@ -113,7 +113,6 @@ fn main() {
         let turn = std::env::var_os("FFP_TURN").is_some();
         let mut each = Vec::with_capacity(reps);
         for k in 0..reps {
-            #[allow(clippy::cast_precision_loss)]
             let rk = if turn {
                 let beta = view[1] + 360.0 * k as f64 / reps as f64;
                 Rotation::from_angles(Angles::new(view[0], beta, view[2]).unwrap())

@@ -34,11 +34,6 @@ type C64 = Complex<f64>;
 /// # Errors
 /// [`CoreError::BadPixelSpacing`] for a `finest_mm` that is not positive and finite,
 /// [`CoreError::ImageTooLarge`] if the fine lattice would have too many pixels.
-#[allow(
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss,
-    clippy::cast_precision_loss
-)]
 pub fn fine_lattice(coarse: &ImageLattice, finest_mm: f64) -> Result<([usize; 2], ImageLattice)> {
     if !(finest_mm.is_finite() && finest_mm > 0.0) {
         return Err(CoreError::BadPixelSpacing(finest_mm, finest_mm).into());
@@ -70,7 +65,6 @@ pub fn fine_lattice(coarse: &ImageLattice, finest_mm: f64) -> Result<([usize; 2]
 /// # Errors
 /// [`CoreError::OutputLength`] if `fine` is not one value per fine pixel,
 /// [`CoreError::TooMuchMemory`] if the transforms' buffers do not fit.
-#[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
 pub fn band_limit(
     fine: &[f32],
     factor: [usize; 2],
@@ -224,7 +218,6 @@ mod tests {
     /// A trigonometric polynomial inside the coarse band, sampled on the fine lattice, comes back
     /// as its samples on the coarse lattice; the mass is kept exactly.
     #[test]
-    #[allow(clippy::cast_precision_loss)]
     fn band_limited_images_come_back_at_their_coarse_samples() {
         for (m, p, finest) in [
             ([12, 10], [4.0, 3.0], 1.0),

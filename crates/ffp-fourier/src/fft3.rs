@@ -248,11 +248,6 @@ pub fn half_spectrum(input: &Fft3Input<'_>) -> Result<(HalfSpectrum, [FftCounts;
 /// `G[k0, k1, k2]` for any integer `k0` from the stored half `0 ..= L0/2`.
 fn read_full(s: &HalfSpectrum, k0: i64, k1: usize, k2: usize) -> C32 {
     let [s0, l1, l2] = s.stored;
-    #[allow(
-        clippy::cast_possible_wrap,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_truncation
-    )]
     let k = k0.rem_euclid(s.padded[0] as i64) as usize;
     let l0 = s.padded[0];
     if k <= l0 / 2 {
@@ -270,7 +265,6 @@ fn fill_margins(s: &mut HalfSpectrum) {
         return;
     }
     let h0 = s.padded[0] / 2 + 1;
-    #[allow(clippy::cast_possible_wrap)]
     let margin_k0: Vec<(usize, i64)> = (0..h)
         .map(|s| (s, s as i64 - h as i64))
         .chain((h + h0..s0).map(|s| (s, s as i64 - h as i64)))
@@ -302,7 +296,6 @@ mod tests {
     use rand::{Rng, SeedableRng, rngs::StdRng};
 
     /// Direct 3D DFT of a centred source on the padded grid, in f64.
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_wrap)]
     fn direct(src: &[f32], m: [usize; 3], l: [usize; 3], k: [i64; 3]) -> Complex<f64> {
         let mut acc = Complex::new(0.0, 0.0);
         for j2 in 0..m[2] {
@@ -373,9 +366,7 @@ mod tests {
             for k2 in 0..l[2] {
                 for k1 in 0..l[1] {
                     for st in 0..s0 {
-                        #[allow(clippy::cast_possible_wrap)]
                         let k0 = st as i64 - h as i64;
-                        #[allow(clippy::cast_possible_wrap)]
                         let want = direct(&src, m, l, [k0, k1 as i64, k2 as i64]);
                         let got = s.data[st + s0 * (k1 + l1 * k2)];
                         let err = ((f64::from(got.re) - want.re).powi(2)

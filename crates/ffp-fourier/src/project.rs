@@ -275,7 +275,6 @@ impl<'s> Projector<'s> {
     }
 }
 
-#[allow(clippy::cast_precision_loss, clippy::too_many_lines)]
 fn render_full(
     s: &Spectrum,
     rotation: &Rotation,
@@ -446,7 +445,6 @@ fn render_full(
     // A power of two (both factors are), applied in f64: exact wherever the pixel is a normal
     // float32, which the preparation's range checks make sure of.
     let unscale = 2f64.powi(scale_exp) / s.prescale;
-    #[allow(clippy::cast_possible_truncation)]
     let apply = |x: f32| (f64::from(x) * unscale) as f32;
     out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
         for (x, column) in row.iter_mut().zip(real.chunks_exact(m2)) {

@@ -10,7 +10,6 @@ use ffp_core::{Dims, ImageLattice, Rotation, Spacing, Volume};
 
 /// The plane frequencies of index `a` for an axis of `m` pixels of spacing `p`: `a / (m p)`, `a` in
 /// `[-floor(m/2), m - floor(m/2))`.
-#[allow(clippy::cast_precision_loss, clippy::cast_possible_wrap)]
 fn freqs(m: usize, p: f64) -> Vec<(i64, f64)> {
     let f = (m / 2) as i64;
     (0..m as i64)
@@ -20,7 +19,6 @@ fn freqs(m: usize, p: f64) -> Vec<(i64, f64)> {
 
 /// The exact band-limited projection, row-major `M2 x M1`, value x mm. NaN voxels count as 0.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn exact_projection(
     volume: &Volume<f32>,
     rotation: &Rotation,
@@ -103,7 +101,6 @@ pub fn exact_projection(
 /// # Panics
 /// If a dimension is zero.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
     let dims = Dims::new(n).unwrap_or_else(|e| panic!("slab dimensions {n:?}: {e}"));
     let c = dims.centre();
@@ -126,7 +123,6 @@ pub fn axis_filling_slab(n: [usize; 3]) -> Volume<f32> {
 /// # Panics
 /// If `n` is zero.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn timing_ball(n: usize, textured: bool) -> Volume<f32> {
     let dims = Dims::new([n; 3]).unwrap_or_else(|e| panic!("ball of {n}^3: {e}"));
     Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {

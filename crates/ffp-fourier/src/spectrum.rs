@@ -132,11 +132,6 @@ pub fn transformed_box(m: [usize; 3], sigma: f64) -> [usize; 3] {
 /// Padded sizes for a box of `m` voxels at oversampling `sigma` (exactly `m` at `sigma = 1`;
 /// `usize::MAX` for an axis beyond [`ffp_core::lattice::MAX_FFT_SIZE`], which no memory holds).
 #[must_use]
-#[allow(
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss
-)]
 pub fn padded_sizes(m: [usize; 3], sigma: f64) -> [usize; 3] {
     m.map(|x| {
         if sigma <= 1.0 {
@@ -209,7 +204,6 @@ impl Spectrum {
         options.limits.check("the half spectrum", needed)?;
 
         // Deapodization: 1 / phi_hat(j_c / L) per axis, j_c the centred source index.
-        #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
         let deapod: [Vec<f32>; 3] = [0, 1, 2].map(|a| {
             (0..m[a])
                 .map(|j| {
@@ -280,7 +274,6 @@ impl Spectrum {
             0
         };
         let prescale = 2f64.powi(exponent);
-        #[allow(clippy::cast_possible_truncation)]
         let prescale_f32 = prescale as f32;
         let row = |j1: usize, j2: usize, out: &mut [f32]| {
             // Guard rows and the two guard values of each row are the zeros around the support.
@@ -311,7 +304,6 @@ impl Spectrum {
             limits: options.limits,
         };
         let (half, ffts) = half_spectrum(&input)?;
-        #[allow(clippy::cast_possible_truncation)]
         let dc = (sum * prescale) as f32;
 
         let c = dims.centre();
@@ -320,7 +312,6 @@ impl Spectrum {
         } else {
             vec![crop]
         };
-        #[allow(clippy::cast_precision_loss)]
         let shell = bricks
             .iter()
             .map(|b| {
@@ -333,7 +324,6 @@ impl Spectrum {
                 )
             })
             .collect();
-        #[allow(clippy::cast_precision_loss)]
         let centre_mm = [0, 1, 2]
             .map(|a| (crop.lo[a] as f64 - guard as f64 + (m[a] / 2) as f64 - c[a] as f64) * d[a]);
         let full = padded_sizes(n, setting.sigma);

@@ -15,7 +15,6 @@ fn rel_l2(got: &[f32], want: &[f64]) -> (f64, usize) {
 
 /// A test object with hard edges (an off-centre ellipsoid), smooth structure (a Gaussian), and
 /// random texture, so that every frequency is present.
-#[allow(clippy::cast_precision_loss)]
 fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
     let dims = Dims::new(n).unwrap();
     let c = dims.centre();
@@ -26,16 +25,12 @@ fn object(n: [usize; 3], d: [f64; 3]) -> Volume<f32> {
         let ell = (x[0] - 0.1).powi(2) / 0.5 + (x[1] + 0.05).powi(2) / 0.3 + x[2].powi(2) / 0.6;
         let gauss = (-(x[0] * x[0] + (x[1] - 0.2).powi(2) + x[2] * x[2]) * 6.0).exp();
         let hash = ((i[0] * 73_856_093) ^ (i[1] * 19_349_663) ^ (i[2] * 83_492_791)) % 1000;
-        #[allow(clippy::cast_possible_truncation)]
         let v = if ell < 1.0 {
             1.0 + 0.1 * hash as f64 / 1000.0
         } else {
             0.0
         } + 2.0 * gauss;
-        #[allow(clippy::cast_possible_truncation)]
-        {
-            v as f32
-        }
+        v as f32
     })
     .unwrap()
 }
@@ -192,13 +187,10 @@ fn rotation_by_360_degrees_is_the_same_view() {
 fn a_sphere_looks_the_same_from_everywhere() {
     let n = 17;
     let dims = Dims::new([n; 3]).unwrap();
-    #[allow(clippy::cast_precision_loss)]
     let v = Volume::from_fn(dims, Spacing::isotropic_mm(1.0), |i| {
         let r2: f64 = i.iter().map(|&x| (x as f64 - 8.0).powi(2)).sum();
         // A smooth radial bump, nearly band-limited so that its samples' interpolant is near-isotropic.
-        #[allow(clippy::cast_possible_truncation)]
-        let v = (-r2 / 8.0).exp() as f32;
-        v
+        (-r2 / 8.0).exp() as f32
     })
     .unwrap();
     let lattice = ImageLattice::new([32, 32], [1.0, 1.0]).unwrap();

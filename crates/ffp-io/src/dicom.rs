@@ -164,7 +164,6 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// [`IoError::BadFile`] for a folder without DICOM images, an unknown series UID, or an
 /// inconsistent series; [`IoError::Unsupported`] for colour or multi-frame images or pixel data
 /// dicom-rs cannot decode; [`IoError::TooLarge`] before allocating.
-#[allow(clippy::too_many_lines)]
 pub fn read_dicom_series(
     dir: &Path,
     series: Option<&str>,
@@ -345,7 +344,6 @@ pub fn read_dicom_series(
                 good.push(false);
             }
         }
-        #[allow(clippy::cast_precision_loss)]
         control.report((k + 1) as f32 / slices.len() as f32);
         if control.is_cancelled() {
             return Err(IoError::Cancelled {
@@ -388,7 +386,6 @@ pub fn read_dicom_series(
         let missing: usize = steps
             .iter()
             .map(|s| {
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let k = (s / base).round() as usize;
                 k.saturating_sub(1)
             })

@@ -56,7 +56,6 @@ fn boolean(v: &str) -> bool {
 ///
 /// # Errors
 /// See [`crate::read_volume`].
-#[allow(clippy::too_many_lines)]
 pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result<LoadedVolume> {
     let bad = |m: String| IoError::bad_file(path, m);
     let mut r = open(path)?;

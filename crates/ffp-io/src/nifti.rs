@@ -150,7 +150,6 @@ pub fn parse_header(path: &Path, b: &[u8]) -> Result<NiftiHeader> {
             b"ni2\0\r\n\x1a\n" => true,
             _ => return Err(bad("not a NIfTI-2 file (wrong magic)")),
         };
-        #[allow(clippy::cast_precision_loss)]
         Ok(NiftiHeader {
             version,
             endian,
@@ -346,7 +345,6 @@ fn check_data_size(data_path: &Path, stream: &Stream, declared: u64, detail: &st
 /// Reads a NIfTI-1 or NIfTI-2 volume. 4D (and higher) files open their first volume and say so in
 /// the notes; `scl_slope`/`scl_inter` are applied; the orientation is the sform when its code is
 /// set, else the qform, in mm.
-#[allow(clippy::too_many_lines)]
 pub(crate) fn read(
     path: &Path,
     opts: &crate::ReadOptions,
@@ -486,7 +484,6 @@ pub(crate) fn read(
         }
         let img = pair_data_file(path)?;
         let data = Stream::open(&img)?;
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let offset = h.vox_offset.max(0.0) as u64;
         (img, data, offset)
     } else {
@@ -496,7 +493,6 @@ pub(crate) fn read(
                 h.vox_offset
             )));
         }
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let offset = h.vox_offset as u64;
         (path.to_owned(), r, offset)
     };

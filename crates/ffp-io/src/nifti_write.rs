@@ -26,7 +26,6 @@ pub(crate) const VOX_OFFSET: usize = 352;
 
 /// The world-from-voxel affine the writer stores (row-major 4x4, mm), the conventions' layout.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn conventions_affine(volume: &Volume<f32>) -> [[f64; 4]; 4] {
     let d = volume.spacing().mm();
     let c = volume.dims().centre();
@@ -43,7 +42,6 @@ pub fn conventions_affine(volume: &Volume<f32>) -> [[f64; 4]; 4] {
 ///
 /// # Errors
 /// [`IoError::Unsupported`] when a dimension exceeds NIfTI-1's `i16` limit of 32767.
-#[allow(clippy::cast_possible_truncation)]
 pub fn nifti1_header(path: &Path, volume: &Volume<f32>) -> Result<Vec<u8>> {
     let mut dim = [1i16; 8];
     dim[0] = 3;

@@ -42,7 +42,6 @@ pub fn npy_header_f32(shape: &[usize]) -> Vec<u8> {
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&[1, 0]);
     // The dict is a few dozen bytes for any realistic rank, far below u16::MAX.
-    #[allow(clippy::cast_possible_truncation)]
     out.extend_from_slice(&(dict.len() as u16).to_le_bytes());
     out.extend_from_slice(dict.as_bytes());
     out
@@ -173,7 +172,6 @@ pub fn read_npy_f32(path: &Path, limits: &Limits) -> Result<NpyArray> {
         .alloc("npy array", count, 0.0_f32)
         .map_err(|e| IoError::from_core_in_file(path, e))?;
     for (out, c) in data.iter_mut().zip(body[..want].chunks_exact(size)) {
-        #[allow(clippy::cast_possible_truncation)]
         let v = match (size, little) {
             (4, true) => f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
             (4, false) => f32::from_be_bytes([c[0], c[1], c[2], c[3]]),

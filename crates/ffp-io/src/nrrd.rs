@@ -99,7 +99,6 @@ fn parse_directions(s: &str) -> Option<Vec<Option<[f64; 3]>>> {
 ///
 /// # Errors
 /// See [`crate::read_volume`].
-#[allow(clippy::too_many_lines)]
 pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result<LoadedVolume> {
     let bad = |m: String| IoError::bad_file(path, m);
     let mut r = open(path)?;
@@ -456,7 +455,6 @@ fn read_text_samples<R: BufRead>(
         let v = text
             .parse::<f64>()
             .map_err(|_| IoError::bad_file(path, format!("text data: '{text}' is not a number")))?;
-        #[allow(clippy::cast_possible_truncation)]
         out.push(v as f32);
         token.clear();
         Ok(())

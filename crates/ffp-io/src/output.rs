@@ -941,7 +941,6 @@ mod tests {
     }
 
     #[test]
-    #[allow(clippy::cast_precision_loss)]
     fn planned_sizes_are_those_of_the_files_written() {
         let d = dir("sizes");
         let opts = ImageWriteOptions::default();

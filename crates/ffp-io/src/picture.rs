@@ -181,7 +181,6 @@ pub fn write_png(path: &Path, image: &ImageF32, opts: &ImageWriteOptions) -> Res
     };
     let mut w = OutputFile::create(path)?;
     // check_size_fits bounds both sizes by u32::MAX.
-    #[allow(clippy::cast_possible_truncation)]
     PngEncoder::new(&mut w)
         .write_image(&bytes, image.width() as u32, image.height() as u32, color)
         .map_err(|e| image_error(path, e))?;
@@ -227,7 +226,6 @@ pub fn write_gif(
     let mut nan_count = 0;
     {
         // check_size_fits bounds both sizes by u16::MAX.
-        #[allow(clippy::cast_possible_truncation)]
         let (width, height) = (size[0] as u16, size[1] as u16);
         let mut encoder =
             ::gif::Encoder::new(&mut w, width, height, &palette).map_err(|e| gif_error(path, e))?;
@@ -235,7 +233,6 @@ pub fn write_gif(
             .set_repeat(::gif::Repeat::Infinite)
             .map_err(|e| gif_error(path, e))?;
         let delay = u16::try_from(opts.frame_delay_ms.div_ceil(10).max(1)).unwrap_or(u16::MAX);
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         for frame in frames {
             let indices: Vec<u8> = frame
                 .data()

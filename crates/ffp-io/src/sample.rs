@@ -131,7 +131,6 @@ fn bytes<const N: usize>(c: &[u8], endian: Endian) -> [u8; N] {
 
 /// Converts one sample (little-endian after the swap in `bytes`) to f64.
 #[inline]
-#[allow(clippy::cast_precision_loss)]
 fn value(c: &[u8], dtype: DataType, endian: Endian) -> f64 {
     match dtype {
         DataType::U8 => f64::from(c[0]),
@@ -215,7 +214,6 @@ pub(crate) fn read_samples<R: Read>(
             ));
         }
         let samples = buf[..want].chunks_exact(size);
-        #[allow(clippy::cast_possible_truncation)]
         match (decode.dtype, decode.scale) {
             (DataType::F32, None) => {
                 out.extend(samples.map(|c| f32::from_le_bytes(bytes(c, decode.endian))));
@@ -227,7 +225,6 @@ pub(crate) fn read_samples<R: Read>(
                 );
             }
         }
-        #[allow(clippy::cast_precision_loss)]
         control.report(out.len() as f32 / count.max(1) as f32);
         if control.is_cancelled() {
             return Err(IoError::Cancelled {

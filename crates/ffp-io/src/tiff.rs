@@ -36,7 +36,6 @@ pub fn write_tiff(path: &Path, frames: &[&ImageF32]) -> Result<()> {
         let mut encoder = TiffEncoder::new(&mut w).map_err(|e| encode_error(path, &e))?;
         for frame in frames {
             // check_size_fits bounds both sizes by u32::MAX.
-            #[allow(clippy::cast_possible_truncation)]
             let (width, height) = (frame.width() as u32, frame.height() as u32);
             encoder
                 .write_image::<Gray32Float>(width, height, frame.data())

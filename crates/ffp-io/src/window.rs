@@ -56,11 +56,6 @@ impl Window {
     }
 
     /// [`Window::percentiles`] of values that are all finite, reordered in place.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
     pub(crate) fn percentiles_of_finite(mut finite: Vec<f32>, lo_pct: f64, hi_pct: f64) -> Self {
         if finite.is_empty() {
             return Self::from_range(0.0, 0.0);
@@ -157,7 +152,6 @@ impl fmt::Debug for Lut {
 /// `t` in `[0, 1]` to 8 bits, rounding to nearest.
 #[inline]
 #[must_use]
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub(crate) fn to_u8(t: f64) -> u8 {
     (t * 255.0).round() as u8
 }
@@ -165,7 +159,6 @@ pub(crate) fn to_u8(t: f64) -> u8 {
 /// `t` in `[0, 1]` to 16 bits, rounding to nearest.
 #[inline]
 #[must_use]
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 pub(crate) fn to_u16(t: f64) -> u16 {
     (t * 65535.0).round() as u16
 }
@@ -195,7 +188,6 @@ mod tests {
 
     #[test]
     fn percentiles_clip_outliers() {
-        #[allow(clippy::cast_precision_loss)]
         let mut data: Vec<f32> = (0..=100).map(|i| i as f32).collect();
         data.push(1e6);
         data.push(f32::NAN);

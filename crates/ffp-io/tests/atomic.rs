@@ -23,7 +23,6 @@ const CHILD_DIR: &str = "FFP_IO_ATOMIC_CHILD_DIR";
 const LIMIT_BLOCKS: u32 = 256;
 
 /// Pseudo-random values in [0, 1), so that no compressor gets under the limit.
-#[allow(clippy::cast_precision_loss)]
 fn noise(n: usize, seed: u64) -> Vec<f32> {
     let mut s = seed;
     (0..n)

@@ -17,7 +17,6 @@ fn out(name: &str) -> PathBuf {
 
 fn test_volume() -> Volume<f32> {
     let dims = Dims::new([7, 5, 3]).unwrap();
-    #[allow(clippy::cast_precision_loss)]
     Volume::from_fn(dims, Spacing::new([0.5, 2.0, 3.0]).unwrap(), |i| {
         if i == [1, 1, 1] {
             f32::NAN

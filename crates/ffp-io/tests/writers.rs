@@ -21,7 +21,6 @@ fn out(name: &str) -> PathBuf {
 }
 
 /// A 5x3 image whose pixel (u, v) is `u + 10 v`, so rows and columns are told apart.
-#[allow(clippy::cast_precision_loss)]
 fn ramp() -> ImageF32 {
     let (m1, m2) = (5, 3);
     ImageF32::new(
@@ -119,7 +118,6 @@ fn tiff_is_float_gray_and_pages() {
 }
 
 /// The windowed 8-bit level of `x` under the window `lo..hi`, by the definition in `window.rs`.
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 fn level8(x: f32, lo: f64, hi: f64) -> u8 {
     (((f64::from(x) - lo) / (hi - lo)).clamp(0.0, 1.0) * 255.0).round() as u8
 }
@@ -196,7 +194,6 @@ fn png_colour_lut() {
     ));
 }
 
-#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 fn ffp_test_u8(t: f64) -> u8 {
     (t * 255.0).round() as u8
 }
@@ -217,7 +214,6 @@ fn bad_window_is_the_callers_fault() {
 #[test]
 fn gif_frames_share_one_gray_window() {
     let a = ramp();
-    #[allow(clippy::cast_precision_loss)]
     let b = ImageF32::new([5, 3], a.data().iter().map(|v| v + 24.0).collect()).unwrap();
     let path = out("cine.gif");
     let summary = write_stack(&path, &[a.clone(), b], &ImageWriteOptions::default()).unwrap();
@@ -259,7 +255,6 @@ fn unknown_extension_names_the_supported_ones() {
 
 fn test_volume() -> Volume<f32> {
     let dims = Dims::new([4, 3, 2]).unwrap();
-    #[allow(clippy::cast_precision_loss)]
     Volume::from_fn(dims, Spacing::new([0.5, 2.0, 3.0]).unwrap(), |i| {
         (i[0] + 10 * i[1] + 100 * i[2]) as f32
     })
@@ -368,7 +363,6 @@ fn npy_reads_in_numpy_if_available() {
 }
 
 #[test]
-#[allow(clippy::cast_precision_loss)]
 fn stack_percentile_window_is_over_the_finite_values_of_all_frames() {
     let frames: Vec<ImageF32> = (0..3)
         .map(|k| {

@@ -162,7 +162,6 @@ pub fn ct_head(frame: &Frame) -> EllipsoidSet {
 /// The radius (mm) of the reconstruction cylinder of `ct-head-padded`: the circle inscribed in an
 /// axial slice, `min(n1 d1, n2 d2) / 2`.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn reconstruction_radius_mm(frame: &Frame) -> f64 {
     let n = frame.dims().get();
     let d = frame.spacing().mm();

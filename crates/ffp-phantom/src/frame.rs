@@ -22,7 +22,6 @@ pub struct Frame {
 impl Frame {
     /// The frame of a volume of `dims` voxels of `spacing`: `scale_mm = min_a(n_a d_a) / 2`.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn new(dims: Dims, spacing: Spacing) -> Self {
         let n = dims.get();
         let d = spacing.mm();
@@ -64,7 +63,6 @@ impl Frame {
     /// Absolute position (mm) of voxel `i`, as CONVENTIONS.md places it: `(i_a - floor(n_a/2)) d_a`.
     #[must_use]
     #[inline]
-    #[allow(clippy::cast_precision_loss)]
     pub fn voxel_position_mm(&self, i: [usize; 3]) -> DVec3 {
         let c = self.dims.centre();
         let d = self.spacing.mm();
@@ -100,11 +98,6 @@ impl VoxelRow<'_> {
 
     /// The voxels `i` whose first coordinate may lie in `[lo, hi]` mm: a conservative range (one
     /// voxel of slack on each side), clamped to the row.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
     pub fn index_range(&self, lo: f64, hi: f64) -> std::ops::Range<usize> {
         let n = self.xs.len();
         let (x0, step) = (
@@ -119,11 +112,6 @@ impl VoxelRow<'_> {
 
     /// The voxels whose first coordinate surely lies in `[lo, hi]` mm: the range shrunk by one voxel
     /// of slack on each side (possibly empty), clamped to the row.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
     pub fn index_range_within(&self, lo: f64, hi: f64) -> std::ops::Range<usize> {
         let n = self.xs.len();
         let (x0, step) = (

@@ -196,11 +196,6 @@ impl BlobSet {
     /// from an exact value at its voxel nearest the peak and walks outwards, where values only fall,
     /// so nothing underflows before it should; the relative rounding error stays below about
     /// `BLOCK^2 eps / 2 ~ 1e-12`, far below float32 resolution.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
     pub(crate) fn add_row(&self, row: &VoxelRow<'_>, acc: &mut [f64]) {
         let n = row.xs.len();
         let step = if n > 1 { row.xs[1] - row.xs[0] } else { 1.0 };
@@ -306,11 +301,8 @@ mod tests {
     /// Trapezoid rule with step `h` over `[lo, hi]`. For a Gaussian of width `w` on a wide enough
     /// interval its error is `~2 exp(-2 pi^2 w^2 / h^2)` (Poisson summation), i.e. none at `h = w/4`.
     fn trapezoid(f: impl Fn(f64) -> f64, lo: f64, hi: f64, h: f64) -> f64 {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = ((hi - lo) / h).ceil() as usize;
-        #[allow(clippy::cast_precision_loss)]
         let h = (hi - lo) / n as f64;
-        #[allow(clippy::cast_precision_loss)]
         let inner: f64 = (1..n).map(|k| f(lo + k as f64 * h)).sum();
         h * (inner + 0.5 * (f(lo) + f(hi)))
     }

@@ -277,7 +277,6 @@ impl Scene {
     }
 
     /// Writes one row of voxels; `acc` is per-thread scratch.
-    #[allow(clippy::cast_possible_truncation)]
     fn fill_row(&self, row: &VoxelRow<'_>, acc: &mut Vec<f64>, out: &mut [f32]) {
         let reset = |acc: &mut Vec<f64>| {
             acc.clear();

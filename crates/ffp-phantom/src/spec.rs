@@ -110,8 +110,9 @@ impl std::str::FromStr for PhantomSpec {
 }
 
 fn default_dims() -> Dims {
-    // 128^3 elements cannot overflow or be zero.
-    Dims::new([DEFAULT_SIZE; 3]).unwrap_or_else(|_| unreachable!("128^3 is a valid size"))
+    // 128^3 elements can neither overflow nor be zero, so this cannot fail.
+    #[allow(clippy::expect_used)]
+    Dims::new([DEFAULT_SIZE; 3]).expect("128^3 is a valid size")
 }
 
 /// Splits `N` or `N1xN2xN3` (separator `x` or `X`) into three parts, repeating a single one.

@@ -53,7 +53,6 @@ impl SplitMix64 {
     }
 
     /// A uniform number in `[0, 1)` with 53 random bits.
-    #[allow(clippy::cast_precision_loss)]
     pub fn uniform(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
@@ -83,7 +82,6 @@ mod tests {
     }
 
     #[test]
-    #[allow(clippy::cast_precision_loss)]
     fn normals_have_unit_moments() {
         let n = 200_000u64;
         let (mut s1, mut s2) = (0.0, 0.0);

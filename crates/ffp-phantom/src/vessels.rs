@@ -149,7 +149,6 @@ impl VesselTree {
                 brightness: t.brightness,
             })
             .collect();
-        #[allow(clippy::cast_precision_loss)]
         let cell_mm = 2.0 * s / GRID as f64;
         let grid_lo_mm = -s;
         let (cell_start, cell_tubes) = bin(&tubes, grid_lo_mm, cell_mm);
@@ -247,7 +246,6 @@ impl VesselTree {
         }
         for (i, (out, &v)) in out.iter_mut().zip(vessel.iter()).enumerate() {
             let b = self.background_mm(row.at(i));
-            #[allow(clippy::cast_possible_truncation)]
             {
                 *out = with_noise(b + (1.0 - b) * v, row.first_index + i as u64) as f32;
             }
@@ -256,10 +254,8 @@ impl VesselTree {
 
     /// The grid cell index along one axis of coordinate `x_mm`, if inside the grid.
     #[inline]
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     fn cell_index(&self, x_mm: f64) -> Option<usize> {
         let rel = (x_mm - self.grid_lo_mm) / self.cell_mm;
-        #[allow(clippy::cast_precision_loss)]
         (rel >= 0.0 && rel < GRID as f64).then_some(rel as usize)
     }
 
@@ -352,11 +348,6 @@ fn grow(rng: &mut SplitMix64, tubes: &mut Vec<Tube>, branch: Branch) {
 
 /// Bins tubes into the grid: a tube is listed in every cell whose centre lies within its radius plus
 /// the cell's half-diagonal of its axis, so no cell misses a tube that reaches into it.
-#[allow(
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss,
-    clippy::cast_precision_loss
-)]
 fn bin(tubes: &[Tube], lo_mm: f64, cell_mm: f64) -> (Vec<u32>, Vec<u32>) {
     let cells = GRID * GRID * GRID;
     let half_diagonal = cell_mm * 3f64.sqrt() / 2.0;

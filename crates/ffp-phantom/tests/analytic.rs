@@ -60,7 +60,6 @@ fn integrate_piecewise_constant(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, h: f64
             (i1 + i2, j1 + j2)
         }
     }
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = ((hi - lo) / h).ceil() as u32;
     let at = |k: u32| lo + (hi - lo) * f64::from(k) / f64::from(n);
     let (mut total, mut jumps) = (0.0, 0.0);
@@ -133,7 +132,6 @@ fn check_ellipsoid_mips(phantom: Phantom, depth: Option<DepthRange>) {
     let (lo, hi) = DepthRange::bounds(depth);
     let (lo, hi) = (lo.max(-reach), hi.min(reach));
     let h = 0.02;
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = ((hi - lo) / h).ceil() as u32;
     let mut above_background = 0;
     for (u, v) in some_pixels(&lattice) {
@@ -166,7 +164,6 @@ fn ellipsoid_mips_match_dense_sampling() {
 /// Trapezoid rule; for a Gaussian of width w on an interval reaching far into both tails its error is
 /// ~2 exp(-2 pi^2 w^2 / h^2) (Poisson summation).
 fn trapezoid(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, h: f64) -> f64 {
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = ((hi - lo) / h).ceil() as u32;
     let step = (hi - lo) / f64::from(n);
     let inner: f64 = (1..n).map(|k| f(lo + f64::from(k) * step)).sum();
@@ -175,7 +172,6 @@ fn trapezoid(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, h: f64) -> f64 {
 
 /// Composite Simpson rule, error <= (hi - lo) h^4 max|f''''| / 180.
 fn simpson(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, h: f64) -> f64 {
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = 2 * ((hi - lo) / (2.0 * h)).ceil() as u32;
     let step = (hi - lo) / f64::from(n);
     let inner: f64 = (1..n)
@@ -231,7 +227,6 @@ fn blob_sums_match_quadrature() {
 /// around the best sample. Exact to rounding when the best sample lies in the basin of the global
 /// maximum, which holds when `h` is well below the width of every peak.
 fn maximize(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, h: f64) -> f64 {
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = ((hi - lo) / h).ceil() as u32;
     let step = (hi - lo) / f64::from(n);
     let best = (0..=n)

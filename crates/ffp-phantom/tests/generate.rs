@@ -31,7 +31,6 @@ fn volumes_have_the_asked_layout_and_sample_the_function_at_voxel_centres() {
                     let got = volume.at([i, j, k]);
                     // The row-by-row generation against point evaluation at the voxel, which for
                     // all but vessels is the phantom function at the core's own voxel position.
-                    #[allow(clippy::cast_possible_truncation)]
                     let alone = scene.voxel_value([i, j, k]) as f32;
                     if phantom != Phantom::Vessels {
                         let x = DVec3::from_array(volume.position_mm([i, j, k]));
@@ -66,7 +65,6 @@ fn ellipsoid_phantoms_equal_point_evaluation_at_every_voxel() {
         for k in 0..45 {
             for j in 0..60 {
                 for i in 0..71 {
-                    #[allow(clippy::cast_possible_truncation)]
                     let alone = scene.voxel_value([i, j, k]) as f32;
                     mismatches += usize::from(volume.at([i, j, k]).to_bits() != alone.to_bits());
                 }
@@ -132,7 +130,6 @@ fn generation_is_deterministic_and_independent_of_threads() {
 }
 
 fn hu_values(volume: &Volume<f32>) -> BTreeSet<i32> {
-    #[allow(clippy::cast_possible_truncation)]
     volume.data().iter().map(|&x| x as i32).collect()
 }
 
@@ -183,7 +180,6 @@ fn padded_ct_head_has_padding_outside_the_circle_and_the_head_inside() {
         }
     }
     // Outside the circle: 1 - pi/4 of each slice.
-    #[allow(clippy::cast_precision_loss)]
     let fraction = f64::from(outside) / padded.data().len() as f64;
     assert!(
         (fraction - (1.0 - std::f64::consts::FRAC_PI_4)).abs() < 0.01,
@@ -206,13 +202,11 @@ fn vessels_are_bright_on_a_dim_noisy_background() {
     for k in 0..n3 {
         for j in 0..n2 {
             for i in 0..n1 {
-                #[allow(clippy::cast_possible_truncation)]
                 let alone = scene.voxel_value([i, j, k]) as f32;
                 assert_eq!(volume.at([i, j, k]), alone, "voxel {i},{j},{k}");
             }
         }
     }
-    #[allow(clippy::cast_precision_loss)]
     let bright = data.iter().filter(|&&x| x > 0.5).count() as f64 / data.len() as f64;
     // A sparse tree: well under 5% of the voxels, but some.
     assert!(bright > 1e-4 && bright < 0.05, "{bright}");
@@ -233,7 +227,6 @@ fn vessels_are_bright_on_a_dim_noisy_background() {
             }
         }
     }
-    #[allow(clippy::cast_precision_loss)]
     let n = residuals.len() as f64;
     assert!(n > 2000.0, "{n}");
     let mean = residuals.iter().sum::<f64>() / n;

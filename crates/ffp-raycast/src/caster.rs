@@ -104,7 +104,6 @@ impl<'v> RayCaster<'v> {
 
     /// The edges (mm) of a box around every point any ray reads: the array widened by the
     /// interpolants' reach (a voxel and a half on each side).
-    #[allow(clippy::cast_precision_loss)]
     fn box_mm(&self) -> [f64; 3] {
         let n = self.volume.dims().get();
         let d = self.volume.spacing().mm();
@@ -122,7 +121,6 @@ impl<'v> RayCaster<'v> {
     /// area where the image covers the box's shadow, and to at most the rays times the box's
     /// diagonal where it does not.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn estimated_samples(&self, lattice: &ImageLattice, dt_mm: f64) -> f64 {
         let diagonal = self.box_diagonal_mm();
         let box_volume: f64 = self.box_mm().iter().product();
@@ -315,7 +313,7 @@ impl<'v> RayCaster<'v> {
         )
     }
 
-    #[allow(clippy::cast_precision_loss, clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn render_impl(
         &self,
         rotation: &Rotation,
@@ -502,7 +500,6 @@ impl RayGeometry {
             [b, c]
                 .iter()
                 .map(|&i| {
-                    #[allow(clippy::cast_precision_loss)]
                     let stride = ctx.vol.index_stride[i] as f64;
                     (d[i] - d[ax] * dir[i] / dir[ax]).abs() * stride
                 })

@@ -22,7 +22,6 @@ impl<'c> RowCounter<'c> {
     }
 
     /// One more row done.
-    #[allow(clippy::cast_precision_loss)]
     pub(crate) fn row_done(&self) {
         if self.control.reports() {
             let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;

@@ -40,14 +40,12 @@ pub(crate) fn each3<T>(f: impl Fn(usize) -> T) -> [T; 3] {
 }
 
 #[inline]
-#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
 fn floor_i64(x: f64) -> i64 {
     let i = x as i64;
     if (i as f64) > x { i - 1 } else { i }
 }
 
 #[inline]
-#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
 fn ceil_i64(x: f64) -> i64 {
     let i = x as i64;
     if (i as f64) < x { i + 1 } else { i }
@@ -87,7 +85,6 @@ impl Prog {
     /// Node `k`'s position: the single definition that samplers and bricks both use, so that a
     /// node's brick is exactly the brick of the cell it is sampled in.
     #[inline(always)]
-    #[allow(clippy::cast_precision_loss)]
     pub fn pos(&self, k: i64) -> [f64; 3] {
         let kf = k as f64;
         [
@@ -98,7 +95,6 @@ impl Prog {
     }
 
     #[inline]
-    #[allow(clippy::cast_precision_loss)]
     pub fn t(&self, k: i64) -> f64 {
         self.t0 + k as f64 * self.dt
     }
@@ -246,7 +242,6 @@ impl SweepRay {
 
     /// The cells node `k`'s lookup reads, on axes `[ax, b, c]`.
     #[inline(always)]
-    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
     pub fn cells(&self, [ax, b, c]: [usize; 3], k: i64) -> [usize; 3] {
         let mut cell = [0; 3];
         cell[ax] = k.clamp(0, self.la) as usize;
@@ -262,7 +257,6 @@ impl SweepRay {
     /// the node was not judged by (a skipped sample would then not be 0) and where a NaN
     /// neighbour has weight 1e-16 instead of 0.
     #[inline(never)]
-    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
     pub fn masked(&self, d: &[f32], k: i64, rule: TapRule) -> f32 {
         let (ib, fb) = fixed_cell(self.qb0 + k * self.dqb, self.lb);
         let (ic, fc) = fixed_cell(self.qc0 + k * self.dqc, self.lc);
@@ -287,11 +281,6 @@ impl SweepRay {
     /// the cells may leave the array (else the caller checked they do not); `PAIR`: the first
     /// in-plane axis has tap stride 1, so a row's two taps are adjacent.
     #[inline(always)]
-    #[allow(
-        clippy::cast_precision_loss,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_truncation
-    )]
     fn sweep<A: Acc, const CLAMP: bool, const PAIR: bool>(
         &self,
         d: &[f32],
@@ -331,12 +320,11 @@ impl SweepRay {
             };
             let base = slice + ib * sb + ic * sc;
             let taps = if PAIR {
-                let r0: [f32; 2] = d[base..base + 2]
-                    .try_into()
-                    .unwrap_or_else(|_| unreachable!());
-                let r1: [f32; 2] = d[base + tc..base + tc + 2]
-                    .try_into()
-                    .unwrap_or_else(|_| unreachable!());
+                // Ranges two long are [f32; 2]: the conversions cannot fail.
+                #[allow(clippy::expect_used)]
+                let r0: [f32; 2] = d[base..base + 2].try_into().expect("a pair");
+                #[allow(clippy::expect_used)]
+                let r1: [f32; 2] = d[base + tc..base + tc + 2].try_into().expect("a pair");
                 [r0[0], r0[1], r1[0], r1[1]]
             } else {
                 [d[base], d[base + tb], d[base + tc], d[base + t11]]
@@ -445,7 +433,6 @@ pub(crate) const FIXED_BITS: u32 = 32;
 
 /// `x` in fixed point (truncated; only consistency matters, and every user goes through here).
 #[inline]
-#[allow(clippy::cast_possible_truncation, clippy::cast_precision_loss)]
 pub(crate) fn fixed(x: f64) -> i64 {
     (x * (1u64 << FIXED_BITS) as f64) as i64
 }
@@ -453,7 +440,6 @@ pub(crate) fn fixed(x: f64) -> i64 {
 /// `VolView::cell` in fixed point: the cell `floor(q)` clamped to `[0, last]`, and the fraction
 /// within it clamped to `[0, 1]` (a node a rounding error outside the centre box reads its face).
 #[inline(always)]
-#[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
 fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
     let i = (q >> FIXED_BITS).max(0).min(last);
     (i as usize, fixed_fraction(q, i).clamp(0.0, 1.0))
@@ -461,7 +447,6 @@ fn fixed_cell(q: i64, last: i64) -> (usize, f32) {
 
 /// `q`'s offset from the start of cell `i`, in cells.
 #[inline(always)]
-#[allow(clippy::cast_precision_loss)]
 fn fixed_fraction(q: i64, i: i64) -> f32 {
     (q - (i << FIXED_BITS)) as f32 * (1.0 / (1u64 << FIXED_BITS) as f32)
 }
@@ -469,7 +454,6 @@ fn fixed_fraction(q: i64, i: i64) -> f32 {
 /// [`fixed_cell`] for a `q` whose cell is known to lie in `[0, last]`: the clamps are the
 /// identity there, so this is the same value without them.
 #[inline(always)]
-#[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
 fn fixed_cell_inside(q: i64) -> (usize, f32) {
     let i = q >> FIXED_BITS;
     (i as usize, fixed_fraction(q, i))
@@ -479,11 +463,6 @@ impl NodeSampler for SliceNodes {
     const BRICKS: bool = true;
     const NEEDS_MARGINS: bool = true;
     #[inline(always)]
-    #[allow(
-        clippy::cast_precision_loss,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_truncation
-    )]
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
         let [_, b, c] = self.axes;
         let kf = k as f64;
@@ -504,11 +483,6 @@ impl NodeSampler for SliceNodes {
     /// the slice's base index advanced by one stride, and 4 taps. Per-ray constants are hoisted
     /// here, out of the loop, which the generic [`NodeSampler::node`] cannot do.
     #[inline]
-    #[allow(
-        clippy::cast_precision_loss,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_truncation
-    )]
     fn sweep<A: Acc>(&self, vol: &VolView<'_>, p: &Prog, k0: i64, k1: i64, acc: &mut A) {
         let ray = self.ray(vol, p, k0, k1);
         self.sweep_ray(vol, p, &ray, k0, k1, acc);
@@ -552,12 +526,6 @@ impl NodeSampler for SliceNodes {
     /// The zero-padded bilinear lookup on slice `k` (taps beyond the array read 0), which is what
     /// the careful lookup computes there, in f32 like the fast lookups; NaN taps go to it.
     #[inline]
-    #[allow(
-        clippy::cast_precision_loss,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_truncation,
-        clippy::cast_possible_wrap
-    )]
     fn margin(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
         let [ax, b, c] = self.axes;
         let kf = k as f64;
@@ -791,7 +759,6 @@ impl Acc for MeanAcc {
     fn skip_box(&self, _: &Bricks, _: [usize; 3], _: [usize; 3]) -> bool {
         false
     }
-    #[allow(clippy::cast_precision_loss)]
     fn parts(&self) -> (f64, f64) {
         (self.sum, self.count as f64)
     }
@@ -825,7 +792,6 @@ pub(crate) struct Chord {
 
 impl Ctx<'_> {
     #[inline(always)]
-    #[allow(clippy::cast_possible_wrap)]
     pub fn prog(&self, p: [f64; 3]) -> Prog {
         match self.lattice {
             NodeLattice::Slices { axes } => {
@@ -876,7 +842,6 @@ impl Ctx<'_> {
     /// `kend + 1`) that share it, computed from the brick's faces and then verified against the
     /// bricks of the nodes themselves, so that rounding can shorten a run but never let it leave `b`.
     #[inline]
-    #[allow(clippy::cast_precision_loss)]
     fn brick_run(&self, bricks: &Bricks, p: &Prog, k: i64, kend: i64) -> (usize, i64) {
         let cell = self.cells(p.pos(k));
         let b = bricks.index(cell);
@@ -917,7 +882,7 @@ impl Ctx<'_> {
 
     /// Nodes `k0..=k1` (all in the centre box) into `acc`, skipping bricks where allowed.
     #[inline]
-    #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn run<S: NodeSampler, A: Acc>(
         &self,
         s: &S,
@@ -963,7 +928,7 @@ impl Ctx<'_> {
     /// node. A group is skipped when no brick of that box can change `acc`: one test per group
     /// instead of a face-crossing computation per brick.
     #[inline]
-    #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn run_slabs<S: NodeSampler, A: Acc>(
         &self,
         s: &S,
@@ -1021,7 +986,7 @@ impl Ctx<'_> {
 
     /// Nodes `k0..=k1` of a `sum`: the careful lookup beyond the centre box, the fast one (with
     /// skipping) inside it, in increasing `k` either way.
-    #[allow(clippy::cast_sign_loss, clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn run_sum<S: NodeSampler>(
         &self,
         s: &S,
@@ -1176,7 +1141,6 @@ impl Ctx<'_> {
         if uniform {
             // Whole-line sum: f vanishes at the support's faces, so every node weighs `|dt|`.
             let (klo, khi) = p.range(ta, tb);
-            #[allow(clippy::cast_possible_truncation)]
             return (self.run_sum(s, &p, ray, klo, khi, st, hint) * step) as f32;
         }
 
@@ -1194,7 +1158,6 @@ impl Ctx<'_> {
             acc.add(fa);
             acc.add(fb);
             self.run::<S, A>(s, &p, k0, k1, &mut acc, st, hint);
-            #[allow(clippy::cast_possible_truncation)]
             let v = acc.parts().0 as f32;
             return if v.is_finite() { v } else { self.miss };
         }
@@ -1242,7 +1205,6 @@ impl Ctx<'_> {
                 den += step * count;
             }
         }
-        #[allow(clippy::cast_possible_truncation)]
         if is_sum {
             num as f32
         } else if den > 0.0 {
@@ -1258,7 +1220,6 @@ impl Ctx<'_> {
     /// A chord holding no node takes its midpoint's value over its whole length. Inside the
     /// volume this is the uniform rule `h sum f`; only the end nodes' weights differ, where the
     /// zero-padded interpolant is nearly 0.
-    #[allow(clippy::cast_possible_truncation)]
     fn step_sum<S: NodeSampler>(
         &self,
         s: &S,

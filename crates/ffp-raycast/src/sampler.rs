@@ -38,7 +38,6 @@ fn lerp(a: f32, b: f32, f: f32, g: f32) -> f32 {
 }
 
 impl<'a> VolView<'a> {
-    #[allow(clippy::cast_possible_wrap)]
     pub fn new(data: &'a [f32], n: [usize; 3]) -> Self {
         let index_stride = [1, n[0], n[0] * n[1]];
         Self {
@@ -56,11 +55,6 @@ impl<'a> VolView<'a> {
     /// is clamped to `[0, 1]`, so points a hair outside the box read its face (never extrapolate)
     /// and every lookup stays within its taps' range.
     #[inline(always)]
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
     pub fn cell(&self, a: usize, x: f64) -> (usize, f32) {
         let i = (x as i64).clamp(0, self.last_cell[a]);
         (i as usize, ((x - i as f64) as f32).clamp(0.0, 1.0))
@@ -130,11 +124,6 @@ impl<'a> VolView<'a> {
     /// weights from the kernel, taps of weight 0 dropped (so a NaN voxel under a zero-weight tap does
     /// not spread), products and sum in f64. Slow and obviously right: the fallback of the fast
     /// lookups (margins beyond the centre box, NaN voxels) and their twin in the tests.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_possible_wrap,
-        clippy::cast_sign_loss
-    )]
     pub fn careful<K: Kernel>(&self, kernel: K, g: [f64; 3], rule: TapRule) -> f32 {
         let mut idx = [[0usize; MAX_WIDTH]; 3];
         let mut wts = [[0f64; MAX_WIDTH]; 3];

@@ -17,7 +17,6 @@ pub struct RayStats {
 impl RayStats {
     /// `samples_skipped / (samples + samples_skipped)`, 0 when no sample was due.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn skipped_fraction(&self) -> f64 {
         let due = self.samples + self.samples_skipped;
         if due == 0 {
@@ -29,7 +28,6 @@ impl RayStats {
 
     /// `rays_missed / rays`, 0 for no rays.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn missed_fraction(&self) -> f64 {
         if self.rays == 0 {
             0.0

@@ -112,7 +112,6 @@ impl Ctx<'_> {
                 continue;
             }
             hits += 1;
-            #[allow(clippy::cast_possible_truncation)]
             let (k0, k1) = (set.k[0][j] as i64, set.k[1][j] as i64);
             if k0 <= k1 {
                 tile.range[j] = (k0, k1);
@@ -161,7 +160,6 @@ impl Ctx<'_> {
         let r = SweepRay::new(s.axes, &self.vol, &self.prog([0.0; 3]));
         self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
         for (j, px) in out.iter_mut().enumerate() {
-            #[allow(clippy::cast_possible_truncation)]
             let v = tile.acc[j].parts().0 as f32;
             *px = if set.hit[j] && v.is_finite() {
                 v
@@ -200,11 +198,7 @@ impl Ctx<'_> {
     /// that misses computes along and is masked out), so that the compiler takes four lanes a
     /// register; [`avx2::setup`] compiles it for AVX2.
     #[inline(always)]
-    #[allow(
-        clippy::float_cmp,
-        clippy::cast_precision_loss,
-        clippy::neg_cmp_op_on_partial_ord
-    )]
+    #[allow(clippy::float_cmp, clippy::neg_cmp_op_on_partial_ord)]
     fn tile_setup(&self, [ax, b, c]: [usize; 3], [slo, shi]: [f64; 2], rays: &TileRays) -> Setup {
         let x = &rays.x;
         let Direction { dir, inv } = self.direction;
@@ -314,7 +308,6 @@ impl Ctx<'_> {
     /// brick its nodes read can change the weakest running value among its rays, with the backoff
     /// of [`Ctx::run_slabs`] carried along the row. `r` holds the constants every ray of the tile
     /// shares (all but its start).
-    #[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
     fn tile_nodes<A: Extremum>(
         &self,
         axes: [usize; 3],
@@ -427,7 +420,6 @@ mod avx2 {
         ($d:expr, $at:expr, $offset:expr) => {{
             let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
             let word = |pos: usize| -> i64 {
-                #[allow(clippy::cast_sign_loss)]
                 let i = at[pos] as usize + offset;
                 debug_assert!(i + 1 < d.len());
                 // SAFETY: `i + 1 < d.len()`, which the caller checked.
@@ -454,7 +446,6 @@ mod avx2 {
         ($d:expr, $at:expr, $offset:expr) => {{
             let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
             let tap = |pos: usize| -> f32 {
-                #[allow(clippy::cast_sign_loss)]
                 let i = at[pos] as usize + offset;
                 debug_assert!(i < d.len());
                 // SAFETY: `i < d.len()`, which the caller checked.
@@ -491,7 +482,6 @@ mod avx2 {
         /// The lanes of `tile` at slice `first`, for slices up to `last`. Checks once that every
         /// lane's taps on those slices, active or not, lie in the array (the cells are clamped
         /// to the last ones), which the kernel's unchecked reads rely on.
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         pub fn new<A: Extremum>(
             proof: Avx2,
             d: &[f32],
@@ -540,7 +530,6 @@ mod avx2 {
 
         /// Moves the coordinates on to slice `to` without sampling (skipped slices): the same
         /// 64-bit fixed-point sums as stepping slice by slice.
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         pub fn skip_to(&mut self, r: &SweepRay, to: i64) {
             let n = to - self.next;
             for (axis, dq) in [r.dqb, r.dqc].into_iter().enumerate() {
@@ -609,7 +598,6 @@ mod avx2 {
     /// A fixed-point step split into its high (cell) and low (fraction) words, in every lane.
     #[inline]
     #[target_feature(enable = "avx2")]
-    #[allow(clippy::cast_possible_truncation)]
     fn split(dq: i64) -> (__m256i, __m256i) {
         (
             _mm256_set1_epi32((dq >> FIXED_BITS) as i32),
@@ -658,7 +646,6 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
-    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     unsafe fn trilinear8_avx2(vol: &VolView<'_>, x: &[[f64; TILE]; 3]) -> [f32; TILE] {
         let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
         let mut cells = [_mm256_setzero_si256(); 3];
@@ -765,12 +752,7 @@ mod avx2 {
     const SINGLES: u8 = 2;
 
     #[target_feature(enable = "avx2")]
-    #[allow(
-        clippy::too_many_arguments,
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_possible_wrap
-    )]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn run_avx2<A: Extremum, const TAPS: u8>(
         lanes: &mut Lanes,
         d: &[f32],

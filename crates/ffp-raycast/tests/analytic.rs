@@ -1,9 +1,5 @@
 //! Analytic references: Gaussian blobs (sum and MIP), ellipsoid chords, and the mass invariant.
-#![allow(
-    clippy::unwrap_used,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation
-)]
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

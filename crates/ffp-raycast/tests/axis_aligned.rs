@@ -7,11 +7,7 @@
 //! allowed is the last bit of `1 / (1 / d)` against `d`, so sums are compared to 1 ulp of the f32
 //! result. `mean` is the trapezoid mean of the column (the exact mean of its linear interpolant),
 //! to f32 rounding (4 ulps: the caster weighs the ends by rounded chord lengths).
-#![allow(
-    clippy::unwrap_used,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation
-)]
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

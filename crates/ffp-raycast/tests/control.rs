@@ -1,6 +1,6 @@
 //! Progress and cancel hooks: they never change the image, a flag set before the start cancels, and
 //! progress reaches 1 exactly once per row.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::cast_precision_loss)] // test code
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test code
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};

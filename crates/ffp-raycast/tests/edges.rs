@@ -1,10 +1,6 @@
 //! Edge cases: long rays (f32 drift), rays grazing edges and corners, tiny volumes, slabs, NaN, bad
 //! arguments.
-#![allow(
-    clippy::unwrap_used,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation
-)]
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

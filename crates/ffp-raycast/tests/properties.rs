@@ -1,9 +1,5 @@
 //! Invariants on random volumes and views (proptest).
-#![allow(
-    clippy::unwrap_used,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation
-)]
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -52,7 +52,6 @@ fn tradeoff_plot_name(phantom: &str, n: usize) -> String {
 ///
 /// # Errors
 /// [`crate::ReportError::Plot`].
-#[allow(clippy::cast_precision_loss)]
 pub fn plots(r: &Results, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let mut keys: Vec<(usize, String)> = r
@@ -201,7 +200,6 @@ fn find<'a>(
 
 /// Composes the markdown.
 #[must_use]
-#[allow(clippy::too_many_lines)]
 pub fn markdown(
     r: &Results,
     machine: &Machine,
@@ -679,7 +677,7 @@ pub fn markdown(
             let _ = writeln!(
                 md,
                 "From `{}` (run by `scripts/peers/run_peers.py` on {}, {}; phantom {}, view {:?}). Each peer is lined up with \
-                 CONVENTIONS.md as `../shared/PEERS.md` explains, on the volume written by `ffp phantom`, and checked against \
+                 CONVENTIONS.md as `docs/PEERS.md` explains, on the volume written by `ffp phantom`, and checked against \
                  `ffp render` images of the same file and view: \"rel. L2 vs ours\" compares with our image of the same kind \
                  (RTK Joseph with our Joseph `sum`, VTK and scipy with our `sum --ray-step 1` (the same 1 mm nodes), RTK MIP with our \
                  `mip`, FINUFFT with `ffp --tol 1e-3` on the same plane size), so small values mean the geometry lines up pixel for \

@@ -14,7 +14,6 @@ pub struct PowerFit {
 /// Fits `y = c x^p` to the points with positive finite coordinates; `None` with fewer than two such
 /// points or when all `x` are equal.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn power_fit(points: &[(f64, f64)]) -> Option<PowerFit> {
     let logs: Vec<(f64, f64)> = points
         .iter()

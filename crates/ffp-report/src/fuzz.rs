@@ -133,7 +133,6 @@ pub fn table(file: &FuzzFile) -> String {
     ]);
     for r in &file.targets {
         let rate = if r.seconds > 0.0 {
-            #[allow(clippy::cast_precision_loss)]
             let e = r.executions as f64;
             format!("{:.0}", e / r.seconds)
         } else {

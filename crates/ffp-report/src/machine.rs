@@ -89,7 +89,6 @@ pub fn utc_now() -> String {
 
 /// Seconds since the Unix epoch as `YYYY-MM-DD HH:MM UTC` (proleptic Gregorian calendar).
 #[must_use]
-#[allow(clippy::cast_possible_wrap)]
 pub fn format_utc(secs: u64) -> String {
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
@@ -102,7 +101,6 @@ pub fn format_utc(secs: u64) -> String {
 }
 
 /// Howard Hinnant's `civil_from_days`: days since 1970-01-01 to (year, month, day).
-#[allow(clippy::cast_sign_loss, clippy::cast_possible_truncation)]
 fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let z = z + 719_468;
     let era = z.div_euclid(146_097);

@@ -57,7 +57,6 @@ pub struct Scaling {
 ///
 /// # Errors
 /// A renderer or phantom error.
-#[allow(clippy::cast_precision_loss)]
 pub fn run(ctx: &Context, sizes: &[usize]) -> Result<Scaling> {
     let rotation = Rotation::from_angles(Angles::new(VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2])?);
     let repeats = Repeats {

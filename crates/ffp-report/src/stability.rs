@@ -82,7 +82,6 @@ pub struct StabilityRow {
 }
 
 /// A hard-edged, textured ellipsoid (all frequencies present), the object of the calibration runs.
-#[allow(clippy::cast_precision_loss)]
 fn textured(n: [usize; 3], d: [f64; 3], scale: f32) -> Result<Volume<f32>> {
     let dims = Dims::new(n)?;
     let c = dims.centre();
@@ -102,7 +101,6 @@ fn textured(n: [usize; 3], d: [f64; 3], scale: f32) -> Result<Volume<f32>> {
 
 /// A textured volume with a value profile that is nonzero over a whole thin axis: for 512x512x4 and
 /// 1xNxN, where the ellipsoid's normalized coordinates would cut almost everything.
-#[allow(clippy::cast_precision_loss)]
 fn slab(n: [usize; 3]) -> Result<Volume<f32>> {
     let dims = Dims::new(n)?;
     let c = dims.centre();
@@ -126,7 +124,6 @@ fn with(volume: &Volume<f32>, f: impl Fn([usize; 3], f32) -> f32 + Sync) -> Resu
     })?)
 }
 
-#[allow(clippy::too_many_lines)]
 fn cases(quick: bool) -> Result<Vec<Case>> {
     let oblique = [30.0, 20.0, 10.0];
     let n = if quick { 16 } else { 32 };
@@ -344,7 +341,6 @@ fn axis_sum(volume: &Volume<f32>, lattice: &ImageLattice) -> Vec<f64> {
 /// DFT (column `a = -M1/2` for even `M1`, row `b = -M2/2` for even `M2`): where plane points lie on
 /// the volume's Nyquist box boundary. A direct separable DFT, `O(M1 M2 (M1 + M2))`.
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn nyquist_share(p: &[f32], r: &[f64], size: [usize; 2]) -> f64 {
     let [m1, m2] = size;
     let diff: Vec<f64> = p.iter().zip(r).map(|(&a, &b)| f64::from(a) - b).collect();

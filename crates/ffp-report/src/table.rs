@@ -126,7 +126,6 @@ pub fn ratio(x: f64) -> String {
 
 /// Bytes in binary units (`1.50 GiB`).
 #[must_use]
-#[allow(clippy::cast_precision_loss)]
 pub fn bytes(b: u64) -> String {
     ffp_core::memory::human_bytes(b)
 }

@@ -105,7 +105,6 @@ pub fn methods() -> Vec<Method> {
 ///
 /// # Errors
 /// A renderer or phantom error.
-#[allow(clippy::cast_precision_loss)]
 pub fn run(ctx: &Context, sizes: &[usize]) -> Result<Tradeoff> {
     let rotation = Rotation::from_angles(Angles::new(VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2])?);
     let mut out = Tradeoff::default();

@@ -363,7 +363,6 @@ pub enum JobEvent {
 
 /// Applies one command: changes `state` and returns the work to do. Pure: no I/O, no threads, no
 /// clocks (time comes in with [`Command::Tick`]).
-#[allow(clippy::too_many_lines)]
 pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
     let mut fx = Vec::new();
     match command {
@@ -799,12 +798,10 @@ fn export_cine(state: &mut State, path: PathBuf, frames: usize, fx: &mut Vec<Eff
     };
     let start = state.view.angles.to_array();
     let i = usize::from(state.cine.axis.clamp(1, 3) - 1);
-    #[allow(clippy::cast_precision_loss)]
     let step = 360.0 / frames as f64;
     let views = (0..frames)
         .map(|k| {
             let mut a = start;
-            #[allow(clippy::cast_precision_loss)]
             let turn = step * k as f64;
             a[i] += turn;
             Rotation::from_angles(Angles {
@@ -821,7 +818,6 @@ fn export_cine(state: &mut State, path: PathBuf, frames: usize, fx: &mut Vec<Eff
     };
     cancel_into(state, JobKind::Export, fx);
     let generation = state.jobs.start(JobKind::Export);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let frame_delay_ms = (1000.0 / state.cine.fps.max(1.0)).round() as u32;
     fx.push(Effect::ExportCine {
         generation,

@@ -114,7 +114,6 @@ impl LutKind {
 
     /// The colour of the windowed value `t` in `[0, 1]`.
     #[must_use]
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     pub fn map(self, t: f64) -> [u8; 3] {
         let q = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
         match self {
@@ -165,7 +164,6 @@ pub fn colorize(data: &[f32], window: Window, lut: LutKind, out: &mut Vec<u8>) {
     out.clear();
     out.reserve(data.len() * 4);
     for &x in data {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let rgb = window
             .unit(x)
             .map_or([0, 0, 0], |t| table[(t * 255.0).round() as usize]);

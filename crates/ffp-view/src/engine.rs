@@ -101,7 +101,6 @@ impl Outbox {
     fn progress(&self, kind: JobKind, generation: u64) -> impl Fn(f32) + Send + Sync + use<> {
         let out = Mutex::new((self.clone(), -1i32));
         move |f: f32| {
-            #[allow(clippy::cast_possible_truncation)]
             let pct = (f.clamp(0.0, 1.0) * 100.0) as i32;
             let mut g = out.lock().unwrap_or_else(PoisonError::into_inner);
             if pct > g.1 {
@@ -216,7 +215,6 @@ impl Engine {
     }
 
     /// Carries out one effect (returns at once).
-    #[allow(clippy::too_many_lines)]
     pub fn run(&mut self, effect: Effect) {
         // Forget the flags of jobs that ended (their thread dropped its handle).
         self.flags.retain(|(_, _, f)| Arc::strong_count(f) > 1);

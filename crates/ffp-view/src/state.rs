@@ -578,7 +578,6 @@ impl State {
     /// The full-quality lattice of the projection: the base lattice, finer when zoomed in (up to
     /// [`MAX_IMAGE_SIDE`] pixels a side), so that zooming shows detail, not blown-up pixels.
     #[must_use]
-    #[allow(clippy::cast_precision_loss)]
     pub fn full_lattice(&self) -> Option<ImageLattice> {
         let base = self.base_lattice()?;
         let side = base.size()[0].max(base.size()[1]) as f64;

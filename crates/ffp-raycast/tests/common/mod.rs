@@ -1,11 +1,6 @@
 //! Volumes with analytic projections, built here (the tests do not depend on ffp-phantom), and the
 //! error measures the tests share.
-#![allow(
-    clippy::unwrap_used,
-    dead_code,
-    clippy::cast_precision_loss,
-    clippy::cast_possible_truncation
-)]
+#![allow(clippy::unwrap_used, dead_code)]
 
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 use glam::DVec3;
