@@ -124,7 +124,13 @@ fn bench_views(c: &mut Criterion) {
                 };
                 let mut out = vec![0.0f32; lattice.len()];
                 let stats = caster
-                    .render_into(&rotation, &lattice, &options, &mut out)
+                    .render_into(
+                        &rotation,
+                        &lattice,
+                        &options,
+                        &mut out,
+                        &ffp_core::Control::none(),
+                    )
                     .unwrap();
                 group.throughput(Throughput::Elements(stats.samples_due()));
                 let id = format!("{method}/{}/{image}", skip_name(skipping));
@@ -141,14 +147,26 @@ fn bench_views(c: &mut Criterion) {
                     bandwidth,
                     || {
                         caster
-                            .render_into(&rotation, &lattice, &options, &mut out)
+                            .render_into(
+                                &rotation,
+                                &lattice,
+                                &options,
+                                &mut out,
+                                &ffp_core::Control::none(),
+                            )
                             .unwrap();
                     },
                 );
                 group.bench_function(BenchmarkId::from_parameter(id), |b| {
                     b.iter(|| {
                         caster
-                            .render_into(&rotation, &lattice, &options, &mut out)
+                            .render_into(
+                                &rotation,
+                                &lattice,
+                                &options,
+                                &mut out,
+                                &ffp_core::Control::none(),
+                            )
                             .unwrap()
                     });
                 });
@@ -173,7 +191,14 @@ fn bench_views(c: &mut Criterion) {
                     };
                     let render = |out: &mut [f32]| {
                         caster
-                            .render_slab_into(&slab_rotation, &slab_lattice, &slab, &sampling, out)
+                            .render_slab_into(
+                                &slab_rotation,
+                                &slab_lattice,
+                                &slab,
+                                &sampling,
+                                out,
+                                &ffp_core::Control::none(),
+                            )
                             .unwrap()
                     };
                     let mut out = vec![0.0f32; slab_lattice.len()];

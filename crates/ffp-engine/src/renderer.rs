@@ -626,7 +626,7 @@ fn render_core(
         }
         Core::Ray { caster, options } => {
             let stats = caster
-                .render_into_with(rotation, lattice, options, out, control)
+                .render_into(rotation, lattice, options, out, control)
                 .map_err(cancel_ray)?;
             ViewDetails::Rays {
                 stats,
@@ -648,7 +648,7 @@ fn render_core(
                     let mut data =
                         limits.alloc("the band limit's fine image", fine.len(), 0.0f32)?;
                     stats = caster
-                        .render_into_with(rotation, fine, &options, &mut data, control)
+                        .render_into(rotation, fine, &options, &mut data, control)
                         .map_err(cancel_ray)?;
                     Ok(data)
                 },
@@ -671,7 +671,7 @@ fn render_core(
                 mode: *mode,
             };
             let stats = caster
-                .render_slab_into_with(rotation, lattice, &slab, sampling, out, control)
+                .render_slab_into(rotation, lattice, &slab, sampling, out, control)
                 .map_err(cancel_ray)?;
             ViewDetails::Rays {
                 stats,

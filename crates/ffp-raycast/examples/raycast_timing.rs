@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing};
+use ffp_core::{Angles, Control, Dims, ImageLattice, Rotation, Spacing};
 use ffp_phantom::Phantom;
 use ffp_raycast::{RayCaster, RayMethod, RayOptions, SamplingOptions, Skipping, SlabOptions};
 
@@ -63,13 +63,20 @@ fn main() {
                 depth_mm: 0.0,
                 mode: RayMethod::Mip,
             };
-            caster.render_slab_into(&rotation, &lattice, &slab, &sampling, &mut out)
+            caster.render_slab_into(
+                &rotation,
+                &lattice,
+                &slab,
+                &sampling,
+                &mut out,
+                &Control::none(),
+            )
         } else {
             let options = RayOptions {
                 method: method.parse().unwrap(),
                 sampling,
             };
-            caster.render_into(&rotation, &lattice, &options, &mut out)
+            caster.render_into(&rotation, &lattice, &options, &mut out, &Control::none())
         }
         .unwrap();
         let took = start.elapsed().as_secs_f64();

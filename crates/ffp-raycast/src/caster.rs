@@ -193,7 +193,7 @@ impl<'v> RayCaster<'v> {
         options: &RayOptions,
     ) -> Result<RayImage> {
         let mut data = self.limits.alloc("ray-cast image", lattice.len(), 0.0f32)?;
-        let stats = self.render_into(rotation, lattice, options, &mut data)?;
+        let stats = self.render_into(rotation, lattice, options, &mut data, &Control::none())?;
         Ok(RayImage {
             size: lattice.size(),
             data,
@@ -201,28 +201,15 @@ impl<'v> RayCaster<'v> {
         })
     }
 
-    /// [`RayCaster::render`] into `out` (row-major, `M2` rows of `M1`).
+    /// [`RayCaster::render`] into `out` (row-major, `M2` rows of `M1`), with progress and cancel:
+    /// `control` is read before each row and told the fraction of rows done after each
+    /// (`Control::none()` when nobody listens). The hooks touch no pixel.
     ///
     /// # Errors
-    /// As [`RayCaster::render`], and [`RaycastError::OutputLength`] if `out` is not one value a pixel.
+    /// As [`RayCaster::render`], [`RaycastError::OutputLength`] if `out` is not one value a pixel,
+    /// and [`RaycastError::Cancelled`] if `control` was cancelled before the last row was done
+    /// (`out` is then partly written).
     pub fn render_into(
-        &self,
-        rotation: &Rotation,
-        lattice: &ImageLattice,
-        options: &RayOptions,
-        out: &mut [f32],
-    ) -> Result<RayStats> {
-        self.render_into_with(rotation, lattice, options, out, &Control::none())
-    }
-
-    /// [`RayCaster::render_into`] with progress and cancel: `control.cancel` is read before each row
-    /// and `control.progress` told the fraction of rows done after each. The image is the image of
-    /// [`RayCaster::render_into`] bit for bit (the hooks touch no pixel).
-    ///
-    /// # Errors
-    /// As [`RayCaster::render_into`], and [`RaycastError::Cancelled`] if the flag was set before the
-    /// last row was done (`out` is then partly written).
-    pub fn render_into_with(
         &self,
         rotation: &Rotation,
         lattice: &ImageLattice,
@@ -254,7 +241,14 @@ impl<'v> RayCaster<'v> {
         sampling: &SamplingOptions,
     ) -> Result<RayImage> {
         let mut data = self.limits.alloc("ray-cast image", lattice.len(), 0.0f32)?;
-        let stats = self.render_slab_into(rotation, lattice, slab, sampling, &mut data)?;
+        let stats = self.render_slab_into(
+            rotation,
+            lattice,
+            slab,
+            sampling,
+            &mut data,
+            &Control::none(),
+        )?;
         Ok(RayImage {
             size: lattice.size(),
             data,
@@ -262,26 +256,12 @@ impl<'v> RayCaster<'v> {
         })
     }
 
-    /// [`RayCaster::render_slab`] into `out`.
+    /// [`RayCaster::render_slab`] into `out`, with progress and cancel as
+    /// [`RayCaster::render_into`].
     ///
     /// # Errors
     /// As [`RayCaster::render_slab`] and [`RayCaster::render_into`].
     pub fn render_slab_into(
-        &self,
-        rotation: &Rotation,
-        lattice: &ImageLattice,
-        slab: &SlabOptions,
-        sampling: &SamplingOptions,
-        out: &mut [f32],
-    ) -> Result<RayStats> {
-        self.render_slab_into_with(rotation, lattice, slab, sampling, out, &Control::none())
-    }
-
-    /// [`RayCaster::render_slab_into`] with progress and cancel, as [`RayCaster::render_into_with`].
-    ///
-    /// # Errors
-    /// As [`RayCaster::render_slab_into`], and [`RaycastError::Cancelled`].
-    pub fn render_slab_into_with(
         &self,
         rotation: &Rotation,
         lattice: &ImageLattice,

@@ -38,7 +38,7 @@ fn flag_set_before_start_cancels_render_and_slab() {
     control.cancel();
     let mut out = vec![0.0f32; lattice.len()];
     for method in [RayMethod::Sum, RayMethod::Mip] {
-        let got = caster.render_into_with(
+        let got = caster.render_into(
             &rotation,
             &lattice,
             &RayOptions::new(method),
@@ -47,7 +47,7 @@ fn flag_set_before_start_cancels_render_and_slab() {
         );
         assert_eq!(got, Err(RaycastError::Cancelled));
     }
-    let got = caster.render_slab_into_with(
+    let got = caster.render_slab_into(
         &rotation,
         &lattice,
         &SlabOptions::default(),
@@ -88,11 +88,11 @@ fn unset_flag_gives_the_plain_image_bit_for_bit_and_full_progress() {
         let mut plain = vec![0.0f32; lattice.len()];
         let mut hooked = vec![0.0f32; lattice.len()];
         let a = caster
-            .render_into(&rotation, &lattice, &options, &mut plain)
+            .render_into(&rotation, &lattice, &options, &mut plain, &Control::none())
             .unwrap();
         seen.lock().unwrap().clear();
         let b = caster
-            .render_into_with(&rotation, &lattice, &options, &mut hooked, &control)
+            .render_into(&rotation, &lattice, &options, &mut hooked, &control)
             .unwrap();
         assert_eq!(a, b);
         // Bit-for-bit: the hooks touch no pixel, so compare bits, not values within a tolerance.
@@ -116,10 +116,17 @@ fn unset_flag_gives_the_plain_image_bit_for_bit_and_full_progress() {
     let mut plain = vec![0.0f32; lattice.len()];
     let mut hooked = vec![0.0f32; lattice.len()];
     caster
-        .render_slab_into(&rotation, &lattice, &slab, &sampling, &mut plain)
+        .render_slab_into(
+            &rotation,
+            &lattice,
+            &slab,
+            &sampling,
+            &mut plain,
+            &Control::none(),
+        )
         .unwrap();
     caster
-        .render_slab_into_with(&rotation, &lattice, &slab, &sampling, &mut hooked, &control)
+        .render_slab_into(&rotation, &lattice, &slab, &sampling, &mut hooked, &control)
         .unwrap();
     assert!(
         plain
@@ -142,7 +149,7 @@ fn flag_set_during_the_render_cancels() {
     })
     .with_cancel_flag(cancel);
     let mut out = vec![0.0f32; lattice.len()];
-    let got = caster.render_into_with(
+    let got = caster.render_into(
         &rotation,
         &lattice,
         &RayOptions::new(RayMethod::Sum),

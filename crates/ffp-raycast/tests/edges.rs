@@ -374,7 +374,13 @@ fn bad_arguments_are_errors() {
     assert!(matches!(e, RaycastError::BadSlab { .. }), "{e}");
     let mut short = vec![0.0; 3];
     let e = caster
-        .render_into(&r, &lattice, &RayOptions::default(), &mut short)
+        .render_into(
+            &r,
+            &lattice,
+            &RayOptions::default(),
+            &mut short,
+            &ffp_core::Control::none(),
+        )
         .unwrap_err();
     assert_eq!(e, RaycastError::OutputLength { want: 16, got: 3 });
 }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use ffp_core::{ImageLattice, Rotation, Volume};
+use ffp_core::{Control, ImageLattice, Rotation, Volume};
 use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Preprocess, Projector, Spectrum};
 use ffp_raycast::{
     Interpolation, RayCaster, RayMethod, RayOptions, Sampling, SamplingOptions, Skipping,
@@ -164,10 +164,11 @@ pub fn measure(
             let prepare_ms = t.elapsed().as_secs_f64() * 1e3;
             // The warm-up shows errors (a bad step); the timed calls repeat it exactly.
             let t = Instant::now();
-            caster.render_into(rotation, lattice, options, &mut image)?;
+            caster.render_into(rotation, lattice, options, &mut image, &Control::none())?;
             let warm_ms = t.elapsed().as_secs_f64() * 1e3;
             let view_ms = time_after_warm_up(repeats, warm_ms, || {
-                let _ = caster.render_into(rotation, lattice, options, &mut image);
+                let _ =
+                    caster.render_into(rotation, lattice, options, &mut image, &Control::none());
             });
             Ok(Measured {
                 image,
