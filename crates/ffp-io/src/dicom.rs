@@ -12,7 +12,9 @@
 //! Damaged files are skipped with a note naming each, as files that are not DICOM are: a file
 //! with the `DICM` magic whose header does not parse, and a slice whose pixel data do not decode
 //! (the gap it leaves is then reported like any missing slice). The folder fails only when no
-//! readable slice remains.
+//! readable slice remains. A file declaring a value longer than the rest of the file is such a
+//! damaged file, found before dicom-rs opens it (`dicom_check`): dicom-rs allocates each value by
+//! its declared length before reading it.
 //!
 //! Axes: `i1` is the column (along a row, the first orientation vector), `i2` the row, `i3` the
 //! slice, so `d1` is the second `PixelSpacing` value and `d2` the first.
@@ -79,16 +81,17 @@ fn has_dicm_magic(path: &Path) -> bool {
 /// file fails.
 fn slice_info(path: &Path) -> Result<Option<SliceInfo>> {
     let magic = has_dicm_magic(path);
-    let obj = match OpenFileOptions::new()
-        .read_until(tags::PIXEL_DATA)
-        .open_file(path)
-    {
+    // Lengths first: dicom-rs allocates each value by its declared length before reading it.
+    let opened = crate::dicom_check::check(path, Some(tags::PIXEL_DATA)).and_then(|()| {
+        OpenFileOptions::new()
+            .read_until(tags::PIXEL_DATA)
+            .open_file(path)
+            .map_err(|e| one_line(&e))
+    });
+    let obj = match opened {
         Ok(obj) => obj,
         Err(e) if magic => {
-            return Err(IoError::bad_file(
-                path,
-                format!("corrupt DICOM file: {}", one_line(&e)),
-            ));
+            return Err(IoError::bad_file(path, format!("corrupt DICOM file: {e}")));
         }
         Err(_) => return Ok(None),
     };
@@ -430,6 +433,8 @@ pub fn read_dicom_series(
 
 /// One slice's pixel values after the modality LUT (HU for CT), `per_slice` of them.
 fn decode_slice(s: &SliceInfo, per_slice: usize) -> Result<Vec<f32>> {
+    crate::dicom_check::check(&s.path, None)
+        .map_err(|e| IoError::bad_file(&s.path, format!("DICOM: {e}")))?;
     let obj = OpenFileOptions::new()
         .open_file(&s.path)
         .map_err(|e| IoError::bad_file(&s.path, format!("DICOM: {}", one_line(&e))))?;

@@ -62,6 +62,8 @@
 
 #[cfg(feature = "dicom")]
 pub mod dicom;
+#[cfg(feature = "dicom")]
+mod dicom_check;
 pub mod error;
 mod file;
 pub mod image;
