@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::aliasing::{self, Aliasing};
 use crate::fuzz::{self, FuzzFile};
 use crate::machine::Machine;
 use crate::pareto::pareto_front;
@@ -30,6 +31,8 @@ pub struct Results {
     pub peers: Option<PeersFile>,
     /// Section 6, when a fuzzing file was given and exists.
     pub fuzz: Option<FuzzFile>,
+    /// Section 7.
+    pub aliasing: Aliasing,
 }
 
 /// The markdown and its headline lines.
@@ -399,6 +402,7 @@ pub fn markdown(
             }
         }
     }
+    headlines.extend(aliasing::headline(&r.aliasing));
     let _ = writeln!(md, "## Summary\n");
     for h in &headlines {
         let _ = writeln!(md, "- {h}");
@@ -724,6 +728,8 @@ pub fn markdown(
     }
     // 6. Fuzzing.
     md.push_str(&fuzz::section(r.fuzz.as_ref(), opts.fuzz.as_deref()));
+    // 7. Coarse pixels.
+    md.push_str(&aliasing::section(&r.aliasing));
     let _ = writeln!(md, "## Files\n");
     for f in files {
         let _ = writeln!(md, "- [{}]({})", rel(f), rel(f));

@@ -7,7 +7,8 @@
 //! speed of Fourier projection against ray casting at the seed paper's Table 1 sizes and at today's;
 //! (5) the outside peers (RTK, VTK, scipy, FINUFFT), read from the JSON of
 //! `scripts/peers/run_peers.py`; (6) guided fuzzing of the readers and number syntaxes, read from the
-//! JSON of `scripts/fuzz/run.sh`.
+//! JSON of `scripts/fuzz/run.sh`; (7) at pixels coarser than the voxels, the ray caster's
+//! point-sampled and band-limited sums against Fourier projection's band-limited answer.
 //!
 //! ```no_run
 //! use ffp_report::{ReportOptions, run};
@@ -16,6 +17,7 @@
 //! # Ok::<(), ffp_report::ReportError>(())
 //! ```
 
+pub mod aliasing;
 pub mod document;
 pub mod fit;
 pub mod fuzz;
@@ -268,6 +270,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         )?,
         peers,
         fuzz,
+        aliasing: aliasing::run(&ctx)?,
     };
     ctx.say("plots and markdown");
     let files = document::plots(&results, &assets)?;
@@ -281,6 +284,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         "speed": results.speed,
         "peers": results.peers,
         "fuzz": results.fuzz,
+        "aliasing": results.aliasing,
     });
     write(
         &data_path,

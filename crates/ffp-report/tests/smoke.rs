@@ -23,6 +23,8 @@ fn quick_report_writes_markdown_plots_and_data() {
         "No peers file",
         "## 6. Guided fuzzing",
         "No fuzzing file",
+        "## 7. Pixels coarser than the voxels",
+        "band-limited sum vs ffp",
         "total run time",
         "Pareto",
     ] {
