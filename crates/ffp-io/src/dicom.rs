@@ -438,6 +438,23 @@ fn decode_slice(s: &SliceInfo, per_slice: usize) -> Result<Vec<f32>> {
     let obj = OpenFileOptions::new()
         .open_file(&s.path)
         .map_err(|e| IoError::bad_file(&s.path, format!("DICOM: {}", one_line(&e))))?;
+    // dicom-pixeldata (0.10) maps 8- and 16-bit samples through a table of 2^BitsStored entries
+    // and asserts 1 <= BitsStored <= 32 (a panic, found by the fuzzer); DICOM wants at most
+    // BitsAllocated. Read as it reads them (`uint16`), so a damaged value never reaches it.
+    let bits = |tag| {
+        obj.element_opt(tag)
+            .ok()
+            .flatten()
+            .and_then(|e| e.uint16().ok())
+    };
+    if let (Some(stored), Some(allocated)) = (bits(tags::BITS_STORED), bits(tags::BITS_ALLOCATED))
+        && (stored == 0 || stored > allocated.min(32))
+    {
+        return Err(IoError::bad_file(
+            &s.path,
+            format!("DICOM BitsStored {stored} is not 1 to BitsAllocated ({allocated})"),
+        ));
+    }
     let decoded = obj.decode_pixel_data().map_err(|e| {
         IoError::unsupported(&s.path, format!("DICOM pixel data: {}", one_line(&e)))
     })?;

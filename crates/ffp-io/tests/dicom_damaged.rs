@@ -109,3 +109,35 @@ fn opening_a_damaged_file_by_name_fails() {
     let e = read_volume(&dir.join("IM9999.dcm"), &ReadOptions::default(), &|_| {}).unwrap_err();
     assert!(e.to_string().contains("IM9999.dcm"), "{e}");
 }
+
+/// A slice whose `BitsStored` is 0 or more than its `BitsAllocated` (16) is skipped with a note:
+/// dicom-pixeldata 0.10 panics on 0 and above 32 (the fuzzer's crash
+/// `fuzz/corpus/read_dicom/dd950a6c8ee320952b7d5052bac9e8cc98d70745` has 1296) and would build a
+/// table of 2^BitsStored entries below that.
+#[test]
+fn a_slice_with_impossible_bits_stored_is_skipped() {
+    let good = read(&fixture("dicom_ct")).unwrap();
+    for stored in [0u16, 17, 33, 1296] {
+        let dir = copy_ct(&format!("bits_stored_{stored}"));
+        let mut slice = std::fs::read(dir.join("IM0000")).unwrap();
+        // (0028,0101) Bits Stored, US, 2 bytes, in explicit VR little endian.
+        let tag = [0x28, 0x00, 0x01, 0x01, b'U', b'S', 0x02, 0x00];
+        let at = slice.windows(tag.len()).position(|w| w == tag).unwrap() + tag.len();
+        slice[at..at + 2].copy_from_slice(&stored.to_le_bytes());
+        std::fs::write(dir.join("IM0000"), &slice).unwrap();
+        let v = read(&dir).unwrap();
+        let [n1, n2, n3] = good.volume.dims().get();
+        assert_eq!(
+            v.volume.dims().get(),
+            [n1, n2, n3 - 1],
+            "BitsStored {stored}"
+        );
+        assert!(
+            v.notes
+                .iter()
+                .any(|n| n.contains(&format!("BitsStored {stored} is not")) && n.contains("IM0000")),
+            "{:?}",
+            v.notes
+        );
+    }
+}
