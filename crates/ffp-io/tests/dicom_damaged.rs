@@ -111,9 +111,8 @@ fn opening_a_damaged_file_by_name_fails() {
 }
 
 /// A slice whose `BitsStored` is 0 or more than its `BitsAllocated` (16) is skipped with a note:
-/// dicom-pixeldata 0.10 panics on 0 and above 32 (the fuzzer's crash
-/// `fuzz/corpus/read_dicom/dd950a6c8ee320952b7d5052bac9e8cc98d70745` has 1296) and would build a
-/// table of 2^BitsStored entries below that.
+/// dicom-pixeldata 0.10 panics on 0 and above 32 (the `read_dicom` fuzz target's crash, a slice
+/// like these with 1296) and would build a table of 2^BitsStored entries below that.
 #[test]
 fn a_slice_with_impossible_bits_stored_is_skipped() {
     let good = read(&fixture("dicom_ct")).unwrap();
