@@ -274,11 +274,23 @@ fn cases(quick: bool) -> Result<Vec<Case>> {
     limit.refusal_ok = true;
     v.push(limit);
     v.push(case(
+        "tiny values 1e-35",
+        textured([n; 3], [1.0; 3], 1e-35)?,
+        oblique,
+        "projections of about 4e-34, a hundred times float32's bound for them (2^8 x 1.2e-38): \
+         rendered like values of 1, scaled",
+    ));
+    // Refused since d3ffe26 (CONVENTIONS.md: projections within 2^8 of float32's smallest
+    // normal); before, it rendered at 3e-4 and passed.
+    let mut tiny = case(
         "tiny values 1e-38",
         textured([n; 3], [1.0; 3], 1e-38)?,
         oblique,
-        "near the smallest normal float32 (1.2e-38): products in the FFT become subnormal",
-    ));
+        "near the smallest normal float32 (1.2e-38): projections would be subnormal, so the \
+         projector must refuse with the reason, never return a silently inaccurate image",
+    );
+    tiny.refusal_ok = true;
+    v.push(tiny);
     v.push(case(
         "all-zero volume",
         with(&base, |_, _| 0.0)?,
