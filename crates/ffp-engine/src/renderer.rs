@@ -407,26 +407,16 @@ impl Renderer {
         })
     }
 
-    /// A renderer of `method` for the same volume that shares what this one prepared where the
-    /// two need the same thing (the ray caster's bricks between `sum`, `mip`, slabs; the
-    /// spectrum between Fourier renderers); otherwise it prepares as [`Renderer::prepare`] does.
+    /// A renderer of `method` for the same volume that shares the ray caster's bricks where both
+    /// cast rays (`sum`, `mip`, slabs); otherwise it prepares as [`Renderer::prepare`] does. A
+    /// spectrum is not shared: one from [`Renderer::with_spectrum`] does not record the request
+    /// it was prepared for, and sharing it would give another accuracy than the one asked for.
     ///
     /// # Errors
     /// As [`Renderer::prepare`].
     pub fn with_method(&self, method: Method, control: &Control) -> Result<Self> {
         let core = match (&self.core, &method) {
             (c, m) if c.caster().is_some() => c.caster().and_then(|caster| Core::rays(m, caster)),
-            (Core::Ffp { spectrum, .. }, Method::Ffp(o))
-                if ffp_fourier::PrepareOptions {
-                    limits: self.limits,
-                    ..*o
-                } == self.ffp_options() =>
-            {
-                Some(Core::Ffp {
-                    spectrum: Arc::clone(spectrum),
-                    projector: Box::new(Projector::shared(Arc::clone(spectrum))),
-                })
-            }
             _ => None,
         };
         let Some(core) = core else {
@@ -444,16 +434,6 @@ impl Renderer {
             pool: self.pool.clone(),
             core,
         })
-    }
-
-    fn ffp_options(&self) -> ffp_fourier::PrepareOptions {
-        match &self.method {
-            Method::Ffp(o) => ffp_fourier::PrepareOptions {
-                limits: self.limits,
-                ..*o
-            },
-            _ => ffp_fourier::PrepareOptions::default(),
-        }
     }
 
     /// The volume.
