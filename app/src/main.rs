@@ -16,8 +16,6 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use serde_json::{Value, json};
 
-use ffp_core::{Angles, ImageLattice};
-
 use cli::{CineArgs, Cli, Command, InfoArgs, PhantomArgs, RenderArgs};
 
 fn main() -> ExitCode {
@@ -66,63 +64,38 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-fn stats_json(image: &[f32]) -> Value {
-    let (mut lo, mut hi, mut sum, mut nan) = (f32::INFINITY, f32::NEG_INFINITY, 0.0f64, 0usize);
-    for &x in image {
-        if x.is_nan() {
-            nan += 1;
-        } else {
-            lo = lo.min(x);
-            hi = hi.max(x);
-            sum += f64::from(x);
-        }
-    }
-    json!({"min": lo, "max": hi, "sum": sum, "nan_count": nan})
-}
-
-fn geometry_json(angles: Angles, lattice: &ImageLattice) -> Value {
-    json!({
-        "rot": angles.to_array(),
-        "size": lattice.size(),
-        "pixel_mm": lattice.pixel_mm(),
-    })
-}
-
 fn render_cmd(a: &RenderArgs) -> Result<()> {
     output::check_path(&a.output, ffp_io::OutputKind::Image)?;
     let input = input::load(&a.input)?;
     let volume = &input.volume;
-    let (angles, rotation, lattice) = render::geometry(volume, &a.view)?;
+    let angles = render::angles(&a.view)?;
+    let rotation = ffp_core::Rotation::from_angles(angles);
+    let lattice = render::lattice(volume, &[rotation], &a.view)?;
     let picture = output::picture_options(&a.picture, 100)?;
     output::check_image(&a.output, lattice.size(), &picture)?;
-    let (mut renderer, prep_details) = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
-    let prepare_ms = renderer.prepare_report().prepare_ms;
+    let mut renderer = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
     let image = renderer.render(&render::view_of(rotation, lattice, &a.view))?;
-    let image_stats = stats_json(&image.data);
-    let (view_ms, view_details) = (image.report.view_ms, render::view_json(&image.report));
+    let report = a.json.then(|| {
+        ffp_engine::json::render(
+            &renderer,
+            a.method.method.name(),
+            &a.input.input,
+            Some(angles),
+            a.view.depth,
+            &image,
+        )
+    });
     // The writers' errors name the file and what failed.
     let summary = output::write_image(&a.output, lattice.size(), image.data, &picture)?;
-    if a.json {
-        let mut obj = json!({
-            "method": a.method.method.name(),
-            "input": a.input.input,
-            "dims": volume.dims().get(),
-            "spacing": volume.spacing().mm(),
-            "output": a.output.display().to_string(),
-            "prepare_ms": prepare_ms,
-            "view_ms": view_ms,
-            "image": image_stats,
-            "prepare": prep_details,
-            "view": view_details,
-        });
-        merge(&mut obj, geometry_json(angles, &lattice));
+    if let Some(mut obj) = report {
+        obj.insert("output".into(), json!(a.output.display().to_string()));
         if let Some(w) = summary.window {
-            obj["window"] = json!({"center": w.center, "width": w.width});
+            obj.insert(
+                "window".into(),
+                json!({"center": w.center, "width": w.width}),
+            );
         }
-        if a.method.method == cli::Method::Mpr {
-            obj["depth_mm"] = json!(a.view.depth);
-        }
-        println!("{obj}");
+        println!("{}", Value::Object(obj));
     }
     Ok(())
 }
@@ -137,24 +110,17 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     output::check_path(&a.output, ffp_io::OutputKind::Stack)?;
     let input = input::load(&a.input)?;
     let volume = &input.volume;
-    let (angles0, _, lattice) = render::geometry(volume, &a.view)?;
+    let angles0 = render::angles(&a.view)?;
     let step = a.step.unwrap_or(360.0 / a.frames as f64);
     if !step.is_finite() {
         bail!("--step must be finite");
     }
     let rotations = ffp_engine::turntable(angles0, usize::from(a.axis), step, a.frames)?;
     // One image size for every frame: the size asked for, or one covering the box at every angle.
-    let lattice = if a.view.size.is_some() {
-        lattice
-    } else {
-        let all = ffp_engine::covering_all(volume, &rotations, Some(lattice.pixel_mm()))?;
-        let size = [0, 1].map(|k| all.size()[k].max(lattice.size()[k]));
-        ImageLattice::new(size, lattice.pixel_mm())?
-    };
+    let lattice = render::lattice(volume, &rotations, &a.view)?;
     let picture = output::picture_options(&a.picture, a.delay)?;
     output::check_cine(&a.output, lattice.size(), a.frames, &picture)?;
-    let (mut renderer, prep_details) = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
-    let prepare_ms = renderer.prepare_report().prepare_ms;
+    let mut renderer = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
     let views: Vec<_> = rotations
         .iter()
         .map(|&r| render::view_of(r, lattice, &a.view))
@@ -171,23 +137,18 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     let frames: Vec<_> = images.into_iter().map(ffp_engine::Image::into_io).collect();
     ffp_io::write_stack(&a.output, &frames, &picture)?;
     if a.json {
-        let mean = times.iter().sum::<f64>() / times.len() as f64;
-        let mut obj = json!({
-            "method": a.method.method.name(),
-            "input": a.input.input,
-            "dims": volume.dims().get(),
-            "spacing": volume.spacing().mm(),
-            "output": a.output.display().to_string(),
-            "frames": a.frames,
-            "axis": a.axis,
-            "step_deg": step,
-            "prepare_ms": prepare_ms,
-            "view_ms": mean,
-            "view_ms_each": times,
-            "prepare": prep_details,
-        });
-        merge(&mut obj, geometry_json(angles0, &lattice));
-        println!("{obj}");
+        let mut obj = ffp_engine::json::stack(
+            &renderer,
+            a.method.method.name(),
+            &a.input.input,
+            Some(angles0),
+            &lattice,
+            &times,
+        );
+        obj.insert("output".into(), json!(a.output.display().to_string()));
+        obj.insert("axis".into(), json!(a.axis));
+        obj.insert("step_deg".into(), json!(step));
+        println!("{}", Value::Object(obj));
     }
     Ok(())
 }
@@ -266,10 +227,4 @@ fn phantom_cmd(a: &PhantomArgs) -> Result<()> {
     let volume = phantom.generate_within(dims, spacing, &input::limits()?)?;
     ffp_io::write_volume(&a.output, &volume)?;
     Ok(())
-}
-
-fn merge(obj: &mut Value, more: Value) {
-    if let (Value::Object(o), Value::Object(m)) = (obj, more) {
-        o.extend(m);
-    }
 }

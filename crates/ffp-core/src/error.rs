@@ -89,6 +89,10 @@ pub enum CoreError {
     /// The caller's argument: a kernel parameter out of range.
     #[error("bad kernel: {0}")]
     BadKernel(String),
+    /// The caller's argument: a matrix that is not a proper rotation (orthonormal rows,
+    /// determinant +1) to within 1e-6.
+    #[error("not a rotation matrix (rows r1, r2, r3 orthonormal, determinant +1): {0:?}")]
+    NotARotation([[f64; 3]; 3]),
 }
 
 /// A count that may exceed every integer type, for messages: whole below `1e12`, else `1.23e15`.

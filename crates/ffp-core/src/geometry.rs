@@ -98,6 +98,42 @@ impl Rotation {
         }
     }
 
+    /// A rotation from its rows `r1` (u axis), `r2` (v axis), `r3` (viewing direction) in
+    /// absolute coordinates. Rows orthonormal to 1e-12 are kept as they are (so
+    /// `from_rows(r.rows())` is `r` exactly); others are re-orthonormalized (Gram-Schmidt from
+    /// `r3`, then `r1`), so that the rounding of a matrix computed elsewhere (a viewer's camera)
+    /// does not reach the renderers.
+    ///
+    /// # Errors
+    /// [`CoreError::NotARotation`] unless the rows are orthonormal to within 1e-6 with
+    /// determinant +1 (a mirror is not a view).
+    pub fn from_rows(rows: [[f64; 3]; 3]) -> Result<Self> {
+        let [a, b, c] = rows.map(DVec3::from_array);
+        let bad = || CoreError::NotARotation(rows);
+        if !rows.iter().flatten().all(|x| x.is_finite()) {
+            return Err(bad());
+        }
+        let tol = 1e-6;
+        let unit = [a, b, c].iter().all(|v| (v.length() - 1.0).abs() < tol);
+        let orthogonal = a.dot(b).abs() < tol && a.dot(c).abs() < tol && b.dot(c).abs() < tol;
+        if !(unit && orthogonal && a.cross(b).dot(c) > 0.0) {
+            return Err(bad());
+        }
+        let exact = [a, b, c]
+            .iter()
+            .all(|v| (v.length_squared() - 1.0).abs() < 1e-12)
+            && a.dot(b).abs() < 1e-12
+            && a.dot(c).abs() < 1e-12
+            && b.dot(c).abs() < 1e-12;
+        if exact {
+            return Ok(Self { rows: [a, b, c] });
+        }
+        let r3 = c.normalize();
+        let r1 = (a - r3 * a.dot(r3)).normalize();
+        let r2 = r3.cross(r1);
+        Ok(Self { rows: [r1, r2, r3] })
+    }
+
     /// The identity: u along the first array axis, v along the second, rays along the third.
     #[must_use]
     pub fn identity() -> Self {
@@ -269,6 +305,30 @@ impl ViewTransform {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng, rngs::StdRng};
+
+    #[test]
+    fn from_rows_keeps_rotations_and_refuses_the_rest() {
+        let r = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
+        let rows = r.rows().map(|v| v.to_array());
+        assert_eq!(Rotation::from_rows(rows).unwrap(), r);
+        // A camera's rounding (1e-8) is cleaned to orthonormal rows near the input.
+        let mut near = rows;
+        near[0][1] += 1e-8;
+        let cleaned = Rotation::from_rows(near).unwrap().rows();
+        for (a, b) in cleaned.iter().zip(r.rows()) {
+            assert!((*a - b).length() < 1e-7);
+        }
+        assert!((cleaned[0].dot(cleaned[1])).abs() < 1e-15);
+        // A mirror, a scaled matrix and NaN are not rotations.
+        let mut mirror = rows;
+        mirror[0] = mirror[0].map(|x| -x);
+        assert!(Rotation::from_rows(mirror).is_err());
+        let scaled = rows.map(|row| row.map(|x| 2.0 * x));
+        assert!(Rotation::from_rows(scaled).is_err());
+        let mut nan = rows;
+        nan[2][2] = f64::NAN;
+        assert!(Rotation::from_rows(nan).is_err());
+    }
 
     /// The definition `snap` replaces: libm's `round`, then the same window.
     fn snap_by_round(x: f64) -> f64 {

@@ -34,4 +34,4 @@ pub use kernel::{Kernel, KernelSpec};
 pub use lattice::ImageLattice;
 pub use memory::Limits;
 pub use resample::{Edge, Grid3, PlaneSampling, Sample, resample_plane};
-pub use volume::{Dims, Spacing, Volume, VolumeStats};
+pub use volume::{Dims, SharedSamples, Spacing, Volume, VolumeStats};

@@ -113,15 +113,58 @@ impl Spacing {
     }
 }
 
+/// Memory another owner keeps alive and lends to a [`Volume`] read-only: a NumPy array held by
+/// the Python package, a memory map. The owner promises that the slice stays valid and unchanged
+/// while it is shared.
+pub type SharedSamples<T> = std::sync::Arc<dyn AsRef<[T]> + Send + Sync>;
+
+/// Where a volume's samples live.
+#[derive(Clone)]
+enum Samples<T> {
+    /// The volume's own vector.
+    Owned(Vec<T>),
+    /// Borrowed from another owner, without a copy.
+    Shared(SharedSamples<T>),
+}
+
+impl<T> Samples<T> {
+    fn as_slice(&self) -> &[T] {
+        match self {
+            Self::Owned(v) => v,
+            Self::Shared(s) => (**s).as_ref(),
+        }
+    }
+}
+
 /// A 3D volume of samples with spacing. `T` is `f32` for image-space data.
 ///
 /// Construction validates dimensions, memory and (for `f32`) values, so kernels that take a
-/// `Volume` need no checks of their own.
-#[derive(Debug, Clone, PartialEq)]
+/// `Volume` need no checks of their own. The samples are the volume's own vector
+/// ([`Volume::from_vec`]) or another owner's memory ([`Volume::from_shared`]); either way they
+/// are read-only.
+#[derive(Clone)]
 pub struct Volume<T> {
     dims: Dims,
     spacing: Spacing,
-    data: Vec<T>,
+    data: Samples<T>,
+}
+
+impl<T> std::fmt::Debug for Volume<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Volume")
+            .field("dims", &self.dims)
+            .field("spacing", &self.spacing)
+            .field("shared", &matches!(self.data, Samples::Shared(_)))
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T: PartialEq> PartialEq for Volume<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.dims == other.dims
+            && self.spacing == other.spacing
+            && self.data.as_slice() == other.data.as_slice()
+    }
 }
 
 impl<T> Volume<T> {
@@ -140,13 +183,25 @@ impl<T> Volume<T> {
     /// Samples in the conventions' order.
     #[must_use]
     pub fn data(&self) -> &[T] {
-        &self.data
+        self.data.as_slice()
     }
 
-    /// Takes the samples out.
+    /// Whether the samples are another owner's memory ([`Volume::from_shared`]).
     #[must_use]
-    pub fn into_data(self) -> Vec<T> {
-        self.data
+    pub fn is_shared(&self) -> bool {
+        matches!(self.data, Samples::Shared(_))
+    }
+
+    /// Takes the samples out: the volume's own vector, or a copy of shared samples.
+    #[must_use]
+    pub fn into_data(self) -> Vec<T>
+    where
+        T: Clone,
+    {
+        match self.data {
+            Samples::Owned(v) => v,
+            Samples::Shared(s) => (*s).as_ref().to_vec(),
+        }
     }
 
     /// The absolute position (mm) of voxel `i`: `(i_a - floor(n_a/2)) * d_a`.
@@ -174,24 +229,25 @@ impl Volume<f32> {
     /// # Errors
     /// [`CoreError::LengthMismatch`] or [`CoreError::InfiniteValue`].
     pub fn from_vec(dims: Dims, spacing: Spacing, data: Vec<f32>) -> Result<Self> {
-        if data.len() != dims.len() {
-            return Err(CoreError::LengthMismatch {
-                dims: dims.get(),
-                want: dims.len(),
-                got: data.len(),
-            });
-        }
-        if let Some(k) = data.par_iter().position_first(|v| v.is_infinite()) {
-            let n = dims.get();
-            return Err(CoreError::InfiniteValue {
-                index: [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])],
-                value: data[k],
-            });
-        }
+        check_samples(dims, &data)?;
         Ok(Self {
             dims,
             spacing,
-            data,
+            data: Samples::Owned(data),
+        })
+    }
+
+    /// Wraps another owner's samples without copying them (a NumPy array's memory), after the
+    /// same checks as [`Volume::from_vec`].
+    ///
+    /// # Errors
+    /// [`CoreError::LengthMismatch`] or [`CoreError::InfiniteValue`].
+    pub fn from_shared(dims: Dims, spacing: Spacing, data: SharedSamples<f32>) -> Result<Self> {
+        check_samples(dims, (*data).as_ref())?;
+        Ok(Self {
+            dims,
+            spacing,
+            data: Samples::Shared(data),
         })
     }
 
@@ -226,7 +282,7 @@ impl Volume<f32> {
         Ok(Self {
             dims,
             spacing,
-            data: Limits::system().alloc("volume", dims.len(), 0.0)?,
+            data: Samples::Owned(Limits::system().alloc("volume", dims.len(), 0.0)?),
         })
     }
 
@@ -237,7 +293,7 @@ impl Volume<f32> {
     #[must_use]
     #[inline]
     pub fn at(&self, i: [usize; 3]) -> f32 {
-        self.data[self.dims.index(i)]
+        self.data()[self.dims.index(i)]
     }
 
     /// Statistics of the finite samples (computed in parallel, sums in f64).
@@ -249,7 +305,7 @@ impl Volume<f32> {
             sum: 0.0,
             nan_count: 0,
         };
-        self.data
+        self.data()
             .par_chunks(1 << 16)
             .map(|chunk| {
                 let mut s = identity();
@@ -278,6 +334,25 @@ impl Volume<f32> {
     pub fn mass(&self) -> f64 {
         self.stats().sum * self.spacing.voxel_volume_mm3()
     }
+}
+
+/// One sample a voxel, none infinite (NaN is allowed and means missing).
+fn check_samples(dims: Dims, data: &[f32]) -> Result<()> {
+    if data.len() != dims.len() {
+        return Err(CoreError::LengthMismatch {
+            dims: dims.get(),
+            want: dims.len(),
+            got: data.len(),
+        });
+    }
+    if let Some(k) = data.par_iter().position_first(|v| v.is_infinite()) {
+        let n = dims.get();
+        return Err(CoreError::InfiniteValue {
+            index: [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])],
+            value: data[k],
+        });
+    }
+    Ok(())
 }
 
 /// Value statistics of a volume, NaN voxels excluded from all but `nan_count`.
@@ -341,6 +416,24 @@ mod tests {
         let st = v.stats();
         assert_eq!((st.nan_count, st.min, st.max), (1, -3.0, 1.0));
         assert!((st.sum - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shared_samples_are_not_copied_and_checked_alike() {
+        let d = Dims::new([2, 2, 2]).unwrap();
+        let s = Spacing::isotropic_mm(1.0);
+        let samples: std::sync::Arc<Vec<f32>> =
+            std::sync::Arc::new((0..8).map(|k| k as f32).collect());
+        let v = Volume::from_shared(d, s, samples.clone()).unwrap();
+        assert!(v.is_shared());
+        assert_eq!(v.data().as_ptr(), samples.as_ptr());
+        assert_eq!(v, Volume::from_vec(d, s, samples.to_vec()).unwrap());
+        assert_eq!(v.clone().into_data(), *samples);
+        let bad: std::sync::Arc<Vec<f32>> = std::sync::Arc::new(vec![0.0, f32::NEG_INFINITY]);
+        assert!(matches!(
+            Volume::from_shared(d, s, bad),
+            Err(CoreError::LengthMismatch { .. })
+        ));
     }
 
     #[test]

@@ -11,6 +11,8 @@
 //!   and [`Renderer::render`] renders any [`View`] (rotation, lattice, depth) into an [`Image`]:
 //!   `M2 x M1` float pixels, their lattice, and a [`ViewReport`] of what was computed and
 //!   skipped; [`Renderer::render_into`] writes into the caller's buffer instead;
+//! - [`MethodRequest`] names a method and its options as the command line and the Python
+//!   package spell them, and [`json`] gives their `--json` accounts;
 //! - [`Control`] carries progress and cancel into every long call, [`Limits`] the memory budget
 //!   and thread count; the library reads no environment variable.
 //!
@@ -31,16 +33,19 @@
 //! ```
 
 mod error;
+pub mod json;
 mod method;
 mod renderer;
+pub mod request;
 mod source;
 
 pub use error::{EngineError, Result};
 pub use method::Method;
 pub use renderer::{
     Image, PrepareDetails, PrepareReport, Renderer, View, ViewDetails, ViewReport, covering_all,
-    turntable,
+    lattice_for, turntable,
 };
+pub use request::{MethodName, MethodRequest, Spelling};
 pub use source::{Loaded, Source};
 
 pub use ffp_core::{Angles, Control, ImageLattice, KernelSpec, Limits, Rotation, Volume};

@@ -709,3 +709,24 @@ pub fn covering_all(
     }
     Ok(ImageLattice::new(size, pixel)?)
 }
+
+/// The lattice of views at `rotations`, as the command line picks it: `size` pixels of
+/// `pixel_mm` (default the smallest voxel spacing) when a size is given, otherwise one lattice
+/// that covers the volume's box at every rotation ([`covering_all`]).
+///
+/// # Errors
+/// [`EngineError::Core`] for a bad size or pixel spacing or an image with too many pixels.
+pub fn lattice_for(
+    volume: &Volume<f32>,
+    rotations: &[Rotation],
+    size: Option<[usize; 2]>,
+    pixel_mm: Option<[f64; 2]>,
+) -> Result<ImageLattice> {
+    match size {
+        Some(size) => Ok(ImageLattice::new(
+            size,
+            pixel_mm.unwrap_or([volume.spacing().min_mm(); 2]),
+        )?),
+        None => covering_all(volume, rotations, pixel_mm),
+    }
+}
