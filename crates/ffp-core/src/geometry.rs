@@ -128,8 +128,8 @@ impl Rotation {
         if exact {
             return Ok(Self { rows: [a, b, c] });
         }
-        let r3 = c.normalize();
-        let r1 = (a - r3 * a.dot(r3)).normalize();
+        let r3 = c.normalize_or_zero();
+        let r1 = (a - r3 * a.dot(r3)).normalize_or_zero();
         let r2 = r3.cross(r1);
         Ok(Self { rows: [r1, r2, r3] })
     }

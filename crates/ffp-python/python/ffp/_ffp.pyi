@@ -1,0 +1,127 @@
+"""Type stubs of ffp's native module (crates/ffp-python/src/lib.rs)."""
+
+from os import PathLike
+from typing import Any, Dict, Iterable, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Rotation = Union[Sequence[float], Sequence[Sequence[float]], np.ndarray]
+_Pair = Union[float, Tuple[float, float]]
+_Size = Union[int, Tuple[int, int]]
+_Bytes = Union[int, str]
+
+class Volume:
+    """A 3D volume ``array[i1, i2, i3]`` (nibabel's order) with voxel ``spacing`` in mm.
+
+    A float32 Fortran-ordered aligned array is used without a copy; any other real array is
+    converted once (``numpy.require(array, float32, ["F", "A"])``). NaN marks missing voxels;
+    infinite values and complex arrays are refused.
+    """
+
+    def __init__(self, array: npt.ArrayLike, spacing: Optional[Union[float, Sequence[float]]] = None) -> None: ...
+    @property
+    def array(self) -> npt.NDArray[np.float32]:
+        """The samples, float32, Fortran order, shape ``(n1, n2, n3)``."""
+    @property
+    def spacing(self) -> Tuple[float, float, float]:
+        """Voxel spacing ``(d1, d2, d3)`` in mm."""
+    @property
+    def shape(self) -> Tuple[int, int, int]:
+        """``(n1, n2, n3)``."""
+    @property
+    def info(self) -> Dict[str, Any]:
+        """``format``, ``source``, ``dtype``; for files also ``orientation``, ``notes``,
+        ``range``, ``nan_count``, ``load_ms``."""
+
+def read(
+    path: Union[str, "PathLike[str]"],
+    *,
+    raw_dims: Optional[Tuple[int, int, int]] = None,
+    raw_type: Optional[str] = None,
+    raw_spacing: Optional[Union[float, Sequence[float]]] = None,
+    raw_endian: str = "little",
+    raw_header_bytes: int = 0,
+    series: Optional[str] = None,
+    allow_outside_data: bool = False,
+    memory_limit: Optional[_Bytes] = None,
+) -> Volume:
+    """Reads NIfTI, NRRD, MetaImage, raw, a DICOM folder, or ``phantom:NAME[:SIZE[:SPACING]]``.
+
+    The returned volume's array is read-only. Raises ``OSError`` for unreadable or malformed
+    files, ``MemoryError`` when the volume exceeds ``memory_limit`` (default: what the system
+    has), ``ValueError`` for bad options.
+    """
+
+class Renderer:
+    """Prepares once for a volume and method, then renders any view.
+
+    ``method``: ``ffp`` (Fourier projection at ``tol``), ``sum``, ``mip``, ``minip``, ``mean``
+    (ray casting), ``mpr`` (a slice at ``depth``; a thick slab with ``slab`` mm and
+    ``slab_mode``). Options that do not apply to the method raise ``ValueError``. ``threads``
+    renders on a pool of that many threads; ``memory_limit`` caps every allocation.
+    """
+
+    def __init__(
+        self,
+        volume: Volume,
+        method: str = "ffp",
+        *,
+        tol: Optional[float] = None,
+        kernel: Optional[str] = None,
+        width: Optional[int] = None,
+        oversample: Optional[float] = None,
+        no_deapodize: bool = False,
+        no_crop: bool = False,
+        threshold: Optional[float] = None,
+        background: Optional[float] = None,
+        hu: bool = False,
+        memory: Optional[_Bytes] = None,
+        interp: str = "linear",
+        slab: Optional[float] = None,
+        slab_mode: str = "mip",
+        ray_step: Optional[float] = None,
+        band_limit: bool = False,
+        no_skip: bool = False,
+        threads: Optional[int] = None,
+        memory_limit: Optional[_Bytes] = None,
+    ) -> None: ...
+    def render(
+        self,
+        rot: Optional[_Rotation] = None,
+        *,
+        size: Optional[_Size] = None,
+        pixel: Optional[_Pair] = None,
+        depth: float = 0.0,
+    ) -> npt.NDArray[np.float32]:
+        """One view, shape ``(M2, M1)``: ``ffp render -o x.npy`` bit for bit."""
+    def render_many(
+        self,
+        rots: Iterable[_Rotation],
+        *,
+        size: Optional[_Size] = None,
+        pixel: Optional[_Pair] = None,
+        depth: float = 0.0,
+    ) -> npt.NDArray[np.float32]:
+        """Views on one lattice, shape ``(K, M2, M1)``: ``ffp cine -o x.npy`` bit for bit."""
+    @property
+    def last_report(self) -> Optional[Dict[str, Any]]:
+        """The last render's account, with the keys of the command line's ``--json``."""
+    @property
+    def prepare_report(self) -> Dict[str, Any]:
+        """``method``, ``prepare_ms`` and ``prepare`` (the spectrum's kernel, crop, bytes...)."""
+    @property
+    def method(self) -> str: ...
+    @property
+    def volume(self) -> Volume: ...
+
+def lattice(
+    volume: Volume,
+    rots: Iterable[_Rotation],
+    *,
+    size: Optional[_Size] = None,
+    pixel: Optional[_Pair] = None,
+) -> Tuple[Tuple[int, int], Tuple[float, float]]:
+    """``((M1, M2), (p1, p2))``: the lattice ``render_many`` uses for these rotations."""
