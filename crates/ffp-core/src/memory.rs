@@ -116,6 +116,43 @@ impl Limits {
     }
 }
 
+impl Limits {
+    /// [`Limits::alloc`] of `count` zeros of `f32`, from the allocator's zeroed memory: a large
+    /// buffer comes as fresh zero pages, touched first by whoever writes it, instead of being
+    /// written twice (the zeros, then the data). For outputs handed to another owner (a NumPy
+    /// array) that cannot be reused.
+    ///
+    /// # Errors
+    /// [`CoreError::TooMuchMemory`] naming `what`, over the budget or refused by the allocator.
+    pub fn alloc_zeroed_f32(&self, what: &str, count: usize) -> Result<Vec<f32>> {
+        let needed = bytes_for::<f32>(count);
+        self.check(what, needed)?;
+        let refused = || CoreError::TooMuchMemory {
+            what: what.to_owned(),
+            needed,
+            needed_h: human_bytes(needed),
+            limit_h: "memory the allocator could give".to_owned(),
+        };
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let layout = std::alloc::Layout::array::<f32>(count).map_err(|_| refused())?;
+        #[allow(unsafe_code)]
+        // SAFETY: `layout` has a non-zero size (count > 0, f32 is 4 bytes). The pointer, when not
+        // null, is memory of the global allocator with exactly this layout (what
+        // `Vec::from_raw_parts` requires of a `Vec<f32>` of capacity `count`), and all of its
+        // `count` elements are initialized: all-zero bits are the f32 0.0.
+        let v = unsafe {
+            let ptr = std::alloc::alloc_zeroed(layout).cast::<f32>();
+            if ptr.is_null() {
+                return Err(refused());
+            }
+            Vec::from_raw_parts(ptr, count, count)
+        };
+        Ok(v)
+    }
+}
+
 fn available_memory() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
@@ -199,6 +236,20 @@ fn advise_huge_pages<T>(v: &Vec<T>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn zeroed_buffers_are_zeros_within_the_budget() {
+        let l = Limits::system().with_memory(1 << 20);
+        let v = l.alloc_zeroed_f32("a test buffer", 1000).unwrap();
+        assert_eq!(v.len(), 1000);
+        assert!(v.iter().all(|x| x.to_bits() == 0));
+        assert!(l.alloc_zeroed_f32("a test buffer", 0).unwrap().is_empty());
+        let e = l.alloc_zeroed_f32("a big buffer", 1 << 20).unwrap_err();
+        assert!(
+            e.to_string().contains("a big buffer needs 4194304 bytes"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn large_buffers_offered_huge_pages_hold_their_values() {

@@ -157,6 +157,31 @@ pub fn render(
     depth_mm: f64,
     image: &crate::Image,
 ) -> Map<String, Value> {
+    let mut m = view_account(
+        renderer,
+        method_name,
+        input,
+        angles,
+        depth_mm,
+        &image.lattice,
+        &image.report,
+    );
+    m.insert("image".into(), image_stats(&image.data));
+    m
+}
+
+/// [`render`]'s account but `image` (the pixels' statistics), for a caller that computes those
+/// only when asked (the Python package, whose images go to NumPy without a copy).
+#[must_use]
+pub fn view_account(
+    renderer: &Renderer,
+    method_name: &str,
+    input: &str,
+    angles: Option<Angles>,
+    depth_mm: f64,
+    lattice: &ImageLattice,
+    report: &ViewReport,
+) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("method".into(), json!(method_name));
     m.insert("input".into(), json!(input));
@@ -165,11 +190,10 @@ pub fn render(
         "prepare_ms".into(),
         json!(renderer.prepare_report().prepare_ms),
     );
-    m.insert("view_ms".into(), json!(image.report.view_ms));
-    m.insert("image".into(), image_stats(&image.data));
+    m.insert("view_ms".into(), json!(report.view_ms));
     m.insert("prepare".into(), prepare(renderer));
-    m.insert("view".into(), view(&image.report));
-    m.extend(geometry(angles, &image.lattice));
+    m.insert("view".into(), view(report));
+    m.extend(geometry(angles, lattice));
     if renderer.method().has_depth() {
         m.insert("depth_mm".into(), json!(depth_mm));
     }

@@ -79,54 +79,84 @@ fn check_signals(py: Python<'_>) -> PyResult<()> {
 // ---------------------------------------------------------------------------------------------
 // Running without the GIL, cancellable by Ctrl-C
 
+/// A job for a helper thread.
+type Job = Box<dyn FnOnce() + Send>;
+
+/// Idle helper threads, each waiting on its own channel. Helpers are kept, not spawned per call:
+/// a new thread starts with a new allocator arena, and a view rendered on one pays its first-touch
+/// page faults again (0.6 ms a 256^3 view here).
+static IDLE: Mutex<Vec<mpsc::Sender<Job>>> = Mutex::new(Vec::new());
+
+/// Runs `job` on an idle helper thread, starting one if none is idle.
+fn run_on_helper(job: Job) -> Result<(), String> {
+    let idle = IDLE.lock().ok().and_then(|mut v| v.pop());
+    let helper = match idle {
+        Some(h) => h,
+        None => {
+            let (tx, rx) = mpsc::channel::<Job>();
+            let me = tx.clone();
+            std::thread::Builder::new()
+                .name("ffp-python".into())
+                .spawn(move || {
+                    while let Ok(job) = rx.recv() {
+                        // A panic ends the job (its result channel closes), not the helper.
+                        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
+                        if let Ok(mut v) = IDLE.lock() {
+                            v.push(me.clone());
+                        }
+                    }
+                })
+                .map_err(|e| e.to_string())?;
+            tx
+        }
+    };
+    helper
+        .send(job)
+        .map_err(|_| "a helper thread is gone".to_owned())
+}
+
 /// Runs `work` on a helper thread without the GIL while this thread checks Python's signals;
 /// a pending signal (Ctrl-C) cancels the work's [`Control`] and is raised once the work stops.
-fn run_detached<T: Send>(
+fn run_detached<T: Send + 'static>(
     py: Python<'_>,
-    work: impl FnOnce(&Control) -> Result<T, EngineError> + Send,
+    work: impl FnOnce(&Control) -> Result<T, EngineError> + Send + 'static,
 ) -> PyResult<T> {
     let flag = Arc::new(AtomicBool::new(false));
     let control = Control::none().with_cancel_flag(Arc::clone(&flag));
-    let outcome = py.detach(|| {
-        std::thread::scope(|scope| {
-            let (done, finished) = mpsc::channel::<()>();
-            let control = &control;
-            let worker = std::thread::Builder::new()
-                .name("ffp-python".into())
-                .spawn_scoped(scope, move || {
-                    let out = work(control);
-                    let _ = done.send(());
-                    out
-                })
-                .map_err(|e| {
-                    Err::<T, PyErr>(PyRuntimeError::new_err(format!(
-                        "cannot start a render thread: {e}"
-                    )))
-                });
-            let worker = match worker {
-                Ok(w) => w,
-                Err(e) => return (None, Some(e)),
-            };
-            let mut signal = None;
-            while let Err(mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_POLL) {
-                if signal.is_none()
-                    && let Err(e) = Python::attach(check_signals)
-                {
-                    flag.store(true, Ordering::Relaxed);
-                    signal = Some(e);
+    let (done, finished) = mpsc::sync_channel::<Result<T, EngineError>>(1);
+    let outcome = py.detach(move || {
+        let job: Job = Box::new(move || {
+            let _ = done.send(work(&control));
+        });
+        if let Err(e) = run_on_helper(job) {
+            return (
+                None,
+                Some(PyRuntimeError::new_err(format!(
+                    "cannot start a render thread: {e}"
+                ))),
+            );
+        }
+        let mut signal = None;
+        loop {
+            match finished.recv_timeout(SIGNAL_POLL) {
+                Ok(result) => return (Some(result), signal),
+                Err(mpsc::RecvTimeoutError::Disconnected) => return (None, signal),
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if signal.is_none()
+                        && let Err(e) = Python::attach(check_signals)
+                    {
+                        flag.store(true, Ordering::Relaxed);
+                        signal = Some(e);
+                    }
                 }
             }
-            (Some(worker.join()), signal.map(Err))
-        })
+        }
     });
     match outcome {
-        (_, Some(Err(signal))) => Err(signal),
-        (Some(Ok(result)), _) => result.map_err(py_err),
-        (Some(Err(_)), _) => Err(PyRuntimeError::new_err(
+        (_, Some(e)) => Err(e),
+        (Some(result), None) => result.map_err(py_err),
+        (None, None) => Err(PyRuntimeError::new_err(
             "ffp: internal error: the render thread panicked (please report it)",
-        )),
-        (None, _) => Err(PyRuntimeError::new_err(
-            "ffp: the render thread did not start",
         )),
     }
 }
@@ -384,7 +414,7 @@ fn read(
         limits: limits_of(memory_limit, None)?,
     };
     let source = Source::parse(&text);
-    let loaded = run_detached(py, |control| source.load(&options, control))?;
+    let loaded = run_detached(py, move |control| source.load(&options, control))?;
     let info = serde_json::json!({
         "format": loaded.format,
         "source": loaded.source.label(),
@@ -445,14 +475,36 @@ struct Options {
     limits: Limits,
 }
 
+/// The last render of a [`PyRenderer`].
+enum Last {
+    /// One view: its report and geometry, and the array it returned (whose statistics are the
+    /// account's `image`).
+    View {
+        report: ffp_engine::ViewReport,
+        lattice: ImageLattice,
+        angles: Option<Angles>,
+        depth: f64,
+        image: Py<PyAny>,
+    },
+    /// A stack: each view's time.
+    Stack {
+        times: Vec<f64>,
+        lattice: ImageLattice,
+        angles: Option<Angles>,
+    },
+}
+
 /// Prepares once for a volume and method (the spectrum, or the ray caster's bricks), then
 /// renders any view.
 #[pyclass(frozen, name = "Renderer", module = "ffp")]
 struct PyRenderer {
-    renderer: Mutex<Renderer>,
+    renderer: Arc<Mutex<Renderer>>,
     volume: Py<PyVolume>,
     method: String,
-    last_report: Mutex<Option<String>>,
+    /// What the last render did; its JSON account is built when read, not on every render.
+    last: Mutex<Option<Last>>,
+    /// The volume's `source` (the report's `input`).
+    input: String,
 }
 
 impl PyRenderer {
@@ -486,16 +538,6 @@ impl PyRenderer {
             .map(|&r| View::new(r, lattice).at_depth(depth))
             .collect();
         Ok((views, parsed.first().and_then(|p| p.1)))
-    }
-
-    fn input_label(&self, py: Python<'_>) -> String {
-        let info: serde_json::Value =
-            serde_json::from_str(&self.volume.get().info).unwrap_or_default();
-        let _ = py;
-        info.get("source")
-            .and_then(|s| s.as_str())
-            .unwrap_or("array")
-            .to_owned()
     }
 }
 
@@ -571,16 +613,23 @@ impl PyRenderer {
             .method(0.0, Spelling::Python)
             .map_err(py_err)?;
         let name = options.request.method.name().to_owned();
+        let info: serde_json::Value = serde_json::from_str(&volume.get().info).unwrap_or_default();
+        let input = info
+            .get("source")
+            .and_then(|s| s.as_str())
+            .unwrap_or("array")
+            .to_owned();
         let shared = Arc::clone(&volume.get().volume);
         let limits = options.limits;
         let renderer = run_detached(py, move |control| {
             Renderer::prepare(shared, method, &limits, control)
         })?;
         Ok(Self {
-            renderer: Mutex::new(renderer),
+            renderer: Arc::new(Mutex::new(renderer)),
             volume,
             method: name,
-            last_report: Mutex::new(None),
+            last: Mutex::new(None),
+            input,
         })
     }
 
@@ -598,23 +647,54 @@ impl PyRenderer {
         let rot = rot.cloned().unwrap_or(zero);
         let (views, angles) = self.views(py, std::slice::from_ref(&rot), size, pixel, depth)?;
         let view = views[0];
-        let input = self.input_label(py);
-        let method = self.method.clone();
-        let (data, report) = run_detached(py, |control| {
-            let mut renderer = self.renderer.lock().map_err(|_| {
+        let shared = Arc::clone(&self.renderer);
+        let (data, report) = run_detached(py, move |control| {
+            let mut renderer = shared.lock().map_err(|_| {
                 EngineError::Request("this renderer failed in another thread".into())
             })?;
             let image = renderer.render_with(&view, control)?;
-            let report =
-                ffp_engine::json::render(&renderer, &method, &input, angles, depth, &image);
-            Ok((image.data, serde_json::Value::Object(report).to_string()))
+            Ok((image.data, image.report))
         })?;
-        *self
-            .last_report
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("poisoned"))? = Some(report);
         let [m1, m2] = view.lattice.size();
-        Ok(PyArray1::from_vec(py, data).reshape([m2, m1])?.into_any())
+        let array = PyArray1::from_vec(py, data).reshape([m2, m1])?.into_any();
+        *self
+            .last
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("poisoned"))? = Some(Last::View {
+            report,
+            lattice: view.lattice,
+            angles,
+            depth,
+            image: array.clone().unbind(),
+        });
+        Ok(array)
+    }
+
+    /// For the benchmark of Python's overhead: renders the view as `render` does but returns only
+    /// the wall time, ms, of the engine's `Renderer::render_with` call (timed in Rust on the
+    /// helper thread), the cost a Rust caller pays for the same image.
+    #[pyo3(signature = (rot, *, size = None, pixel = None, depth = 0.0))]
+    fn _engine_render_ms(
+        &self,
+        py: Python<'_>,
+        rot: &Bound<'_, PyAny>,
+        size: Option<&Bound<'_, PyAny>>,
+        pixel: Option<&Bound<'_, PyAny>>,
+        depth: f64,
+    ) -> PyResult<f64> {
+        let (views, _) = self.views(py, std::slice::from_ref(rot), size, pixel, depth)?;
+        let view = views[0];
+        let shared = Arc::clone(&self.renderer);
+        run_detached(py, move |control| {
+            let mut renderer = shared.lock().map_err(|_| {
+                EngineError::Request("this renderer failed in another thread".into())
+            })?;
+            let start = std::time::Instant::now();
+            let image = renderer.render_with(&view, control)?;
+            let ms = start.elapsed().as_secs_f64() * 1e3;
+            drop(image);
+            Ok(ms)
+        })
     }
 
     /// Renders several views on one lattice: a float32 array of shape `(K, M2, M1)`, exactly
@@ -637,10 +717,10 @@ impl PyRenderer {
         }
         let (views, angles) = self.views(py, &rots, size, pixel, depth)?;
         let lattice = views[0].lattice;
-        let input = self.input_label(py);
-        let method = self.method.clone();
-        let (data, report) = run_detached(py, |control| {
-            let mut renderer = self.renderer.lock().map_err(|_| {
+        let shared = Arc::clone(&self.renderer);
+        let count = views.len();
+        let (data, report) = run_detached(py, move |control| {
+            let mut renderer = shared.lock().map_err(|_| {
                 EngineError::Request("this renderer failed in another thread".into())
             })?;
             let per = lattice.len();
@@ -649,39 +729,80 @@ impl PyRenderer {
                 .ok_or_else(|| EngineError::Request("the stack's size overflows".to_owned()))?;
             let mut data = renderer
                 .limits()
-                .alloc("the stack of views", total, 0.0f32)?;
+                .alloc_zeroed_f32("the stack of views", total)?;
             let mut times = Vec::with_capacity(views.len());
             for (k, (view, out)) in views.iter().zip(data.chunks_exact_mut(per)).enumerate() {
                 let r = renderer.render_into(view, out, &control.part(k, views.len()))?;
                 times.push(r.view_ms);
             }
-            let report =
-                ffp_engine::json::stack(&renderer, &method, &input, angles, &lattice, &times);
-            Ok((data, serde_json::Value::Object(report).to_string()))
+            Ok((data, times))
         })?;
         *self
-            .last_report
+            .last
             .lock()
-            .map_err(|_| PyRuntimeError::new_err("poisoned"))? = Some(report);
+            .map_err(|_| PyRuntimeError::new_err("poisoned"))? = Some(Last::Stack {
+            times: report,
+            lattice,
+            angles,
+        });
         let [m1, m2] = lattice.size();
         Ok(PyArray1::from_vec(py, data)
-            .reshape([views.len(), m2, m1])?
+            .reshape([count, m2, m1])?
             .into_any())
     }
 
     /// The account of the last render as a dict, with the keys of the command line's `--json`
-    /// (None before the first render).
+    /// (None before the first render). A single view's `image` statistics are those of the
+    /// array it returned, computed now.
     #[getter]
     fn last_report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let report = self
-            .last_report
+        let last = self
+            .last
             .lock()
-            .map_err(|_| PyRuntimeError::new_err("poisoned"))?
-            .clone();
-        match report {
-            Some(text) => json_to_py(py, &text),
-            None => Ok(py.None().into_bound(py)),
-        }
+            .map_err(|_| PyRuntimeError::new_err("poisoned"))?;
+        let Some(last) = last.as_ref() else {
+            return Ok(py.None().into_bound(py));
+        };
+        let renderer = self.lock()?;
+        let report = match last {
+            Last::View {
+                report,
+                lattice,
+                angles,
+                depth,
+                image,
+            } => {
+                let mut m = ffp_engine::json::view_account(
+                    &renderer,
+                    &self.method,
+                    &self.input,
+                    *angles,
+                    *depth,
+                    lattice,
+                    report,
+                );
+                let image = image.bind(py).cast::<numpy::PyArray2<f32>>()?.readonly();
+                let pixels = image
+                    .as_slice()
+                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+                m.insert("image".into(), ffp_engine::json::image_stats(pixels));
+                m
+            }
+            Last::Stack {
+                times,
+                lattice,
+                angles,
+            } => ffp_engine::json::stack(
+                &renderer,
+                &self.method,
+                &self.input,
+                *angles,
+                lattice,
+                times,
+            ),
+        };
+        drop(renderer);
+        json_to_py(py, &serde_json::Value::Object(report).to_string())
     }
 
     /// What preparation did (the `prepare` object of `--json`) and its time, ms.
