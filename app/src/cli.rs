@@ -351,6 +351,14 @@ pub struct ReportArgs {
         default_value = "docs/report/fuzz.json"
     )]
     pub fuzz: PathBuf,
+    /// Include the Python package's figures written by benches/python/bench_python.py (section 8;
+    /// a missing file leaves the section saying how to make one).
+    #[arg(
+        long,
+        value_name = "FILE.json",
+        default_value = "docs/report/python.json"
+    )]
+    pub python: PathBuf,
     /// Folder of the real MRI volumes (skipped with a note when absent).
     #[arg(long, value_name = "DIR", default_value = "../shared/data")]
     pub data: PathBuf,
@@ -367,6 +375,7 @@ impl ReportArgs {
             max_size: self.max_size,
             peers: self.peers.clone(),
             fuzz: Some(self.fuzz.clone()),
+            python: Some(self.python.clone()),
             data_dir: Some(self.data.clone()),
             command: format!("ffp {}", args.join(" ")),
         }

@@ -53,3 +53,18 @@ def test_bad_options_fail_before_the_volume_travels(client):
         ffp.dask.render_many(vol, "mip", [(0, 0, 0)], client=client, no_crop=True)
     with pytest.raises(ValueError, match="chunk"):
         ffp.dask.render_many(vol, "mip", [(0, 0, 0)], client=client, chunk=0)
+
+
+def test_a_prepared_volume_serves_several_batches(client):
+    vol = ffp.read("phantom:vessels:32")
+    r = ffp.Renderer(vol, "ffp", tol=1e-4)
+    with ffp.dask.prepare(vol, "ffp", client=client, tol=1e-4) as prepared:
+        # Every worker prepared once, with the spectrum of one process.
+        assert len(prepared.prepare_reports) == 2
+        assert all(p["prepare"] == r.prepare_report["prepare"] for p in prepared.prepare_reports)
+        for rots in ([(0, a, 0) for a in range(0, 180, 20)], [(a, 90, 0) for a in range(0, 360, 45)]):
+            np.testing.assert_array_equal(prepared.render_many(rots, chunk=3), r.render_many(rots))
+        held = client.run(lambda: len(ffp.dask._PREPARED))
+        assert set(held.values()) == {1}
+    left = client.run(lambda: len(ffp.dask._PREPARED))
+    assert set(left.values()) == {0}

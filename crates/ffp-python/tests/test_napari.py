@@ -88,13 +88,13 @@ def test_the_widget_follows_the_camera_and_refines(gl, make_napari_viewer, qtbot
     seen = []
     for angles in [(0.0, 0.0, 90.0), (10.0, 35.0, 60.0), (-20.0, 70.0, 15.0)]:
         before = widget.renders
-        viewer.camera.angles = angles
+        _napari.viewer_camera(viewer).angles = angles
         _settle(qtbot, widget, before + 1)
-        rot, mirrored = _napari.camera_rotation(viewer.camera, tuple(viewer.dims.displayed))
+        rot, mirrored = _napari.camera_rotation(_napari.viewer_camera(viewer), tuple(viewer.dims.displayed))
         np.testing.assert_array_equal(widget.last_rotation, rot)
         # The rows are the camera's: rays along its view direction, image rows down the screen.
-        np.testing.assert_allclose(rot[2], viewer.camera.view_direction, atol=1e-12)
-        np.testing.assert_allclose(rot[1], -np.asarray(viewer.camera.up_direction), atol=1e-12)
+        np.testing.assert_allclose(rot[2], _napari.viewer_camera(viewer).view_direction, atol=1e-12)
+        np.testing.assert_allclose(rot[1], -np.asarray(_napari.viewer_camera(viewer).up_direction), atol=1e-12)
         assert not mirrored
         want = ffp.render(ffp.Volume(layer.data, spacing=tuple(layer.scale)), "ffp", rot, tol=1e-3)
         np.testing.assert_array_equal(widget.last_image, want)
@@ -104,10 +104,10 @@ def test_the_widget_follows_the_camera_and_refines(gl, make_napari_viewer, qtbot
     # A burst of camera moves renders far fewer views than moves, ending at the last one.
     before = widget.renders
     for k in range(30):
-        viewer.camera.angles = (0.0, float(k), 90.0)
+        _napari.viewer_camera(viewer).angles = (0.0, float(k), 90.0)
     _settle(qtbot, widget, before + 1)
     assert widget.renders - before < 10
-    final, _ = _napari.camera_rotation(viewer.camera, tuple(viewer.dims.displayed))
+    final, _ = _napari.camera_rotation(_napari.viewer_camera(viewer), tuple(viewer.dims.displayed))
     qtbot.waitUntil(lambda: np.array_equal(widget.last_rotation, final), timeout=20000)
 
     # Refine adds the ray-cast MIP of the same view on the same pixels.

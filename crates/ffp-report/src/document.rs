@@ -33,6 +33,8 @@ pub struct Results {
     pub fuzz: Option<FuzzFile>,
     /// Section 7.
     pub aliasing: Aliasing,
+    /// Section 8, when the Python benchmark's file exists.
+    pub python: Option<crate::python::PythonFile>,
 }
 
 /// The markdown and its headline lines.
@@ -728,6 +730,11 @@ pub fn markdown(
     md.push_str(&fuzz::section(r.fuzz.as_ref(), opts.fuzz.as_deref()));
     // 7. Coarse pixels.
     md.push_str(&aliasing::section(&r.aliasing));
+    // 8. Python and Dask.
+    md.push_str(&crate::python::section(
+        r.python.as_ref(),
+        opts.python.as_deref(),
+    ));
     let _ = writeln!(md, "## Files\n");
     for f in files {
         let _ = writeln!(md, "- [{}]({})", rel(f), rel(f));

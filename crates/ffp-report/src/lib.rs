@@ -8,7 +8,8 @@
 //! (5) the outside peers (RTK, VTK, scipy, FINUFFT), read from the JSON of
 //! `scripts/peers/run_peers.py`; (6) guided fuzzing of the readers and number syntaxes, read from the
 //! JSON of `scripts/fuzz/run.sh`; (7) at pixels coarser than the voxels, the ray caster's
-//! point-sampled and band-limited sums against Fourier projection's band-limited answer.
+//! point-sampled and band-limited sums against Fourier projection's band-limited answer; (8) what
+//! the Python package and Dask cost, read from the JSON of `benches/python/bench_python.py`.
 //!
 //! ```no_run
 //! use ffp_report::{ReportOptions, run};
@@ -27,6 +28,7 @@ pub mod method;
 pub mod pareto;
 pub mod peers;
 pub mod plot;
+pub mod python;
 pub mod scaling;
 pub mod speed;
 pub mod stability;
@@ -64,6 +66,14 @@ pub enum ReportError {
     /// The fuzzing file (the caller's argument, written by the fuzzing script) is not one.
     #[error("{}: not a fuzzing file: {reason}", path.display())]
     Fuzz {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The Python benchmark's file (written by `benches/python/bench_python.py`) is not one.
+    #[error("{}: not a Python benchmark file: {reason}", path.display())]
+    Python {
         /// The file.
         path: PathBuf,
         /// What is wrong.
@@ -111,6 +121,8 @@ pub struct ReportOptions {
     pub peers: Option<PathBuf>,
     /// The fuzzing JSON of `scripts/fuzz/run.sh`, if any.
     pub fuzz: Option<PathBuf>,
+    /// The JSON of `benches/python/bench_python.py`, if any.
+    pub python: Option<PathBuf>,
     /// The folder of the real MRI volumes (`../shared/data`), skipped with a note when absent.
     pub data_dir: Option<PathBuf>,
     /// The command line to print in the header.
@@ -127,6 +139,7 @@ impl ReportOptions {
             max_size: 256,
             peers: None,
             fuzz: None,
+            python: None,
             data_dir: None,
             command: "ffp report".to_owned(),
         }
@@ -254,6 +267,10 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         Some(p) if p.exists() => Some(fuzz::read(p)?),
         _ => None,
     };
+    let python = match &opts.python {
+        Some(p) if p.exists() => Some(python::read(p)?),
+        _ => None,
+    };
     let results = document::Results {
         tradeoff: tradeoff::run(&ctx, &sizes.tradeoff)?,
         scaling: scaling::run(&ctx, &sizes.scaling)?,
@@ -271,6 +288,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         peers,
         fuzz,
         aliasing: aliasing::run(&ctx)?,
+        python,
     };
     ctx.say("plots and markdown");
     let files = document::plots(&results, &assets)?;
@@ -285,6 +303,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         "peers": results.peers,
         "fuzz": results.fuzz,
         "aliasing": results.aliasing,
+        "python": results.python,
     });
     write(
         &data_path,

@@ -82,6 +82,13 @@ def camera_rotation(camera: Any, displayed: Tuple[int, ...] = (0, 1, 2)) -> Tupl
     return np.array([r1, r2, r3]), mirrored
 
 
+def viewer_camera(viewer: Any) -> Any:
+    """The viewer's camera: ``viewer.scene.camera`` (napari 0.9 and later) or ``viewer.camera``."""
+    scene = getattr(viewer, "scene", None)
+    camera = getattr(scene, "camera", None)
+    return camera if camera is not None else viewer.camera
+
+
 def _to_qimage(image: np.ndarray) -> Any:
     from qtpy.QtGui import QImage
 
@@ -158,7 +165,7 @@ def _make_widget_class() -> type:
             self._timer.setInterval(self.DEBOUNCE_MS)
             self._timer.timeout.connect(self.render_now)
 
-            self.viewer.camera.events.angles.connect(self._schedule)
+            viewer_camera(self.viewer).events.angles.connect(self._schedule)
             self.viewer.layers.selection.events.active.connect(self._schedule)
             self.viewer.layers.events.inserted.connect(self._schedule)
             self.viewer.dims.events.ndisplay.connect(self._schedule)
@@ -183,7 +190,7 @@ def _make_widget_class() -> type:
 
         def rotation(self) -> Tuple[np.ndarray, bool]:
             """The camera's rotation in the layer's array axes, and whether the screen mirrors it."""
-            return camera_rotation(self.viewer.camera, tuple(self.viewer.dims.displayed))
+            return camera_rotation(viewer_camera(self.viewer), tuple(self.viewer.dims.displayed))
 
         def _volume(self, layer: Any) -> ffp.Volume:
             return ffp.Volume(np.asarray(layer.data), spacing=tuple(float(s) for s in layer.scale))
