@@ -2,7 +2,7 @@
 # Every test: the Rust workspace (`cargo test --workspace`), then the Python package's tests
 # (pytest) in a local virtualenv that this script creates (.venv, or $FFP_VENV) and fills with
 # the package (built by maturin from crates/ffp-python) and its test dependencies (pytest,
-# pytest-qt, dask, distributed, napari with PyQt5). Needs only Rust 1.95 and Python >= 3.9 with
+# pytest-qt, dask, distributed, napari with PyQt6). Needs only Rust 1.95 and Python >= 3.9 with
 # the venv module. napari's canvas needs OpenGL: with no DISPLAY, an Xvfb server is started for
 # the napari tests if Xvfb is installed (otherwise they are skipped, and fail under
 # FFP_REQUIRE_NAPARI=1, as in CI).
