@@ -475,6 +475,15 @@ struct Options {
     limits: Limits,
 }
 
+/// The engine's renderer behind a [`PyRenderer`], on a helper thread.
+fn lock_engine(
+    shared: &Mutex<Renderer>,
+) -> Result<std::sync::MutexGuard<'_, Renderer>, EngineError> {
+    shared
+        .lock()
+        .map_err(|_| EngineError::Request("this renderer failed in another thread".into()))
+}
+
 /// The last render of a [`PyRenderer`].
 enum Last {
     /// One view: its report and geometry, and the array it returned (whose statistics are the
@@ -649,9 +658,7 @@ impl PyRenderer {
         let view = views[0];
         let shared = Arc::clone(&self.renderer);
         let (data, report) = run_detached(py, move |control| {
-            let mut renderer = shared.lock().map_err(|_| {
-                EngineError::Request("this renderer failed in another thread".into())
-            })?;
+            let mut renderer = lock_engine(&shared)?;
             let image = renderer.render_with(&view, control)?;
             Ok((image.data, image.report))
         })?;
@@ -686,9 +693,7 @@ impl PyRenderer {
         let view = views[0];
         let shared = Arc::clone(&self.renderer);
         run_detached(py, move |control| {
-            let mut renderer = shared.lock().map_err(|_| {
-                EngineError::Request("this renderer failed in another thread".into())
-            })?;
+            let mut renderer = lock_engine(&shared)?;
             let start = std::time::Instant::now();
             let image = renderer.render_with(&view, control)?;
             let ms = start.elapsed().as_secs_f64() * 1e3;
@@ -720,9 +725,7 @@ impl PyRenderer {
         let shared = Arc::clone(&self.renderer);
         let count = views.len();
         let (data, report) = run_detached(py, move |control| {
-            let mut renderer = shared.lock().map_err(|_| {
-                EngineError::Request("this renderer failed in another thread".into())
-            })?;
+            let mut renderer = lock_engine(&shared)?;
             let per = lattice.len();
             let total = per
                 .checked_mul(views.len())
