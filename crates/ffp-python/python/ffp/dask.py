@@ -26,8 +26,9 @@ SGE, LSF), a ``dask_kubernetes`` cluster, or ``dask-scheduler`` and ``dask-worke
 hand; the workers need ``ffp`` installed (``pip install ffp``) and no shared file system.
 
 Memory per worker: the volume (4 bytes a voxel), the renderer's preparation (for ``ffp`` the
-spectrum: ``Renderer.prepare_report["prepare"]["spectrum_bytes"]``, about 2 to 4 times the
-volume at ``tol=1e-3``; for ray casting its bricks, under 1 %), and one chunk of images
+spectrum, ``Renderer.prepare_report["prepare"]["spectrum_bytes"]``: at ``tol=1e-3`` about 6
+times the volume for the built-in phantoms, at most 16 times, half of a twice-oversampled complex
+grid; for ray casting its bricks, under 1 %), and one chunk of images
 (``chunk * M1 * M2 * 4`` bytes) on its way back.
 """
 
