@@ -18,8 +18,10 @@ batches of one volume, ``ffp.dask.prepare`` keeps the workers' renderers between
 
     with ffp.dask.prepare(vol, "ffp", client=client, tol=1e-3) as prepared:
         front = prepared.render_many([(0, a, 0) for a in range(360)])
-        side = prepared.render_many([(a, 90, 0) for a in range(360)]) Every view is rendered
-on the lattice the whole batch needs, so the stack equals ``Renderer.render_many`` bit for bit.
+        side = prepared.render_many([(a, 90, 0) for a in range(360)])
+
+Every view is rendered on the lattice the whole batch needs, so the stack equals
+``Renderer.render_many`` bit for bit.
 
 The same call runs on any ``distributed`` cluster: a ``dask_jobqueue.SLURMCluster`` (or PBS,
 SGE, LSF), a ``dask_kubernetes`` cluster, or ``dask-scheduler`` and ``dask-worker`` started by
