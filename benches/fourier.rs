@@ -1,9 +1,14 @@
 //! Fast Fourier Projection: preparation, per-view time and preview time against volume size and
-//! accuracy, on the Shepp-Logan phantom at the oblique view 30,20,10 and the default image size.
+//! accuracy, on the Shepp-Logan phantom and the default image size.
+//!
+//! A user's every frame is a new angle, so the per-view figures are timed over new angles:
+//! `turntable/N/SETTING` renders the next of 64 views turning beta through a full circle, and
+//! `random/N/SETTING` the next of 64 seeded random orientations, each iteration a new plane through
+//! the spectrum (on one lattice covering all of them). `view-repeated/N/SETTING` renders the one
+//! oblique view 30,20,10 again and again: its spectrum lines stay in cache, so it is the
+//! warm-cache figure, not the cost of a view. `preview/N` is the half-size image of that view.
 //!
 //! `cargo bench --bench fourier` runs 64^3 to 256^3; `FFP_BENCH_512=1` adds 512^3 (about 2 GB).
-//! Criterion prints each figure; the targets are read off `view/256/tol1e-3` (10 ms),
-//! `preview/256/tol1e-3` (3 ms) and `prepare/256/tol1e-3` (2 s).
 
 use std::time::Duration;
 
@@ -31,12 +36,41 @@ fn volume(n: usize) -> Volume<f32> {
         .expect("volume")
 }
 
+/// 64 turntable views (beta from 0 to 360 degrees) and 64 seeded random orientations.
+fn new_angles() -> (Vec<Rotation>, Vec<Rotation>) {
+    use rand::{Rng, SeedableRng, rngs::StdRng};
+    let turn = (0..64)
+        .map(|k| {
+            Rotation::from_angles(Angles::new(0.0, 360.0 * k as f64 / 64.0, 0.0).expect("angles"))
+        })
+        .collect();
+    let mut rng = StdRng::seed_from_u64(21);
+    let random = (0..64)
+        .map(|_| {
+            let a = [0; 3].map(|_| rng.random_range(0.0..360.0));
+            Rotation::from_angles(Angles::new(a[0], a[1], a[2]).expect("angles"))
+        })
+        .collect();
+    (turn, random)
+}
+
+/// The lattice covering the volume at every rotation.
+fn covering_all(v: &Volume<f32>, rotations: &[Rotation]) -> ImageLattice {
+    let mut size = [1, 1];
+    for r in rotations {
+        let l = ImageLattice::covering(v, r, None).expect("lattice");
+        size = [size[0].max(l.size()[0]), size[1].max(l.size()[1])];
+    }
+    ImageLattice::new(size, [v.spacing().min_mm(); 2]).expect("lattice")
+}
+
 fn bench(c: &mut Criterion) {
     let mut sizes = vec![64, 128, 256];
     if std::env::var_os("FFP_BENCH_512").is_some() {
         sizes.push(512);
     }
     let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).expect("angles"));
+    let (turn, random) = new_angles();
     for n in sizes {
         let v = volume(n);
         let lattice = ImageLattice::covering(&v, &rotation, None).expect("lattice");
@@ -62,7 +96,22 @@ fn bench(c: &mut Criterion) {
             let mut projector = Projector::new(&spectrum);
             let mut out = vec![0.0f32; lattice.len()];
             group.throughput(Throughput::Elements(lattice.len() as u64));
-            group.bench_function(BenchmarkId::new(format!("view/{n}"), name), |b| {
+            for (label, rotations) in [("turntable", &turn), ("random", &random)] {
+                let all = covering_all(&v, rotations);
+                let mut frame = vec![0.0f32; all.len()];
+                let mut next = 0;
+                group.throughput(Throughput::Elements(all.len() as u64));
+                group.bench_function(BenchmarkId::new(format!("{label}/{n}"), name), |b| {
+                    b.iter(|| {
+                        next = (next + 1) % rotations.len();
+                        projector
+                            .render(&rotations[next], &all, &mut frame)
+                            .expect("view")
+                    });
+                });
+            }
+            group.throughput(Throughput::Elements(lattice.len() as u64));
+            group.bench_function(BenchmarkId::new(format!("view-repeated/{n}"), name), |b| {
                 b.iter(|| {
                     projector
                         .render(&rotation, &lattice, &mut out)
