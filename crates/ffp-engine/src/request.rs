@@ -336,6 +336,25 @@ impl MethodRequest {
         if !depth_mm.is_finite() {
             return Err(request(format!("{} {depth_mm} must be finite", o("depth"))));
         }
+        // The command line's parser refuses these already; other callers (Python) reach here.
+        if let Some(t) = self.tol
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(request(format!(
+                "{} {t} must be a positive number",
+                o("tol")
+            )));
+        }
+        for (name, value) in [
+            ("threshold", self.threshold),
+            ("background", self.background),
+        ] {
+            if let Some(v) = value
+                && !v.is_finite()
+            {
+                return Err(request(format!("{} {v} must be finite", o(name))));
+            }
+        }
         if let Some(t) = self.slab
             && !(t.is_finite() && t >= 0.0)
         {
@@ -510,5 +529,18 @@ mod tests {
             ..MethodRequest::new(MethodName::Mpr)
         };
         assert!(slab.method(0.0, Spelling::Cli).is_err());
+        for bad in [
+            MethodRequest {
+                tol: Some(-1e-3),
+                ..MethodRequest::default()
+            },
+            MethodRequest {
+                threshold: Some(f32::NAN),
+                ..MethodRequest::default()
+            },
+        ] {
+            let e = bad.method(0.0, Spelling::Python).unwrap_err().to_string();
+            assert!(e.contains("tol") || e.contains("threshold"), "{e}");
+        }
     }
 }

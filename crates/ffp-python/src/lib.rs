@@ -469,12 +469,6 @@ fn pair_of<T: for<'a, 'py> FromPyObjectOwned<'py> + Copy>(
         .map_err(|_| value_error(format!("{name} must be two numbers or one")))
 }
 
-/// The engine's request of the Python keyword arguments.
-struct Options {
-    request: MethodRequest,
-    limits: Limits,
-}
-
 /// The engine's renderer behind a [`PyRenderer`], on a helper thread.
 fn lock_engine(
     shared: &Mutex<Renderer>,
@@ -482,6 +476,17 @@ fn lock_engine(
     shared
         .lock()
         .map_err(|_| EngineError::Request("this renderer failed in another thread".into()))
+}
+
+/// One view rendered by [`PyRenderer::render_one`].
+struct Rendered {
+    view: View,
+    angles: Option<Angles>,
+    /// Row-major pixels.
+    data: Vec<f32>,
+    report: ffp_engine::ViewReport,
+    /// Wall time of the engine's `render_with` call, ms, timed in Rust.
+    engine_ms: f64,
 }
 
 /// The last render of a [`PyRenderer`].
@@ -518,9 +523,35 @@ struct PyRenderer {
 
 impl PyRenderer {
     fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Renderer>> {
-        self.renderer
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("this renderer failed in another thread"))
+        lock_engine(&self.renderer).map_err(py_err)
+    }
+
+    /// Renders one view on a helper thread.
+    fn render_one(
+        &self,
+        py: Python<'_>,
+        rot: &Bound<'_, PyAny>,
+        size: Option<&Bound<'_, PyAny>>,
+        pixel: Option<&Bound<'_, PyAny>>,
+        depth: f64,
+    ) -> PyResult<Rendered> {
+        let (views, angles) = self.views(py, std::slice::from_ref(rot), size, pixel, depth)?;
+        let view = views[0];
+        let shared = Arc::clone(&self.renderer);
+        let (data, report, ms) = run_detached(py, move |control| {
+            let mut renderer = lock_engine(&shared)?;
+            let start = std::time::Instant::now();
+            let image = renderer.render_with(&view, control)?;
+            let ms = start.elapsed().as_secs_f64() * 1e3;
+            Ok((image.data, image.report, ms))
+        })?;
+        Ok(Rendered {
+            view,
+            angles,
+            data,
+            report,
+            engine_ms: ms,
+        })
     }
 
     fn views(
@@ -583,45 +614,31 @@ impl PyRenderer {
         threads: Option<usize>,
         memory_limit: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let finite32 = |v: Option<f32>, name: &str| match v {
-            Some(x) if !x.is_finite() => Err(value_error(format!("{name} {x} must be finite"))),
-            _ => Ok(v),
+        let request = MethodRequest {
+            method: method.parse::<MethodName>().map_err(py_err)?,
+            tol,
+            kernel: kernel
+                .map(str::parse::<FfpKernel>)
+                .transpose()
+                .map_err(py_err)?,
+            width,
+            oversample,
+            no_deapodize,
+            no_crop,
+            threshold,
+            background,
+            hu,
+            memory: memory.map(|m| bytes_of(m, "memory")).transpose()?,
+            interp: interp.parse::<Interp>().map_err(py_err)?,
+            slab,
+            slab_mode: slab_mode.parse::<SlabMode>().map_err(py_err)?,
+            ray_step,
+            band_limit,
+            no_skip,
         };
-        if let Some(t) = tol
-            && !(t.is_finite() && t > 0.0)
-        {
-            return Err(value_error(format!("tol {t} must be a positive number")));
-        }
-        let options = Options {
-            request: MethodRequest {
-                method: method.parse::<MethodName>().map_err(py_err)?,
-                tol,
-                kernel: kernel
-                    .map(str::parse::<FfpKernel>)
-                    .transpose()
-                    .map_err(py_err)?,
-                width,
-                oversample,
-                no_deapodize,
-                no_crop,
-                threshold: finite32(threshold, "threshold")?,
-                background: finite32(background, "background")?,
-                hu,
-                memory: memory.map(|m| bytes_of(m, "memory")).transpose()?,
-                interp: interp.parse::<Interp>().map_err(py_err)?,
-                slab,
-                slab_mode: slab_mode.parse::<SlabMode>().map_err(py_err)?,
-                ray_step,
-                band_limit,
-                no_skip,
-            },
-            limits: limits_of(memory_limit, threads)?,
-        };
-        let method = options
-            .request
-            .method(0.0, Spelling::Python)
-            .map_err(py_err)?;
-        let name = options.request.method.name().to_owned();
+        let limits = limits_of(memory_limit, threads)?;
+        let method = request.method(0.0, Spelling::Python).map_err(py_err)?;
+        let name = request.method.name().to_owned();
         let info: serde_json::Value = serde_json::from_str(&volume.get().info).unwrap_or_default();
         let input = info
             .get("source")
@@ -629,7 +646,6 @@ impl PyRenderer {
             .unwrap_or("array")
             .to_owned();
         let shared = Arc::clone(&volume.get().volume);
-        let limits = options.limits;
         let renderer = run_detached(py, move |control| {
             Renderer::prepare(shared, method, &limits, control)
         })?;
@@ -654,14 +670,13 @@ impl PyRenderer {
     ) -> PyResult<Bound<'py, PyAny>> {
         let zero = (0.0f64, 0.0f64, 0.0f64).into_pyobject(py)?.into_any();
         let rot = rot.cloned().unwrap_or(zero);
-        let (views, angles) = self.views(py, std::slice::from_ref(&rot), size, pixel, depth)?;
-        let view = views[0];
-        let shared = Arc::clone(&self.renderer);
-        let (data, report) = run_detached(py, move |control| {
-            let mut renderer = lock_engine(&shared)?;
-            let image = renderer.render_with(&view, control)?;
-            Ok((image.data, image.report))
-        })?;
+        let Rendered {
+            view,
+            angles,
+            data,
+            report,
+            ..
+        } = self.render_one(py, &rot, size, pixel, depth)?;
         let [m1, m2] = view.lattice.size();
         let array = PyArray1::from_vec(py, data).reshape([m2, m1])?.into_any();
         *self
@@ -689,17 +704,7 @@ impl PyRenderer {
         pixel: Option<&Bound<'_, PyAny>>,
         depth: f64,
     ) -> PyResult<f64> {
-        let (views, _) = self.views(py, std::slice::from_ref(rot), size, pixel, depth)?;
-        let view = views[0];
-        let shared = Arc::clone(&self.renderer);
-        run_detached(py, move |control| {
-            let mut renderer = lock_engine(&shared)?;
-            let start = std::time::Instant::now();
-            let image = renderer.render_with(&view, control)?;
-            let ms = start.elapsed().as_secs_f64() * 1e3;
-            drop(image);
-            Ok(ms)
-        })
+        Ok(self.render_one(py, rot, size, pixel, depth)?.engine_ms)
     }
 
     /// Renders several views on one lattice: a float32 array of shape `(K, M2, M1)`, exactly

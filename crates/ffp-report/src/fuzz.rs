@@ -70,10 +70,7 @@ pub struct FuzzFile {
 /// # Errors
 /// [`ReportError::Io`] if unreadable, [`ReportError::Fuzz`] if it is not a fuzzing file.
 pub fn read(path: &Path) -> Result<FuzzFile> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::read_text(path)?;
     parse(&text).map_err(|reason| ReportError::Fuzz {
         path: path.to_path_buf(),
         reason,

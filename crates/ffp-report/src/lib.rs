@@ -105,6 +105,14 @@ pub enum ReportError {
     Phantom(#[from] ffp_phantom::PhantomError),
 }
 
+/// The text of an input file of the report (peers, fuzzing, Python figures).
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
 /// Result alias of the report crate.
 pub type Result<T, E = ReportError> = std::result::Result<T, E>;
 

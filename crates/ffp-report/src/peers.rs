@@ -87,10 +87,7 @@ pub struct PeersFile {
 /// # Errors
 /// [`ReportError::Io`] if unreadable, [`ReportError::Peers`] if it is not a peers file.
 pub fn read(path: &Path) -> Result<PeersFile> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::read_text(path)?;
     serde_json::from_str(&text).map_err(|e| ReportError::Peers {
         path: path.to_path_buf(),
         reason: e.to_string(),

@@ -95,10 +95,7 @@ pub struct PythonFile {
 /// # Errors
 /// [`ReportError::Io`] if unreadable, [`ReportError::Python`] if it is not such a file.
 pub fn read(path: &Path) -> Result<PythonFile> {
-    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::read_text(path)?;
     parse(&text).map_err(|reason| ReportError::Python {
         path: path.to_path_buf(),
         reason,

@@ -29,8 +29,8 @@ hand; the workers need ``ffp`` installed (``pip install ffp``) and no shared fil
 
 Memory per worker: the volume (4 bytes a voxel), the renderer's preparation (for ``ffp`` the
 spectrum, ``Renderer.prepare_report["prepare"]["spectrum_bytes"]``: at ``tol=1e-3`` about 6
-times the volume for the built-in phantoms, at most 16 times, half of a twice-oversampled complex
-grid; for ray casting its bricks, under 1 %), and one chunk of images
+times the volume for the Shepp-Logan phantom (64^3, 128^3), at most 16 times, half of a
+twice-oversampled complex grid; for ray casting its bricks, under 1 %), and one chunk of images
 (``chunk * M1 * M2 * 4`` bytes) on its way back.
 """
 
