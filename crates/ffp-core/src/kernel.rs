@@ -89,6 +89,47 @@ pub trait Kernel: Copy + Send + Sync {
         self.weights3_exact(g, out)
     }
 
+    /// The derivative `phi'(z)` on the same half-open support (0 outside it). Where the kernel has
+    /// a corner (the triangle at 0) it is the derivative from the right for `z > 0` and from the
+    /// left for `z <= 0`, so that the derivative weights of every point add up to 0.
+    fn deriv(&self, z: f64) -> f64;
+
+    /// [`Kernel::weights_exact`] with the derivative weights `phi'(x - i)` of the same taps
+    /// (`d/dx` of the interpolant at `x` is their sum against the taps), for the three
+    /// coordinates of a point: the values are those of [`Kernel::weights3_exact`].
+    #[inline(always)]
+    fn jet_weights3_exact<const W: usize>(
+        &self,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        dw: &mut [[f32; W]; 3],
+    ) -> [i64; 3] {
+        let start = self.weights3_exact::<W>(g, out);
+        for ((d, &x), &s) in dw.iter_mut().zip(&g).zip(&start) {
+            let mut z = x - s as f64;
+            for d in d.iter_mut() {
+                *d = self.deriv(z) as f32;
+                z -= 1.0;
+            }
+        }
+        start
+    }
+
+    /// [`Kernel::jet_weights3_exact`] in AVX2 registers where the kernel has a vector path, with
+    /// the same values (as [`Kernel::weights3_exact_avx2`]).
+    #[doc(hidden)]
+    #[inline(always)]
+    fn jet_weights3_exact_avx2<const W: usize>(
+        &self,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        dw: &mut [[f32; W]; 3],
+        avx2: Avx2,
+    ) -> [i64; 3] {
+        let _ = avx2;
+        self.jet_weights3_exact(g, out, dw)
+    }
+
     /// Fourier transform `int phi(z) exp(-2 pi i xi z) dz` at `xi` cycles per sample (real: the
     /// kernels are even). The default integrates numerically, exactly enough for deapodization:
     /// composite 16-point Gauss-Legendre on each unit interval of the support, whose ends are the
@@ -122,6 +163,11 @@ impl Kernel for Nearest {
         // both, matching the tap `ceil(x - 1/2)` of `weights`.
         if z > -0.5 && z <= 0.5 { 1.0 } else { 0.0 }
     }
+    /// 0: the box is flat wherever it is differentiable (a depth cue or shading needs a smooth
+    /// kernel, and the Fourier projector refuses this one for them).
+    fn deriv(&self, _z: f64) -> f64 {
+        0.0
+    }
     #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
         out[0] = 1.0;
@@ -143,6 +189,17 @@ impl Kernel for Linear {
     #[inline(always)]
     fn eval(&self, z: f64) -> f64 {
         (1.0 - z.abs()).max(0.0)
+    }
+    #[inline(always)]
+    fn deriv(&self, z: f64) -> f64 {
+        // Taps of `weights` sit at z in (0, 1] and (-1, 0]: -1 and +1, the one-sided difference.
+        if z > 0.0 && z <= 1.0 {
+            -1.0
+        } else if z > -1.0 && z <= 0.0 {
+            1.0
+        } else {
+            0.0
+        }
     }
     #[inline(always)]
     fn weights(&self, x: f64, out: &mut [f32; MAX_WIDTH]) -> i64 {
@@ -177,6 +234,17 @@ impl Kernel for Cubic {
             0.0
         }
     }
+    #[inline(always)]
+    fn deriv(&self, z: f64) -> f64 {
+        let (a, sign) = (z.abs(), z.signum());
+        if a < 1.0 {
+            sign * (4.5 * a - 5.0) * a
+        } else if a < 2.0 {
+            sign * ((-1.5 * a + 5.0) * a - 4.0)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The weight methods of a [`Kernel`] whose weights come from its `taps: TapPolynomials` of
@@ -199,6 +267,26 @@ macro_rules! tap_polynomial_weights {
             avx2: Avx2,
         ) -> [i64; 3] {
             self.taps.weights3_exact(self.width, g, out, Some(avx2))
+        }
+        #[inline(always)]
+        fn jet_weights3_exact<const W: usize>(
+            &self,
+            g: [f64; 3],
+            out: &mut [[f32; W]; 3],
+            dw: &mut [[f32; W]; 3],
+        ) -> [i64; 3] {
+            self.taps.jet_weights3_exact(self.width, g, out, dw, None)
+        }
+        #[inline(always)]
+        fn jet_weights3_exact_avx2<const W: usize>(
+            &self,
+            g: [f64; 3],
+            out: &mut [[f32; W]; 3],
+            dw: &mut [[f32; W]; 3],
+            avx2: Avx2,
+        ) -> [i64; 3] {
+            self.taps
+                .jet_weights3_exact(self.width, g, out, dw, Some(avx2))
         }
     };
 }
@@ -270,6 +358,15 @@ impl Kernel for ExpSemicircle {
             0.0
         }
     }
+    fn deriv(&self, z: f64) -> f64 {
+        let t = z * self.inv_half;
+        let r = (1.0 - t * t).max(0.0).sqrt();
+        if t > -1.0 && t <= 1.0 && r > 0.0 {
+            self.eval(z) * self.beta * (-t / r) * self.inv_half
+        } else {
+            0.0
+        }
+    }
     tap_polynomial_weights!();
 }
 
@@ -330,6 +427,16 @@ impl Kernel for KaiserBessel {
             0.0
         }
     }
+    fn deriv(&self, z: f64) -> f64 {
+        let t = z * self.inv_half;
+        let r = (1.0 - t * t).max(0.0).sqrt();
+        if t > -1.0 && t <= 1.0 && r > 0.0 {
+            // d/dz I0(beta r) = I1(beta r) beta dr/dz, dr/dz = -t / r * 2 / w.
+            bessel_i1(self.beta * r) * self.beta * (-t / r) * self.inv_half * self.inv_i0_beta
+        } else {
+            0.0
+        }
+    }
     tap_polynomial_weights!();
 }
 
@@ -356,6 +463,10 @@ struct TapPolynomials {
     /// `coef[k][j]`: coefficient of `s^(degree - k)` for tap `j` (Horner order, tap-minor so the
     /// inner loop runs over taps); rows past `degree` are unused.
     coef: [[f64; MAX_WIDTH]; TAP_DEGREE + 1],
+    /// `dcoef[k][j]`: coefficient of `s^(degree - 1 - k)` in the derivative of tap `j`'s polynomial
+    /// with respect to the coordinate `x` (`2 d/ds`), in the same order; rows past `degree - 1`
+    /// are unused.
+    dcoef: [[f64; MAX_WIDTH]; TAP_DEGREE + 1],
     /// The degree used: `w + 4` (capped), enough for the smooth interior taps, where a fit of degree
     /// `w + 3` already reaches FINUFFT's accuracy; only `degree + 1` rows of `w` taps are evaluated.
     degree: usize,
@@ -365,6 +476,7 @@ impl TapPolynomials {
     fn zero() -> Self {
         Self {
             coef: [[0.0; MAX_WIDTH]; TAP_DEGREE + 1],
+            dcoef: [[0.0; MAX_WIDTH]; TAP_DEGREE + 1],
             degree: 0,
         }
     }
@@ -413,6 +525,10 @@ impl TapPolynomials {
             }
             for (p, m) in mono.iter().enumerate() {
                 poly.coef[degree - p][j] = *m;
+                if p > 0 {
+                    // d/dx s^p = 2 p s^(p - 1), since s = 2t - 1 and t moves with x.
+                    poly.dcoef[degree - p][j] = 2.0 * p as f64 * m;
+                }
             }
         }
         poly.degree = degree;
@@ -428,11 +544,11 @@ impl TapPolynomials {
         // a constant length (the resampler's fast path) the choice is made at compile time.
         let lanes = out.len();
         if lanes <= 4 {
-            self.horner::<4>(s, out);
+            Self::horner::<4>(&self.coef[..=self.degree], s, out);
         } else if lanes <= 8 {
-            self.horner::<8>(s, out);
+            Self::horner::<8>(&self.coef[..=self.degree], s, out);
         } else {
-            self.horner::<MAX_WIDTH>(s, out);
+            Self::horner::<MAX_WIDTH>(&self.coef[..=self.degree], s, out);
         }
         start as i64
     }
@@ -463,27 +579,72 @@ impl TapPolynomials {
         let (start, s) = (offsets.map(|o| o.0), offsets.map(|o| o.1));
         let degree = degree_for(W);
         if W <= 4 {
-            self.horner3_on::<4, W>(degree, s, out, avx2);
+            Self::horner3_on::<4, W>(&self.coef[..=degree], s, out, avx2);
         } else if W <= 8 {
-            self.horner3_on::<8, W>(degree, s, out, avx2);
+            Self::horner3_on::<8, W>(&self.coef[..=degree], s, out, avx2);
         } else {
-            self.horner3_on::<MAX_WIDTH, W>(degree, s, out, avx2);
+            Self::horner3_on::<MAX_WIDTH, W>(&self.coef[..=degree], s, out, avx2);
         }
         start.map(|x| x as i64)
+    }
+
+    /// [`TapPolynomials::weights3_exact`] with the derivative weights `phi'(x - i)` of the same
+    /// taps in `dw` (from the derivative of each tap's polynomial, one degree lower).
+    #[inline(always)]
+    fn jet_weights3_exact<const W: usize>(
+        &self,
+        w: usize,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        dw: &mut [[f32; W]; 3],
+        avx2: Option<Avx2>,
+    ) -> [i64; 3] {
+        let start = self.weights3_exact(w, g, out, avx2);
+        if w != W {
+            for (d, x) in dw.iter_mut().zip(g) {
+                self.deriv_weights(w, x, d);
+            }
+            return start;
+        }
+        let s = g.map(|x| Self::offset(W, x).1);
+        let rows = &self.dcoef[..degree_for(W)];
+        if W <= 4 {
+            Self::horner3_on::<4, W>(rows, s, dw, avx2);
+        } else if W <= 8 {
+            Self::horner3_on::<8, W>(rows, s, dw, avx2);
+        } else {
+            Self::horner3_on::<MAX_WIDTH, W>(rows, s, dw, avx2);
+        }
+        start
+    }
+
+    /// The `out.len()` derivative weights of a kernel of `w` taps at `x`, and the first tap.
+    #[inline(always)]
+    fn deriv_weights(&self, w: usize, x: f64, out: &mut [f32]) -> i64 {
+        let (start, s) = Self::offset(w, x);
+        let rows = &self.dcoef[..self.degree];
+        let lanes = out.len();
+        if lanes <= 4 {
+            Self::horner::<4>(rows, s, out);
+        } else if lanes <= 8 {
+            Self::horner::<8>(rows, s, out);
+        } else {
+            Self::horner::<MAX_WIDTH>(rows, s, out);
+        }
+        start as i64
     }
 
     /// [`TapPolynomials::horner3`], or its AVX2 twin when `avx2` is given.
     #[inline(always)]
     fn horner3_on<const L: usize, const W: usize>(
-        &self,
-        degree: usize,
+        rows: &[[f64; MAX_WIDTH]],
         s: [f64; 3],
         out: &mut [[f32; W]; 3],
         avx2: Option<Avx2>,
     ) {
         match avx2 {
-            Some(proof) => self.horner3_avx2::<L, W>(degree, s, out, proof),
-            None => self.horner3::<L, W>(degree, s, out),
+            Some(proof) => Self::horner3_avx2::<L, W>(rows, s, out, proof),
+            None => Self::horner3::<L, W>(rows, s, out),
         }
     }
 
@@ -493,8 +654,7 @@ impl TapPolynomials {
     #[inline(always)]
     #[allow(unsafe_code)]
     fn horner3_avx2<const L: usize, const W: usize>(
-        &self,
-        degree: usize,
+        rows: &[[f64; MAX_WIDTH]],
         s: [f64; 3],
         out: &mut [[f32; W]; 3],
         avx2: Avx2,
@@ -511,7 +671,7 @@ impl TapPolynomials {
             // this CPU; the loads read `row[4 q .. 4 q + 4]`, bounds-checked slices.
             let mut acc = [[unsafe { _mm256_setzero_pd() }; MAX_WIDTH / 4]; 3];
             let sv = s.map(|x| unsafe { _mm256_set1_pd(x) });
-            for row in &self.coef[..=degree] {
+            for row in rows {
                 for q in 0..quads {
                     let c = unsafe { _mm256_loadu_pd(row[4 * q..4 * q + 4].as_ptr()) };
                     for (acc, &sv) in acc.iter_mut().zip(&sv) {
@@ -531,20 +691,19 @@ impl TapPolynomials {
         #[cfg(not(target_arch = "x86_64"))]
         {
             let _ = avx2;
-            self.horner3::<L, W>(degree, s, out);
+            Self::horner3::<L, W>(rows, s, out);
         }
     }
 
     /// Horner over `L` lanes for three variables at once, the first `W <= L` lanes to `out`.
     #[inline(always)]
     fn horner3<const L: usize, const W: usize>(
-        &self,
-        degree: usize,
+        rows: &[[f64; MAX_WIDTH]],
         s: [f64; 3],
         out: &mut [[f32; W]; 3],
     ) {
         let mut acc = [[0.0f64; L]; 3];
-        for row in &self.coef[..=degree] {
+        for row in rows {
             // Callers take L <= MAX_WIDTH, the row's length, so the conversion cannot fail.
             #[allow(clippy::expect_used)]
             let c: &[f64; L] = row[..L].try_into().expect("L <= MAX_WIDTH coefficients");
@@ -570,9 +729,9 @@ impl TapPolynomials {
     }
 
     #[inline(always)]
-    fn horner<const L: usize>(&self, s: f64, out: &mut [f32]) {
+    fn horner<const L: usize>(rows: &[[f64; MAX_WIDTH]], s: f64, out: &mut [f32]) {
         let mut acc = [0.0f64; L];
-        for row in &self.coef[..=self.degree] {
+        for row in rows {
             // Callers take L <= MAX_WIDTH, the row's length, so the conversion cannot fail.
             #[allow(clippy::expect_used)]
             let c: &[f64; L] = row[..L].try_into().expect("L <= MAX_WIDTH coefficients");
@@ -672,6 +831,21 @@ impl KernelSpec {
             Self::KaiserBessel(k) => format!("kb(w={},beta={:.3})", k.width, k.beta),
         }
     }
+}
+
+/// The modified Bessel function `I1` by its power series (as [`bessel_i0`]).
+#[must_use]
+pub fn bessel_i1(x: f64) -> f64 {
+    let q = 0.25 * x * x;
+    let mut term = 0.5 * x;
+    let mut sum = term;
+    let mut k = 1.0;
+    while term.abs() > 1e-17 * sum.abs() {
+        term *= q / (k * (k + 1.0));
+        sum += term;
+        k += 1.0;
+    }
+    sum
 }
 
 /// `sin(pi x) / (pi x)`.
@@ -849,6 +1023,9 @@ mod tests {
             fn eval(&self, z: f64) -> f64 {
                 Linear.eval(z)
             }
+            fn deriv(&self, z: f64) -> f64 {
+                Linear.deriv(z)
+            }
         }
         for xi in [0.0, 0.1, 0.37, 0.5, 1.3] {
             let quad = QuadratureTriangle.fourier(xi);
@@ -917,6 +1094,20 @@ mod tests {
                         a.map(|r| r.map(f32::to_bits)),
                         b.map(|r| r.map(f32::to_bits))
                     );
+                    let (mut da, mut db) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+                    let ja = k.jet_weights3_exact::<W>(g, &mut a, &mut da);
+                    let jb = k.jet_weights3_exact_avx2::<W>(g, &mut b, &mut db, proof);
+                    assert_eq!((ja, sa), (jb, sb));
+                    assert_eq!(
+                        (
+                            a.map(|r| r.map(f32::to_bits)),
+                            da.map(|r| r.map(f32::to_bits))
+                        ),
+                        (
+                            b.map(|r| r.map(f32::to_bits)),
+                            db.map(|r| r.map(f32::to_bits))
+                        )
+                    );
                 }
             }
             macro_rules! widths {
@@ -928,6 +1119,94 @@ mod tests {
                 )*};
             }
             widths!(2 3 4 5 8 9 13 16);
+        }
+    }
+
+    /// Derivative weights of a point `x`: the jet's (fast path at the kernel's width) and the
+    /// kernel's analytic `deriv` at each tap.
+    struct DerivOf(f64);
+    impl WithKernel for DerivOf {
+        type Output = (Vec<f64>, Vec<f64>, Vec<f64>);
+        fn run<K: Kernel>(self, k: K) -> Self::Output {
+            fn jet<K: Kernel, const W: usize>(k: &K, x: f64) -> (Vec<f64>, i64) {
+                let (mut w, mut dw) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+                let s = k.jet_weights3_exact::<W>([x, x + 0.5, -x], &mut w, &mut dw);
+                let mut plain = [[0.0f32; W]; 3];
+                // The values are the plain weights' bits.
+                assert_eq!(k.weights3_exact::<W>([x, x + 0.5, -x], &mut plain), s);
+                assert_eq!(plain, w);
+                (dw[0].iter().map(|&d| f64::from(d)).collect(), s[0])
+            }
+            let (fast, start) = match k.width() {
+                1 => jet::<K, 1>(&k, self.0),
+                2 => jet::<K, 2>(&k, self.0),
+                4 => jet::<K, 4>(&k, self.0),
+                5 => jet::<K, 5>(&k, self.0),
+                6 => jet::<K, 6>(&k, self.0),
+                7 => jet::<K, 7>(&k, self.0),
+                w => panic!("add width {w}"),
+            };
+            let z = |j: usize| self.0 - (start + j as i64) as f64;
+            let analytic = (0..k.width()).map(|j| k.deriv(z(j))).collect();
+            // Central differences of the kernel itself, away from its corners.
+            let h = 1e-6;
+            let numeric = (0..k.width())
+                .map(|j| (k.eval(z(j) + h) - k.eval(z(j) - h)) / (2.0 * h))
+                .collect();
+            (fast, analytic, numeric)
+        }
+    }
+
+    #[test]
+    fn derivative_weights_are_the_kernels_derivative() {
+        for spec in all_kernels() {
+            for x in [-3.7, -0.45, 0.25, 0.6, 1.3, 2.999, 17.3] {
+                let (fast, analytic, numeric) = spec.with(DerivOf(x));
+                // The image kernels interpolate constants, so their derivative weights add up to
+                // 0 (the gridding kernels' sum ripples at their aliasing level instead).
+                if edge_value(&spec) == 0.0 {
+                    let sum: f64 = fast.iter().sum();
+                    assert!(sum.abs() < 1e-6, "{} x={x}: sum {sum}", spec.name());
+                }
+                let (start, _, _) = spec.with(WeightsOf(x));
+                let half = 0.5 * spec.width() as f64;
+                for (j, ((f, a), n)) in fast.iter().zip(&analytic).zip(&numeric).enumerate() {
+                    let z = x - (start + j as i64) as f64;
+                    if half - z.abs() < 0.05 && edge_value(&spec) > 0.0 {
+                        // The semicircle's derivative is singular at the support's edge, where the
+                        // kernel is about its edge value exp(-beta): the polynomial stays bounded
+                        // and small there, which is all a sum of taps needs.
+                        let bound = 1e3 * edge_value(&spec);
+                        assert!(f.abs() < bound, "{} x={x}: edge tap {f}", spec.name());
+                        continue;
+                    }
+                    // f32 weights of a derivative polynomial one degree below the values' fit,
+                    // whose error near the edge is of the order of the kernel's edge value.
+                    assert!(
+                        (f - a).abs() < 2e-5 + edge_value(&spec),
+                        "{} x={x}: fast {fast:?} analytic {analytic:?}",
+                        spec.name()
+                    );
+                    assert!(
+                        (a - n).abs() < 1e-4,
+                        "{} x={x}: analytic {analytic:?} numeric {numeric:?}",
+                        spec.name()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bessel_i1_is_the_derivative_of_i0() {
+        for x in [0.0, 0.3, 2.0, 9.5, 30.0] {
+            let h = 1e-5 * (1.0 + x);
+            let numeric = (bessel_i0(x + h) - bessel_i0(x - h)) / (2.0 * h);
+            let i1 = bessel_i1(x);
+            assert!(
+                (i1 - numeric).abs() < 1e-7 * (1.0 + i1),
+                "x={x}: {i1} vs {numeric}"
+            );
         }
     }
 

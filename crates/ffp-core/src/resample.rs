@@ -217,41 +217,138 @@ pub fn resample_plane_with<T: Sample, K: Kernel>(
     if m1 == 0 {
         return;
     }
-    // One compiled loop per kernel width, so that the tap loops have constant trip counts.
-    match kernel.width() {
-        1 => fill::<T, K, 1>(grid, &kernel, plane, out, simd),
-        2 => fill::<T, K, 2>(grid, &kernel, plane, out, simd),
-        3 => fill::<T, K, 3>(grid, &kernel, plane, out, simd),
-        4 => fill::<T, K, 4>(grid, &kernel, plane, out, simd),
-        5 => fill::<T, K, 5>(grid, &kernel, plane, out, simd),
-        6 => fill::<T, K, 6>(grid, &kernel, plane, out, simd),
-        7 => fill::<T, K, 7>(grid, &kernel, plane, out, simd),
-        8 => fill::<T, K, 8>(grid, &kernel, plane, out, simd),
-        9 => fill::<T, K, 9>(grid, &kernel, plane, out, simd),
-        10 => fill::<T, K, 10>(grid, &kernel, plane, out, simd),
-        11 => fill::<T, K, 11>(grid, &kernel, plane, out, simd),
-        12 => fill::<T, K, 12>(grid, &kernel, plane, out, simd),
-        13 => fill::<T, K, 13>(grid, &kernel, plane, out, simd),
-        14 => fill::<T, K, 14>(grid, &kernel, plane, out, simd),
-        15 => fill::<T, K, 15>(grid, &kernel, plane, out, simd),
-        _ => fill::<T, K, MAX_WIDTH>(grid, &kernel, plane, out, simd),
-    }
+    let keep = |_: usize, _: usize, v: T| v;
+    by_width(grid, &kernel, plane, out, simd, Value, &keep);
 }
 
-/// The parallel loop of [`resample_plane_with`] for kernels of width `W`.
-fn fill<T: Sample, K: Kernel, const W: usize>(
+/// [`resample_plane`] with the derivative of the interpolant along `direction` (grid
+/// coordinates, `sum_a direction[a] d/dg_a`) computed from the same taps, each point's value `v`
+/// and derivative `d` combined by `finish(a, b, v, d)` into `out[a + size[0] b]` (points outside
+/// the domain take `fill`, not combined). Under Hermitian symmetry a reflected point's derivative
+/// is `-conj` of the stored point's, as the chain rule through `g -> 2c - g` gives. The values
+/// are [`resample_plane`]'s bits; a second accumulator per line of taps costs far less than a
+/// second pass, since the grid lines are read once.
+///
+/// This is the plane extraction of depth-cued Fourier projection: the depth-weighted volume's
+/// spectrum is the derivative of the volume's along the viewing direction.
+///
+/// # Panics
+/// If `out.len()` is not `size[0] * size[1]`.
+pub fn resample_plane_jet<T: Sample, F: Fn(usize, usize, T, T) -> T + Sync>(
+    grid: &Grid3<'_, T>,
+    kernel: &KernelSpec,
+    plane: &PlaneSampling<T>,
+    direction: [f64; 3],
+    finish: &F,
+    out: &mut [T],
+    simd: Option<Avx2>,
+) {
+    struct Op<'g, 'o, T: Sample, F> {
+        grid: &'g Grid3<'g, T>,
+        plane: &'g PlaneSampling<T>,
+        dir: [f32; 3],
+        finish: &'g F,
+        out: &'o mut [T],
+        simd: Option<Avx2>,
+    }
+    impl<T: Sample, F: Fn(usize, usize, T, T) -> T + Sync> WithKernel for Op<'_, '_, T, F> {
+        type Output = ();
+        fn run<K: Kernel>(self, kernel: K) {
+            let [m1, m2] = self.plane.size;
+            assert_eq!(
+                self.out.len(),
+                m1 * m2,
+                "output length must be the lattice size"
+            );
+            if m1 == 0 {
+                return;
+            }
+            let finish = |a: usize, b: usize, (v, d): (T, T)| (self.finish)(a, b, v, d);
+            by_width(
+                self.grid,
+                &kernel,
+                self.plane,
+                self.out,
+                self.simd,
+                Jet { dir: self.dir },
+                &finish,
+            );
+        }
+    }
+    kernel.with(Op {
+        grid,
+        plane,
+        dir: direction.map(|x| x as f32),
+        finish,
+        out,
+        simd,
+    });
+}
+
+/// One compiled loop per kernel width, so that the tap loops have constant trip counts.
+fn by_width<T: Sample, K: Kernel, M: Mode<T>, F: Fn(usize, usize, M::Out) -> T + Sync>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
     out: &mut [T],
     simd: Option<Avx2>,
+    mode: M,
+    finish: &F,
 ) {
+    let args = (grid, kernel, plane, out, simd, mode, finish);
+    match kernel.width() {
+        1 => fill::<T, K, 1, M, F>(args),
+        2 => fill::<T, K, 2, M, F>(args),
+        3 => fill::<T, K, 3, M, F>(args),
+        4 => fill::<T, K, 4, M, F>(args),
+        5 => fill::<T, K, 5, M, F>(args),
+        6 => fill::<T, K, 6, M, F>(args),
+        7 => fill::<T, K, 7, M, F>(args),
+        8 => fill::<T, K, 8, M, F>(args),
+        9 => fill::<T, K, 9, M, F>(args),
+        10 => fill::<T, K, 10, M, F>(args),
+        11 => fill::<T, K, 11, M, F>(args),
+        12 => fill::<T, K, 12, M, F>(args),
+        13 => fill::<T, K, 13, M, F>(args),
+        14 => fill::<T, K, 14, M, F>(args),
+        15 => fill::<T, K, 15, M, F>(args),
+        _ => fill::<T, K, MAX_WIDTH, M, F>(args),
+    }
+}
+
+/// What [`by_width`] hands each compiled loop.
+type FillArgs<'a, 'g, T, K, M, F> = (
+    &'a Grid3<'g, T>,
+    &'a K,
+    &'a PlaneSampling<T>,
+    &'a mut [T],
+    Option<Avx2>,
+    M,
+    &'a F,
+);
+
+/// The parallel loop of [`resample_plane_with`] for kernels of width `W`.
+fn fill<T: Sample, K: Kernel, const W: usize, M: Mode<T>, F>(
+    (grid, kernel, plane, out, simd, mode, finish): FillArgs<'_, '_, T, K, M, F>,
+) where
+    F: Fn(usize, usize, M::Out) -> T + Sync,
+{
     let m1 = plane.size[0];
     let band = |(band, rows): (usize, &mut [T])| match simd {
         Some(proof) => {
-            wide::band_wide::<T, K, W>(grid, kernel, plane, band * BAND_ROWS, rows, proof);
+            let b0 = band * BAND_ROWS;
+            wide::band_wide::<T, K, W, M, F>(grid, kernel, plane, b0, rows, proof, mode, finish);
         }
-        None => fill_band::<T, K, W, _>(grid, kernel, plane, band * BAND_ROWS, rows, Portable),
+        None => fill_band::<T, K, W, _, M, F>(
+            grid,
+            kernel,
+            plane,
+            band * BAND_ROWS,
+            rows,
+            Portable,
+            mode,
+            finish,
+        ),
     };
     // Bands of rows in parallel, each walked in tiles of columns: neighbouring lattice points read
     // overlapping kernel stencils, and a tile keeps the grid lines they share in cache (and their
@@ -274,33 +371,50 @@ const SERIAL_POINTS: usize = 2048;
 /// point's [`Plan`] is made [`PREFETCH_AHEAD`] points early and its grid lines prefetched then, so
 /// that by its turn they are on their way; the plans wait in a small ring.
 #[inline(always)]
-fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
+#[allow(clippy::too_many_arguments)]
+fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine, M: Mode<T>, F>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
     b0: usize,
     rows: &mut [T],
     engine: E,
-) {
+    mode: M,
+    finish: &F,
+) where
+    F: Fn(usize, usize, M::Out) -> T,
+{
     let m1 = plane.size[0];
     let nrows = rows.len() / m1;
-    let mut ring = [Plan::<W>::Fill; RING];
+    let mut ring = [Plan::<M::Weights<W>>::Fill; RING];
     for a0 in (0..m1).step_by(TILE_COLUMNS) {
         let a1 = (a0 + TILE_COLUMNS).min(m1);
         for r in 0..nrows {
             let b = b0 + r;
             let row = &mut rows[r * m1..(r + 1) * m1];
             for a in a0..(a0 + PREFETCH_AHEAD).min(a1) {
-                ring[a % RING] = plan::<T, K, W, E>(grid, kernel, plane, plane.point(a, b), engine);
+                ring[a % RING] =
+                    plan::<T, K, W, E, M>(grid, kernel, plane, plane.point(a, b), engine);
             }
             for (a, px) in row.iter_mut().enumerate().take(a1).skip(a0) {
                 let ahead = a + PREFETCH_AHEAD;
                 if ahead < a1 {
-                    let p = plan::<T, K, W, E>(grid, kernel, plane, plane.point(ahead, b), engine);
-                    prefetch_plan(grid, &p);
+                    let p =
+                        plan::<T, K, W, E, M>(grid, kernel, plane, plane.point(ahead, b), engine);
+                    prefetch_plan::<T, W, _>(grid, &p);
                     ring[ahead % RING] = p;
                 }
-                *px = execute::<T, K, W, E>(grid, kernel, plane, &ring[a % RING], engine);
+                *px = match execute::<T, K, W, E, M>(
+                    grid,
+                    kernel,
+                    plane,
+                    &ring[a % RING],
+                    engine,
+                    mode,
+                ) {
+                    Some(v) => finish(a, b, v),
+                    None => plane.fill,
+                };
             }
         }
     }
@@ -310,40 +424,60 @@ fn fill_band<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
 /// chosen at run time. Only the instruction set differs: no fused multiply-add, no reassociation,
 /// so both compilations produce bit-identical samples (tested).
 mod wide {
-    use super::{Grid3, Kernel, PlaneSampling, Sample, TapEngine, fill_band};
+    use super::{Grid3, Kernel, Mode, PlaneSampling, Sample, TapEngine, fill_band};
     use crate::simd::Avx2;
 
     /// [`fill_band`] with AVX2 enabled, which `proof` allows.
     #[inline]
-    #[allow(unsafe_code)]
-    pub(super) fn band_wide<T: Sample, K: Kernel, const W: usize>(
+    #[allow(unsafe_code, clippy::too_many_arguments)]
+    pub(super) fn band_wide<T: Sample, K: Kernel, const W: usize, M: Mode<T>, F>(
         grid: &Grid3<'_, T>,
         kernel: &K,
         plane: &PlaneSampling<T>,
         b0: usize,
         rows: &mut [T],
         proof: Avx2,
-    ) {
+        mode: M,
+        finish: &F,
+    ) where
+        F: Fn(usize, usize, M::Out) -> T,
+    {
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx2")]
-            fn band_avx2<T: Sample, K: Kernel, const W: usize>(
+            #[allow(clippy::too_many_arguments)]
+            fn band_avx2<T: Sample, K: Kernel, const W: usize, M: Mode<T>, F>(
                 grid: &Grid3<'_, T>,
                 kernel: &K,
                 plane: &PlaneSampling<T>,
                 b0: usize,
                 rows: &mut [T],
                 proof: Avx2,
-            ) {
-                fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, proof);
+                mode: M,
+                finish: &F,
+            ) where
+                F: Fn(usize, usize, M::Out) -> T,
+            {
+                fill_band::<T, K, W, _, M, F>(grid, kernel, plane, b0, rows, proof, mode, finish);
             }
             // SAFETY: the CPU supports AVX2: `proof` exists only where `Avx2::detect` found it.
-            unsafe { band_avx2::<T, K, W>(grid, kernel, plane, b0, rows, proof) }
+            unsafe {
+                band_avx2::<T, K, W, M, F>(grid, kernel, plane, b0, rows, proof, mode, finish);
+            }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
             let _ = proof;
-            fill_band::<T, K, W, _>(grid, kernel, plane, b0, rows, super::Portable);
+            fill_band::<T, K, W, _, M, F>(
+                grid,
+                kernel,
+                plane,
+                b0,
+                rows,
+                super::Portable,
+                mode,
+                finish,
+            );
         }
     }
 
@@ -411,6 +545,82 @@ mod wide {
         ) -> [i64; 3] {
             kernel.weights3_exact_avx2::<W>(g, out, self)
         }
+
+        /// [`super::interior_jet_taps`] in AVX2 registers, operation for operation.
+        #[inline(always)]
+        #[allow(unsafe_code)]
+        fn interior_jet<T: Sample, const W: usize>(
+            self,
+            grid: &Grid3<'_, T>,
+            base: usize,
+            w: &[[f32; W]; 3],
+            dw: &[[f32; W]; 3],
+            dir: [f32; 3],
+        ) -> (T, T) {
+            use super::{CHUNK, MAX_LINE_LANES, jet_axis0, line_chunks};
+            use std::arch::x86_64::{
+                _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
+            };
+            let [n0, n1, _] = grid.dims;
+            let (row, slab_stride) = (T::LANES * n0, T::LANES * n0 * n1);
+            let chunks = line_chunks(T::LANES * W);
+            let data = T::lanes(grid.data);
+            let end = T::LANES * base + (W - 1) * (slab_stride + row) + chunks * CHUNK;
+            assert!(end <= data.len(), "interior stencil past the grid");
+            let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+            let mut dcol = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+            for c in 0..chunks {
+                let mut at_slab = T::LANES * base + c * CHUNK;
+                // SAFETY (the intrinsics below): an `Avx2` exists only where AVX2 was
+                // detected on this CPU.
+                let (mut acc, mut acc1, mut acc2) = unsafe {
+                    (
+                        _mm256_setzero_ps(),
+                        _mm256_setzero_ps(),
+                        _mm256_setzero_ps(),
+                    )
+                };
+                for (&wz, &dz) in w[2].iter().zip(&dw[2]) {
+                    let (mut slab, mut dslab) =
+                        unsafe { (_mm256_setzero_ps(), _mm256_setzero_ps()) };
+                    let mut at = at_slab;
+                    for (&wy, &dy) in w[1].iter().zip(&dw[1]) {
+                        // SAFETY: AVX2 as above; `at + CHUNK <= end <= data.len()` (asserted).
+                        unsafe {
+                            let v = _mm256_loadu_ps(data.as_ptr().add(at));
+                            slab = _mm256_add_ps(slab, _mm256_mul_ps(v, _mm256_set1_ps(wy)));
+                            dslab = _mm256_add_ps(dslab, _mm256_mul_ps(v, _mm256_set1_ps(dy)));
+                        }
+                        at += row;
+                    }
+                    unsafe {
+                        acc = _mm256_add_ps(acc, _mm256_mul_ps(slab, _mm256_set1_ps(wz)));
+                        acc1 = _mm256_add_ps(acc1, _mm256_mul_ps(dslab, _mm256_set1_ps(wz)));
+                        acc2 = _mm256_add_ps(acc2, _mm256_mul_ps(slab, _mm256_set1_ps(dz)));
+                    }
+                    at_slab += slab_stride;
+                }
+                col[c] = bytemuck::cast(acc);
+                dcol[c] = bytemuck::cast(unsafe {
+                    _mm256_add_ps(
+                        _mm256_mul_ps(acc1, _mm256_set1_ps(dir[1])),
+                        _mm256_mul_ps(acc2, _mm256_set1_ps(dir[2])),
+                    )
+                });
+            }
+            jet_axis0::<T, W>(&col, &dcol, &w[0], &dw[0], dir[0])
+        }
+
+        #[inline(always)]
+        fn jet_weights3<K: Kernel, const W: usize>(
+            self,
+            kernel: &K,
+            g: [f64; 3],
+            out: &mut [[f32; W]; 3],
+            dout: &mut [[f32; W]; 3],
+        ) -> [i64; 3] {
+            kernel.jet_weights3_exact_avx2::<W>(g, out, dout, self)
+        }
     }
 }
 
@@ -431,6 +641,26 @@ trait TapEngine: Copy {
         kernel: &K,
         g: [f64; 3],
         out: &mut [[f32; W]; 3],
+    ) -> [i64; 3];
+
+    /// The value and the derivative along `dir` of an interior point, with derivative weights
+    /// `dw` beside the weights `w` ([`interior_jet_taps`]).
+    fn interior_jet<T: Sample, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &[[f32; W]; 3],
+        dw: &[[f32; W]; 3],
+        dir: [f32; 3],
+    ) -> (T, T);
+
+    /// [`Kernel::jet_weights3_exact`], in this engine's registers.
+    fn jet_weights3<K: Kernel, const W: usize>(
+        self,
+        kernel: &K,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        dout: &mut [[f32; W]; 3],
     ) -> [i64; 3];
 }
 
@@ -458,6 +688,177 @@ impl TapEngine for Portable {
     ) -> [i64; 3] {
         kernel.weights3_exact::<W>(g, out)
     }
+
+    #[inline(always)]
+    fn interior_jet<T: Sample, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &[[f32; W]; 3],
+        dw: &[[f32; W]; 3],
+        dir: [f32; 3],
+    ) -> (T, T) {
+        interior_jet_taps::<T, W>(grid, base, w, dw, dir)
+    }
+
+    #[inline(always)]
+    fn jet_weights3<K: Kernel, const W: usize>(
+        self,
+        kernel: &K,
+        g: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        dout: &mut [[f32; W]; 3],
+    ) -> [i64; 3] {
+        kernel.jet_weights3_exact::<W>(g, out, dout)
+    }
+}
+
+/// What the band loop computes at each point: its value ([`Value`]), or its value and a
+/// directional derivative ([`Jet`]). The loop, its tiles, prefetching and edge rules are the same
+/// code for both.
+trait Mode<T: Sample>: Copy + Send + Sync {
+    /// A point's weights, computed when it is planned.
+    type Weights<const W: usize>: Copy;
+    /// What a point yields before the caller's `finish`.
+    type Out: Copy;
+
+    /// The weights of the point at `g` and the first taps.
+    fn weights<K: Kernel, E: TapEngine, const W: usize>(
+        engine: E,
+        kernel: &K,
+        g: [f64; 3],
+    ) -> (Self::Weights<W>, [i64; 3]);
+
+    /// The value weights among them (the interior test and prefetching look at these).
+    fn values<const W: usize>(w: &Self::Weights<W>) -> &[[f32; W]; 3];
+
+    /// An interior point from its first tap and weights.
+    fn interior<E: TapEngine, const W: usize>(
+        self,
+        engine: E,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &Self::Weights<W>,
+    ) -> Self::Out;
+
+    /// Any other point, by per-axis tap lists.
+    fn general<K: Kernel, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        kernel: &K,
+        edges: [Edge; 3],
+        g: [f64; 3],
+    ) -> Self::Out;
+
+    /// A point read at its Hermitian reflection.
+    fn reflect(out: Self::Out) -> Self::Out;
+}
+
+/// The interpolant's value.
+#[derive(Clone, Copy)]
+struct Value;
+
+impl<T: Sample> Mode<T> for Value {
+    type Weights<const W: usize> = [[f32; W]; 3];
+    type Out = T;
+
+    #[inline(always)]
+    fn weights<K: Kernel, E: TapEngine, const W: usize>(
+        engine: E,
+        kernel: &K,
+        g: [f64; 3],
+    ) -> ([[f32; W]; 3], [i64; 3]) {
+        let mut w = [[0.0f32; W]; 3];
+        let s = engine.weights3::<K, W>(kernel, g, &mut w);
+        (w, s)
+    }
+
+    #[inline(always)]
+    fn values<const W: usize>(w: &[[f32; W]; 3]) -> &[[f32; W]; 3] {
+        w
+    }
+
+    #[inline(always)]
+    fn interior<E: TapEngine, const W: usize>(
+        self,
+        engine: E,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &[[f32; W]; 3],
+    ) -> T {
+        engine.interior::<T, W>(grid, base, w)
+    }
+
+    #[inline(always)]
+    fn general<K: Kernel, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        kernel: &K,
+        edges: [Edge; 3],
+        g: [f64; 3],
+    ) -> T {
+        interpolate_general::<T, K, W>(grid, kernel, edges, g)
+    }
+
+    #[inline(always)]
+    fn reflect(v: T) -> T {
+        v.conj()
+    }
+}
+
+/// The interpolant's value and its derivative along `dir` (grid coordinates).
+#[derive(Clone, Copy)]
+struct Jet {
+    dir: [f32; 3],
+}
+
+impl<T: Sample> Mode<T> for Jet {
+    type Weights<const W: usize> = [[[f32; W]; 3]; 2];
+    type Out = (T, T);
+
+    #[inline(always)]
+    fn weights<K: Kernel, E: TapEngine, const W: usize>(
+        engine: E,
+        kernel: &K,
+        g: [f64; 3],
+    ) -> ([[[f32; W]; 3]; 2], [i64; 3]) {
+        let (mut w, mut dw) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+        let s = engine.jet_weights3::<K, W>(kernel, g, &mut w, &mut dw);
+        ([w, dw], s)
+    }
+
+    #[inline(always)]
+    fn values<const W: usize>(w: &[[[f32; W]; 3]; 2]) -> &[[f32; W]; 3] {
+        &w[0]
+    }
+
+    #[inline(always)]
+    fn interior<E: TapEngine, const W: usize>(
+        self,
+        engine: E,
+        grid: &Grid3<'_, T>,
+        base: usize,
+        w: &[[[f32; W]; 3]; 2],
+    ) -> (T, T) {
+        engine.interior_jet::<T, W>(grid, base, &w[0], &w[1], self.dir)
+    }
+
+    #[inline(always)]
+    fn general<K: Kernel, const W: usize>(
+        self,
+        grid: &Grid3<'_, T>,
+        kernel: &K,
+        edges: [Edge; 3],
+        g: [f64; 3],
+    ) -> (T, T) {
+        interpolate_general_jet::<T, K, W>(grid, kernel, edges, g, self.dir)
+    }
+
+    #[inline(always)]
+    fn reflect((v, d): (T, T)) -> (T, T) {
+        // d/dg conj(f(2c - g)) = -conj(f'(2c - g)).
+        (v.conj(), d.conj() * -1.0)
+    }
 }
 
 /// How many points ahead [`fill_band`] plans a point and asks the memory system for its grid lines.
@@ -468,7 +869,7 @@ const RING: usize = PREFETCH_AHEAD + 1;
 /// Prefetches the first cache line of each of the `W x W` grid lines an interior plan reads. A
 /// hint: it changes no value, and a wrong guess costs a wasted line.
 #[inline(always)]
-fn prefetch_plan<T: Sample, const W: usize>(grid: &Grid3<'_, T>, plan: &Plan<W>) {
+fn prefetch_plan<T: Sample, const W: usize, Wt>(grid: &Grid3<'_, T>, plan: &Plan<Wt>) {
     if let Plan::Interior { base, .. } = *plan {
         let [n0, n1, _] = grid.dims;
         for j2 in 0..W {
@@ -487,29 +888,25 @@ const TILE_COLUMNS: usize = 32;
 /// What one lattice point needs, worked out ahead of its taps (symmetry, domain, weights, first
 /// tap), so that its grid lines can be prefetched a few points early without working it out twice.
 #[derive(Clone, Copy)]
-enum Plan<const W: usize> {
+enum Plan<Wt> {
     /// Outside the domain: the fill value.
     Fill,
     /// All `W` taps inside the grid on every axis (after wrapping) and none of zero weight at either
-    /// end: the index of the first tap and the weights per axis.
-    Interior {
-        base: usize,
-        w: [[f32; W]; 3],
-        conjugate: bool,
-    },
+    /// end: the index of the first tap and the weights per axis (the mode's).
+    Interior { base: usize, w: Wt, conjugate: bool },
     /// Every other case (edges, zero weights, narrower kernels), by tap lists at the stored point.
     General { g: [f64; 3], conjugate: bool },
 }
 
 /// The [`Plan`] of the point at grid coordinates `g`.
 #[inline(always)]
-fn plan<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
+fn plan<T: Sample, K: Kernel, const W: usize, E: TapEngine, M: Mode<T>>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
     g: [f64; 3],
     engine: E,
-) -> Plan<W> {
+) -> Plan<M::Weights<W>> {
     let (g, conjugate) = plane.stored_point(g);
     for (x, [lo, hi]) in g.iter().zip(plane.domain) {
         // `!(a && b)` rather than `||` so that NaN coordinates take the fill value too.
@@ -517,34 +914,35 @@ fn plan<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
             return Plan::Fill;
         }
     }
-    match interior_plan::<T, K, W, E>(grid, kernel, plane.edges, g, engine) {
+    match interior_plan::<T, K, W, E, M>(grid, kernel, plane.edges, g, engine) {
         Some((base, w)) => Plan::Interior { base, w, conjugate },
         None => Plan::General { g, conjugate },
     }
 }
 
-/// The value of a point from its [`Plan`].
+/// The value of a point from its [`Plan`] (`None`: the fill value).
 #[inline(always)]
-fn execute<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
+fn execute<T: Sample, K: Kernel, const W: usize, E: TapEngine, M: Mode<T>>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     plane: &PlaneSampling<T>,
-    plan: &Plan<W>,
+    plan: &Plan<M::Weights<W>>,
     engine: E,
-) -> T {
+    mode: M,
+) -> Option<M::Out> {
     let (v, conjugate) = match *plan {
-        Plan::Fill => return plane.fill,
+        Plan::Fill => return None,
         Plan::Interior {
             base,
             ref w,
             conjugate,
-        } => (engine.interior::<T, W>(grid, base, w), conjugate),
+        } => (mode.interior::<E, W>(engine, grid, base, w), conjugate),
         Plan::General { g, conjugate } => (
-            interpolate_general::<T, K, W>(grid, kernel, plane.edges, g),
+            mode.general::<K, W>(grid, kernel, plane.edges, g),
             conjugate,
         ),
     };
-    if conjugate { v.conj() } else { v }
+    Some(if conjugate { M::reflect(v) } else { v })
 }
 
 /// Taps of one axis after the edge rule: indices with nonzero weight, in increasing tap order.
@@ -561,6 +959,19 @@ struct AxisTaps<const W: usize> {
 fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge) -> AxisTaps<W> {
     let mut raw = [0.0f32; MAX_WIDTH];
     let start = kernel.weights(x, &mut raw);
+    axis_taps_of::<W>(&raw, start, kernel.width(), n, edge)
+}
+
+/// [`axis_taps`] from the kernel's raw weights `raw[..width]` (values or derivatives) of the taps
+/// from `start`.
+#[inline(always)]
+fn axis_taps_of<const W: usize>(
+    raw: &[f32; MAX_WIDTH],
+    start: i64,
+    width: usize,
+    n: usize,
+    edge: Edge,
+) -> AxisTaps<W> {
     let mut t = AxisTaps {
         idx: [0; W],
         w: [0.0; W],
@@ -569,7 +980,7 @@ fn axis_taps<K: Kernel, const W: usize>(kernel: &K, x: f64, n: usize, edge: Edge
         full: false,
     };
     let n_i = n as i64;
-    let w = kernel.width().min(W);
+    let w = width.min(W);
     // A periodic axis read where the taps do not straddle its seam is an interior read of the
     // wrapped period: the same taps in the same order.
     if let Some(first) = interior_start(start, w, n, edge) {
@@ -647,20 +1058,19 @@ fn interior_start(start: i64, w: usize, n: usize, edge: Edge) -> Option<usize> {
 /// on every axis (after wrapping) and none of zero weight at either end; `None` sends every other
 /// case to [`interpolate_general`]. The weights are the ones the general path computes.
 #[inline(always)]
-fn interior_plan<T: Sample, K: Kernel, const W: usize, E: TapEngine>(
+fn interior_plan<T: Sample, K: Kernel, const W: usize, E: TapEngine, M: Mode<T>>(
     grid: &Grid3<'_, T>,
     kernel: &K,
     edges: [Edge; 3],
     g: [f64; 3],
     engine: E,
-) -> Option<(usize, [[f32; W]; 3])> {
+) -> Option<(usize, M::Weights<W>)> {
     if kernel.width() != W {
         return None;
     }
     let [n0, n1, n2] = grid.dims;
-    let mut w = [[0.0f32; W]; 3];
-    let s = engine.weights3::<K, W>(kernel, g, &mut w);
-    if w.iter().any(|w| w[0] == 0.0 || w[W - 1] == 0.0) {
+    let (w, s) = M::weights::<K, E, W>(engine, kernel, g);
+    if M::values(&w).iter().any(|w| w[0] == 0.0 || w[W - 1] == 0.0) {
         return None;
     }
     let s0 = interior_start(s[0], W, n0, edges[0])?;
@@ -736,6 +1146,96 @@ fn sum_axis0<T: Sample, const W: usize>(
     T::from_lanes(&acc)
 }
 
+/// [`interior_taps`] with the derivative along `dir`: a second partial sum per line with the
+/// derivative weights of axis 1, and per slab with those of axis 2, from the same loads; axis 0's
+/// derivative weights enter at the end ([`jet_axis0`]). The value is [`interior_taps`]' bits.
+#[inline(always)]
+fn interior_jet_taps<T: Sample, const W: usize>(
+    grid: &Grid3<'_, T>,
+    base: usize,
+    w: &[[f32; W]; 3],
+    dw: &[[f32; W]; 3],
+    dir: [f32; 3],
+) -> (T, T) {
+    let [n0, n1, _] = grid.dims;
+    let chunks = line_chunks(T::LANES * W);
+    let data = T::lanes(grid.data);
+    let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+    let mut dcol = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
+    for (c, (col, dcol)) in col.iter_mut().zip(dcol.iter_mut()).enumerate().take(chunks) {
+        let start = T::LANES * base + c * CHUNK;
+        let (mut acc1, mut acc2) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
+        for (j2, (&wz, &dz)) in w[2].iter().zip(&dw[2]).enumerate() {
+            let (mut slab, mut dslab) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
+            for (j1, (&wy, &dy)) in w[1].iter().zip(&dw[1]).enumerate() {
+                let at = start + T::LANES * n0 * (j1 + n1 * j2);
+                // A range CHUNK long is a [f32; CHUNK]: the conversion cannot fail.
+                #[allow(clippy::expect_used)]
+                let v: &[f32; CHUNK] = data[at..at + CHUNK].try_into().expect("a CHUNK-long range");
+                for ((p, q), &v) in slab.iter_mut().zip(dslab.iter_mut()).zip(v) {
+                    *p += v * wy;
+                    *q += v * dy;
+                }
+            }
+            for k in 0..CHUNK {
+                col[k] += slab[k] * wz;
+                acc1[k] += dslab[k] * wz;
+                acc2[k] += slab[k] * dz;
+            }
+        }
+        for k in 0..CHUNK {
+            dcol[k] = acc1[k] * dir[1] + acc2[k] * dir[2];
+        }
+    }
+    jet_axis0::<T, W>(&col, &dcol, &w[0], &dw[0], dir[0])
+}
+
+/// The last step of [`interior_jet_taps`]: the value from the partial sums `col`, the derivative
+/// from `col` against axis 0's derivative weights (times `dir0`) and from `dcol` (the other two
+/// axes' derivatives) against its weights.
+#[inline(always)]
+fn jet_axis0<T: Sample, const W: usize>(
+    col: &[[f32; CHUNK]; MAX_LINE_LANES / CHUNK],
+    dcol: &[[f32; CHUNK]; MAX_LINE_LANES / CHUNK],
+    w0: &[f32; W],
+    dw0: &[f32; W],
+    dir0: f32,
+) -> (T, T) {
+    let v = sum_axis0::<T, W>(col, w0);
+    let d = sum_axis0::<T, W>(col, dw0) * dir0 + sum_axis0::<T, W>(dcol, w0);
+    (v, d)
+}
+
+/// [`interpolate_general`] with the derivative along `dir`: `sum_a dir[a]` times the separable
+/// sum with axis `a`'s derivative weights, each from the same edge rule.
+#[inline(always)]
+fn interpolate_general_jet<T: Sample, K: Kernel, const W: usize>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    edges: [Edge; 3],
+    g: [f64; 3],
+    dir: [f32; 3],
+) -> (T, T) {
+    let n = grid.dims;
+    let (mut w, mut dw) = ([[0.0f32; W]; 3], [[0.0f32; W]; 3]);
+    let start = kernel.jet_weights3_exact::<W>(g, &mut w, &mut dw);
+    let width = kernel.width();
+    let taps = |w: &[[f32; W]; 3]| {
+        [0, 1, 2].map(|a| {
+            let mut raw = [0.0f32; MAX_WIDTH];
+            raw[..W].copy_from_slice(&w[a]);
+            axis_taps_of::<W>(&raw, start[a], width, n[a], edges[a])
+        })
+    };
+    let [t0, t1, t2] = taps(&w);
+    let [d0, d1, d2] = taps(&dw);
+    let v = separable_sum(grid, &t0, &t1, &t2);
+    let d = separable_sum(grid, &d0, &t1, &t2) * dir[0]
+        + separable_sum(grid, &t0, &d1, &t2) * dir[1]
+        + separable_sum(grid, &t0, &t1, &d2) * dir[2];
+    (v, d)
+}
+
 /// Separable interpolation at continuous index `g` by per-axis tap lists, for every case (edges,
 /// zero weights, narrower kernels).
 #[inline(always)]
@@ -749,6 +1249,18 @@ fn interpolate_general<T: Sample, K: Kernel, const W: usize>(
     let t0 = axis_taps::<K, W>(kernel, g[0], n0, edges[0]);
     let t1 = axis_taps::<K, W>(kernel, g[1], n1, edges[1]);
     let t2 = axis_taps::<K, W>(kernel, g[2], n2, edges[2]);
+    separable_sum(grid, &t0, &t1, &t2)
+}
+
+/// The sum over the taps of three axes' tap lists, axes 2 and 1 per tap of axis 0, then axis 0.
+#[inline(always)]
+fn separable_sum<T: Sample, const W: usize>(
+    grid: &Grid3<'_, T>,
+    t0: &AxisTaps<W>,
+    t1: &AxisTaps<W>,
+    t2: &AxisTaps<W>,
+) -> T {
+    let [n0, n1, _] = grid.dims;
     let data = grid.data;
     // Sums over axes 2 and 1 per tap of axis 0, then over axis 0 (see `interior_taps`). The
     // innermost axis is contiguous in memory: with all W taps one bounds check per line and loops of
@@ -961,6 +1473,181 @@ mod tests {
         }
     }
 
+    /// The brute-force twin of the jet: the value and `sum_a dir[a] d/dg_a` from the kernel's own
+    /// `eval` and `deriv` over an extended index range.
+    fn naive_jet<T: Sample>(
+        data: &[T],
+        dims: [usize; 3],
+        k: &KernelSpec,
+        p: &PlaneSampling<T>,
+        dir: [f64; 3],
+        a: usize,
+        b: usize,
+    ) -> Option<(T, T)> {
+        let mut g = p.point(a, b);
+        let mut conj = false;
+        if let Some(c) = p.hermitian_centre
+            && g[0] < c[0]
+        {
+            g = [0, 1, 2].map(|i| 2.0 * c[i] - g[i]);
+            conj = true;
+        }
+        if (0..3).any(|i| !(g[i] >= p.domain[i][0] && g[i] <= p.domain[i][1])) {
+            return None;
+        }
+        struct E(f64, bool);
+        impl WithKernel for E {
+            type Output = f64;
+            fn run<K: Kernel>(self, k: K) -> f64 {
+                if self.1 {
+                    k.deriv(self.0)
+                } else {
+                    k.eval(self.0)
+                }
+            }
+        }
+        let phi = |z: f64| k.with(E(z, false));
+        let dphi = |z: f64| k.with(E(z, true));
+        let map = |i: i64, n: usize, e: Edge| -> Option<usize> {
+            let n = n as i64;
+            match e {
+                Edge::Zero => (0..n).contains(&i).then_some(i as usize),
+                Edge::Clamp => Some(i.clamp(0, n - 1) as usize),
+                Edge::Wrap => Some(i.rem_euclid(n) as usize),
+            }
+        };
+        let reach = 20i64;
+        let (mut v, mut d) = (T::default(), T::default());
+        for i2 in -reach..(dims[2] as i64 + reach) {
+            for i1 in -reach..(dims[1] as i64 + reach) {
+                for i0 in -reach..(dims[0] as i64 + reach) {
+                    let z = [g[0] - i0 as f64, g[1] - i1 as f64, g[2] - i2 as f64];
+                    let w = z.map(phi);
+                    let dw = z.map(dphi);
+                    let value = w[0] * w[1] * w[2];
+                    let deriv = dir[0] * dw[0] * w[1] * w[2]
+                        + dir[1] * w[0] * dw[1] * w[2]
+                        + dir[2] * w[0] * w[1] * dw[2];
+                    if value == 0.0 && deriv == 0.0 {
+                        continue;
+                    }
+                    if let (Some(j0), Some(j1), Some(j2)) = (
+                        map(i0, dims[0], p.edges[0]),
+                        map(i1, dims[1], p.edges[1]),
+                        map(i2, dims[2], p.edges[2]),
+                    ) {
+                        let x = data[j0 + dims[0] * (j1 + dims[1] * j2)];
+                        v += x * (value as f32);
+                        d += x * (deriv as f32);
+                    }
+                }
+            }
+        }
+        Some(if conj {
+            (v.conj(), d.conj() * -1.0)
+        } else {
+            (v, d)
+        })
+    }
+
+    #[test]
+    fn jets_match_naive_with_hermitian_symmetry_and_edges() {
+        let dims = [7, 8, 6];
+        let mut rng = StdRng::seed_from_u64(7);
+        let data: Vec<Complex<f32>> = (0..dims.iter().product())
+            .map(|_| Complex::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
+            .collect();
+        let grid = Grid3::new(&data, dims);
+        let dir = [0.7, -1.3, 0.4];
+        let fill = Complex::new(-5.0, 2.0);
+        for k in kernels() {
+            for edges in [
+                [Edge::Clamp, Edge::Wrap, Edge::Wrap],
+                [Edge::Zero, Edge::Clamp, Edge::Wrap],
+            ] {
+                let plane = oblique_plane(dims, edges, fill, Some([2.0, 0.0, 0.0]));
+                let mut values = vec![Complex::default(); 13 * 11];
+                resample_plane(&grid, &k, &plane, &mut values, None);
+                for simd in [None, Avx2::detect(&crate::Limits::system())] {
+                    // The finish sees each point's place and both parts.
+                    let mut both = vec![(Complex::default(), Complex::default()); 13 * 11];
+                    let mut out = vec![Complex::default(); 13 * 11];
+                    let finish = |a: usize, b: usize, v: Complex<f32>, d: Complex<f32>| {
+                        // Encodes the place so a misplaced point fails.
+                        v + d * 1e3 + Complex::new((a + 13 * b) as f32 * 1e6, 0.0)
+                    };
+                    resample_plane_jet(&grid, &k, &plane, dir, &finish, &mut out, simd);
+                    for b in 0..11 {
+                        for a in 0..13 {
+                            let i = a + 13 * b;
+                            let Some((v, d)) = naive_jet(&data, dims, &k, &plane, dir, a, b) else {
+                                assert_eq!(out[i], fill, "fill at ({a},{b})");
+                                continue;
+                            };
+                            both[i] = (v, d);
+                            // Decode: the place term is exact in f32 only roughly; compare the
+                            // derivative through the residue.
+                            let got = out[i] - Complex::new(i as f32 * 1e6, 0.0);
+                            let want = values[i] + d * 1e3;
+                            // Gridding kernels' derivative weights come from their polynomials
+                            // (a few 1e-6 from the analytic derivative), times 1e3 here; a place
+                            // term up to 1.4e8 leaves f32 steps of 16.
+                            let bound = 16.0 + 0.2 + 1e3 * 5e-5 * d.norm().max(1.0);
+                            assert!(
+                                (got - want).norm() < bound,
+                                "{} {edges:?} ({a},{b}): {got} vs {want}",
+                                k.name()
+                            );
+                        }
+                    }
+                    assert!(both.iter().any(|(_, d)| d.norm() > 0.1) || k.width() == 1);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn jet_values_are_the_plain_bits_and_derivatives_match_naive() {
+        // Without a place term: the value part must be resample_plane's bits, the derivative
+        // the naive twin's within the weights' rounding.
+        let dims = [9, 7, 8];
+        let mut rng = StdRng::seed_from_u64(8);
+        let data: Vec<f32> = (0..dims.iter().product())
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let grid = Grid3::new(&data, dims);
+        let dir = [-0.3, 0.9, 1.1];
+        for k in kernels() {
+            let plane = oblique_plane(dims, [Edge::Wrap; 3], 0.0f32, None);
+            let mut plain = vec![0.0f32; 13 * 11];
+            resample_plane(&grid, &k, &plane, &mut plain, None);
+            let mut value = vec![0.0f32; 13 * 11];
+            let mut deriv = vec![0.0f32; 13 * 11];
+            resample_plane_jet(&grid, &k, &plane, dir, &|_, _, v, _| v, &mut value, None);
+            resample_plane_jet(&grid, &k, &plane, dir, &|_, _, _, d| d, &mut deriv, None);
+            assert_eq!(
+                plain.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                value.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "{}",
+                k.name()
+            );
+            for b in 0..11 {
+                for a in 0..13 {
+                    let got = deriv[a + 13 * b];
+                    let Some((_, d)) = naive_jet(&data, dims, &k, &plane, dir, a, b) else {
+                        assert_eq!(got, 0.0, "the fill");
+                        continue;
+                    };
+                    assert!(
+                        (got - d).abs() < 2e-4,
+                        "{} ({a},{b}): {got} vs {d}",
+                        k.name()
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn wide_vector_compilation_is_bit_identical() {
         // The AVX2 compilation of the loop must not change a single bit (no FMA, no reassociation).
@@ -987,20 +1674,42 @@ mod tests {
                 fn run<K: Kernel>(self, kernel: K) {
                     let n = self.1.size[0] * self.1.size[1];
                     let (mut narrow, mut wide) = (vec![T::default(); n], vec![T::default(); n]);
-                    fill_band::<T, K, MAX_WIDTH, _>(
+                    let keep = |_: usize, _: usize, v: T| v;
+                    // The jet's derivative enters the output, so its bits are compared too.
+                    let jet = Jet {
+                        dir: [0.7, -1.3, 0.4],
+                    };
+                    let mix = |_: usize, _: usize, (v, d): (T, T)| v + d * 0.37;
+                    fill_band::<T, K, MAX_WIDTH, _, _, _>(
                         self.0,
                         &kernel,
                         self.1,
                         0,
                         &mut narrow,
                         Portable,
+                        Value,
+                        &keep,
                     );
-                    wide::band_wide::<T, K, MAX_WIDTH>(
-                        self.0, &kernel, self.1, 0, &mut wide, self.2,
+                    wide::band_wide::<T, K, MAX_WIDTH, _, _>(
+                        self.0, &kernel, self.1, 0, &mut wide, self.2, Value, &keep,
+                    );
+                    assert_eq!(narrow, wide);
+                    fill_band::<T, K, MAX_WIDTH, _, _, _>(
+                        self.0,
+                        &kernel,
+                        self.1,
+                        0,
+                        &mut narrow,
+                        Portable,
+                        jet,
+                        &mix,
+                    );
+                    wide::band_wide::<T, K, MAX_WIDTH, _, _>(
+                        self.0, &kernel, self.1, 0, &mut wide, self.2, jet, &mix,
                     );
                     assert_eq!(narrow, wide);
                     // And the constant-width fast path of the kernels' own widths.
-                    fn exact<T: Sample, K: Kernel, const W: usize>(
+                    fn exact<T: Sample + PartialEq + std::fmt::Debug, K: Kernel, const W: usize>(
                         g: &Grid3<'_, T>,
                         k: &K,
                         p: &PlaneSampling<T>,
@@ -1008,8 +1717,16 @@ mod tests {
                         proof: Avx2,
                     ) {
                         let [narrow, wide] = out;
-                        fill_band::<T, K, W, _>(g, k, p, 0, narrow, Portable);
-                        wide::band_wide::<T, K, W>(g, k, p, 0, wide, proof);
+                        let keep = |_: usize, _: usize, v: T| v;
+                        fill_band::<T, K, W, _, _, _>(g, k, p, 0, narrow, Portable, Value, &keep);
+                        wide::band_wide::<T, K, W, _, _>(g, k, p, 0, wide, proof, Value, &keep);
+                        assert_eq!(&*narrow, &*wide);
+                        let jet = Jet {
+                            dir: [0.7, -1.3, 0.4],
+                        };
+                        let mix = |_: usize, _: usize, (v, d): (T, T)| v + d * 0.37;
+                        fill_band::<T, K, W, _, _, _>(g, k, p, 0, narrow, Portable, jet, &mix);
+                        wide::band_wide::<T, K, W, _, _>(g, k, p, 0, wide, proof, jet, &mix);
                     }
                     let out = [&mut narrow[..], &mut wide[..]];
                     match kernel.width() {
@@ -1057,13 +1774,16 @@ mod tests {
                 rng.random_range(-15.0..15.0),
             ];
             let general = interpolate_general::<_, _, 4>(&grid, &es, edges, g);
-            if let Some((base, w)) = interior_plan::<_, _, 4, _>(&grid, &es, edges, g, Portable) {
+            if let Some((base, w)) =
+                interior_plan::<_, _, 4, _, Value>(&grid, &es, edges, g, Portable)
+            {
                 let v = interior_taps(&grid, base, &w);
                 fast += 1;
                 assert_eq!(v, general, "at {g:?}");
             }
             let lin = interpolate_general::<_, _, 2>(&grid, &Linear, edges, g);
-            if let Some((base, w)) = interior_plan::<_, _, 2, _>(&grid, &Linear, edges, g, Portable)
+            if let Some((base, w)) =
+                interior_plan::<_, _, 2, _, Value>(&grid, &Linear, edges, g, Portable)
             {
                 let v = interior_taps(&grid, base, &w);
                 assert_eq!(v, lin, "linear at {g:?}");
