@@ -131,15 +131,33 @@ pub fn width_for(tol: f64, sigma: f64) -> Option<(usize, f64)> {
         .map(|(i, e)| (i + MIN_WIDTH, *e))
 }
 
+/// How much larger a depth-cued view's error is than a plain view's at oversampling `sigma`, at
+/// most: the depth-weighted spectrum is the derivative of the gridded one, under which each
+/// aliased replica of the padded grid, centred `L` away, weighs its depth `x + m L` against the
+/// object's `x`, up to `(1 - 1/(2 sigma)) / (1/(2 sigma)) = 2 sigma - 1` times more. Measured on the
+/// test objects of `tests/cued.rs` at `C = 1` the worst view at `w = 4, sigma = 2` erred 1.7 times
+/// its plain prediction, within the bound's 3.
+#[must_use]
+pub fn derivative_factor(sigma: f64) -> f64 {
+    (2.0 * sigma - 1.0).max(1.0)
+}
+
 /// Of the settings whose predicted error is at most `tol` at an oversampling that `fits`, the one of
 /// least [`VIEW_COST`], preferring the smaller `sigma` within [`COST_TIE`]: `(w, sigma, predicted)`.
-fn cheapest(tol: f64, fits: &dyn Fn(f64) -> bool) -> Option<(usize, f64, f64)> {
+/// With `derivative` the predictions are those of depth-cued views ([`derivative_factor`]).
+fn cheapest(tol: f64, fits: &dyn Fn(f64) -> bool, derivative: bool) -> Option<(usize, f64, f64)> {
     let mut candidates: Vec<(usize, f64, f64, f64)> = Vec::new();
     for (row, &sigma) in SIGMAS.iter().enumerate() {
         if !fits(sigma) {
             continue;
         }
+        let factor = if derivative {
+            derivative_factor(sigma)
+        } else {
+            1.0
+        };
         for (col, &e) in PREDICTED_ERROR[row].iter().enumerate() {
+            let e = e * factor;
             if e <= tol {
                 candidates.push((col + MIN_WIDTH, sigma, e, VIEW_COST[row][col]));
             }
@@ -160,18 +178,33 @@ impl Accuracy {
     /// # Errors
     /// [`FourierError::BadTolerance`], [`FourierError::BadOversampling`], or a kernel error.
     pub fn resolve(&self, fits: &dyn Fn(f64) -> bool) -> Result<Setting> {
+        self.resolve_for(fits, false)
+    }
+
+    /// [`Accuracy::resolve`] for views that may be depth-cued (`derivative`): a tolerance then
+    /// picks a setting whose depth-cued prediction ([`derivative_factor`]) meets it.
+    ///
+    /// # Errors
+    /// As [`Accuracy::resolve`]; with `derivative`, also a tolerance that no setting's depth-cued
+    /// prediction meets above the float32 floor.
+    pub fn resolve_for(&self, fits: &dyn Fn(f64) -> bool, derivative: bool) -> Result<Setting> {
         match *self {
             Self::Tolerance(tol) => {
                 if !(tol.is_finite() && (FLOAT32_FLOOR..=0.1 + 1e-12).contains(&tol)) {
                     return Err(FourierError::BadTolerance(tol));
                 }
-                let (w, sigma, predicted) = cheapest(tol, fits)
+                let (w, sigma, predicted) = cheapest(tol, fits, derivative)
                     // Nothing fits the budget: take the leanest oversampling that meets the
                     // tolerance; preparation then reports the memory it needs.
                     .or_else(|| {
-                        SIGMAS
-                            .iter()
-                            .find_map(|&sg| width_for(tol, sg).map(|(w, e)| (w, sg, e)))
+                        SIGMAS.iter().find_map(|&sg| {
+                            let factor = if derivative {
+                                derivative_factor(sg)
+                            } else {
+                                1.0
+                            };
+                            width_for(tol / factor, sg).map(|(w, e)| (w, sg, e * factor))
+                        })
                     })
                     .ok_or(FourierError::BadTolerance(tol))?;
                 Ok(Setting {

@@ -36,6 +36,9 @@ pub enum FourierError {
         /// Its product with the longest line through the volume, mm.
         bound: f64,
     },
+    /// The caller's argument: a depth cue or light that has no meaning (see [`crate::Cue`]).
+    #[error("{0}")]
+    BadCue(String),
     /// The caller cancelled preparation.
     #[error("spectrum preparation was cancelled")]
     Cancelled,

@@ -41,6 +41,7 @@
 
 pub mod accuracy;
 pub mod bandlimit;
+pub mod cue;
 pub mod error;
 pub mod fft3;
 pub mod preprocess;
@@ -49,6 +50,7 @@ pub mod reference;
 pub mod spectrum;
 
 pub use accuracy::{Accuracy, KernelFamily, Setting};
+pub use cue::{Cue, Light};
 pub use error::{FourierError, Result};
 pub use preprocess::{CropBox, Preprocess};
 pub use project::{Projector, ViewReport};

@@ -9,11 +9,12 @@ use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::{Fft, FftPlanner};
 
 use ffp_core::lattice::covering_size;
-use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane};
+use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane, resample_plane_jet};
 use ffp_core::{Held, Limits};
 use ffp_core::{ImageLattice, Rotation, ViewTransform};
 
 use crate::Result;
+use crate::cue::Cue;
 use crate::fft3::C32;
 use crate::spectrum::Spectrum;
 
@@ -208,6 +209,30 @@ impl<'s> Projector<'s> {
         lattice: &ImageLattice,
         out: &mut [f32],
     ) -> Result<ViewReport> {
+        self.render_cued(rotation, lattice, &Cue::none(), out)
+    }
+
+    /// [`Projector::render`] with a depth cue and shading (see [`crate::cue`]): the plane is read
+    /// once with the derivative along the viewing direction from the same kernel taps, and the
+    /// light is a factor on its samples. A plain `cue` renders by the plain path, bit for bit.
+    ///
+    /// # Errors
+    /// As [`Projector::render`], and [`crate::FourierError::BadCue`] for a cue that has no meaning,
+    /// or that the spectrum's kernel cannot differentiate (the nearest-neighbour box).
+    pub fn render_cued(
+        &mut self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        cue: &Cue,
+        out: &mut [f32],
+    ) -> Result<ViewReport> {
+        let cue = cue.validate()?;
+        if cue.needs_derivative() && self.spectrum.setting.kernel.width() < 2 {
+            return Err(crate::FourierError::BadCue(format!(
+                "a depth cue needs a differentiable k-space kernel, not {}",
+                self.spectrum.setting.kernel.name()
+            )));
+        }
         if out.len() != lattice.len() {
             let [m1, m2] = lattice.size();
             return Err(ffp_core::CoreError::OutputLength {
@@ -238,7 +263,7 @@ impl<'s> Projector<'s> {
                     .limits
                     .alloc("the Fourier view buffers", computed.len(), 0.0)?;
             }
-            let r = render_full(spectrum, rotation, &computed, ws, &mut full);
+            let r = render_full(spectrum, rotation, &computed, &cue, ws, &mut full);
             let [m1, m2] = lattice.size();
             let off = [size[0] / 2 - m1 / 2, size[1] / 2 - m2 / 2];
             out.par_chunks_mut(m1).enumerate().for_each(|(v, row)| {
@@ -248,7 +273,7 @@ impl<'s> Projector<'s> {
             ws.full = full;
             r
         } else {
-            render_full(spectrum, rotation, &computed, ws, out)
+            render_full(spectrum, rotation, &computed, &cue, ws, out)
         };
         report.view_ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(report)
@@ -263,6 +288,19 @@ impl<'s> Projector<'s> {
         rotation: &Rotation,
         lattice: &ImageLattice,
     ) -> Result<(Vec<f32>, ViewReport)> {
+        self.render_image_cued(rotation, lattice, &Cue::none())
+    }
+
+    /// [`Projector::render_cued`] into a new image.
+    ///
+    /// # Errors
+    /// As [`Projector::render_cued`].
+    pub fn render_image_cued(
+        &mut self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        cue: &Cue,
+    ) -> Result<(Vec<f32>, ViewReport)> {
         // A view that cannot be computed fails before the image is allocated (the check is a
         // pass over the support's few outer bricks).
         self.computed_size(rotation, lattice)?;
@@ -270,8 +308,75 @@ impl<'s> Projector<'s> {
             self.spectrum
                 .limits
                 .alloc("the Fourier projection image", lattice.len(), 0.0)?;
-        let r = self.render(rotation, lattice, &mut out)?;
+        let r = self.render_cued(rotation, lattice, cue, &mut out)?;
         Ok((out, r))
+    }
+}
+
+/// The per-sample combination of a cued view's plane (see [`crate::cue`]): in the frame of the
+/// transformed box, `h = A v + B i d` (the depth-weighted spectrum from the value `v` and the
+/// derivative `d` along the grid direction of `r3`), then the light's
+/// `h (1 + i 2 pi S (l1 q1 + l2 q2)) + E v`.
+#[derive(Clone, Copy)]
+struct CueFactors {
+    a: f32,
+    b: f32,
+    /// `2 pi S l1 / (M1 p1)` and `2 pi S l2 / (M2 p2)`: the light's factor per plane index.
+    ka: f32,
+    kb: f32,
+    e: f32,
+    lit: bool,
+}
+
+impl CueFactors {
+    fn new(s: &Spectrum, rotation: &Rotation, lattice: &ImageLattice, cue: &Cue) -> Self {
+        let r3 = rotation.view_dir();
+        let r = s.half_diagonal_mm;
+        let c = cue.depth_cue;
+        let shift = r3[0] * s.centre_mm[0] + r3[1] * s.centre_mm[1] + r3[2] * s.centre_mm[2];
+        let slope = c / (2.0 * r);
+        let [m1, m2] = lattice.size();
+        let [p1, p2] = lattice.pixel_mm();
+        let tau = 2.0 * std::f64::consts::PI;
+        let (ka, kb, e, lit) = match cue.light {
+            Some(l) if l.strength > 0.0 => (
+                tau * l.strength * l.direction[0] / (m1 as f64 * p1),
+                tau * l.strength * l.direction[1] / (m2 as f64 * p2),
+                l.strength * l.direction[2] * slope,
+                true,
+            ),
+            _ => (0.0, 0.0, 0.0, false),
+        };
+        Self {
+            a: (1.0 - 0.5 * c - slope * shift) as f32,
+            b: (-slope / tau) as f32,
+            ka: ka as f32,
+            kb: kb as f32,
+            e: e as f32,
+            lit,
+        }
+    }
+
+    /// The combined sample at signed plane indices `(qa, qb)`.
+    #[inline(always)]
+    fn apply(&self, qa: f32, qb: f32, v: C32, d: C32) -> C32 {
+        let h = v * self.a + C32::new(-d.im, d.re) * self.b;
+        if self.lit {
+            let f = self.ka * qa + self.kb * qb;
+            h + C32::new(-h.im, h.re) * f + v * self.e
+        } else {
+            h
+        }
+    }
+
+    /// The exact zero frequency (prescaled) of a cued view.
+    fn dc(&self, s: &Spectrum, rotation: &Rotation, cue: &Cue) -> f32 {
+        let r3 = rotation.view_dir();
+        let m = s.moment_mm;
+        let tm = r3[0] * m[0] + r3[1] * m[1] + r3[2] * m[2];
+        let slope = cue.depth_cue / (2.0 * s.half_diagonal_mm);
+        let weighted = (1.0 - 0.5 * cue.depth_cue) * s.sum - slope * tm;
+        ((weighted + f64::from(self.e) * s.sum) * s.prescale) as f32
     }
 }
 
@@ -279,6 +384,7 @@ fn render_full(
     s: &Spectrum,
     rotation: &Rotation,
     lattice: &ImageLattice,
+    cue: &Cue,
     ws: &mut Workspace,
     out: &mut [f32],
 ) -> ViewReport {
@@ -324,10 +430,30 @@ fn render_full(
     };
     let grid = Grid3::new(&s.half.data, s.half.stored);
     let simd = ffp_core::simd::Avx2::detect(&s.limits);
-    resample_plane(&grid, &s.setting.kernel, &plane, &mut ws.half, simd);
+    let cued = (!cue.is_plain()).then(|| CueFactors::new(s, rotation, lattice, cue));
+    // The derivative along r3 in grid coordinates: kappa_a = k_a d_a L_a.
+    let r3 = rotation.view_dir();
+    let dir = [0, 1, 2].map(|a| r3[a] * s.spacing.mm()[a] * l[a] as f64);
+    match cued {
+        None => resample_plane(&grid, &s.setting.kernel, &plane, &mut ws.half, simd),
+        Some(cf) => {
+            let finish =
+                |a: usize, b: usize, v: C32, d: C32| cf.apply(a as f32 - f1 as f32, b as f32, v, d);
+            resample_plane_jet(
+                &grid,
+                &s.setting.kernel,
+                &plane,
+                dir,
+                &finish,
+                &mut ws.half,
+                simd,
+            );
+        }
+    }
     // The zero frequency is the mass of the transformed box, known exactly: use it, so that every
-    // view conserves mass to float precision whatever the tolerance.
-    ws.half[f1] = C32::new(s.dc, 0.0);
+    // view conserves mass to float precision whatever the tolerance (a cued view's: the weighted
+    // mass, from the volume's first moments).
+    ws.half[f1] = C32::new(cued.map_or(s.dc, |cf| cf.dc(s, rotation, cue)), 0.0);
     let even_m1 = m1 % 2 == 0;
     if even_m1 {
         // For an even M1 the column a = -M1/2 has no partner +M1/2 among the plane points, so the
@@ -342,7 +468,23 @@ fn render_full(
             size: [1, m2],
             ..plane
         };
-        resample_plane(&grid, &s.setting.kernel, &column, &mut ws.nyquist, simd);
+        match cued {
+            None => resample_plane(&grid, &s.setting.kernel, &column, &mut ws.nyquist, simd),
+            Some(cf) => {
+                let qa = -((m1 / 2) as f32);
+                let finish =
+                    |_: usize, j: usize, v: C32, d: C32| cf.apply(qa, j as f32 - f2 as f32, v, d);
+                resample_plane_jet(
+                    &grid,
+                    &s.setting.kernel,
+                    &column,
+                    dir,
+                    &finish,
+                    &mut ws.nyquist,
+                    simd,
+                );
+            }
+        }
     }
     let t1 = Instant::now();
 

@@ -8,6 +8,8 @@ use rayon::prelude::*;
 
 use ffp_core::{Dims, ImageLattice, Rotation, Spacing, Volume};
 
+use crate::cue::{Cue, half_diagonal_mm};
+
 /// The plane frequencies of index `a` for an axis of `m` pixels of spacing `p`: `a / (m p)`, `a` in
 /// `[-floor(m/2), m - floor(m/2))`.
 fn freqs(m: usize, p: f64) -> Vec<(i64, f64)> {
@@ -24,6 +26,31 @@ pub fn exact_projection(
     rotation: &Rotation,
     lattice: &ImageLattice,
 ) -> Vec<f64> {
+    exact_cued_projection(volume, rotation, lattice, &Cue::none())
+}
+
+/// The exact depth-cued and shaded projection of [`crate::cue`]: the plane of the voxels weighted
+/// by `w(r3 . x_i)`, times the light's `1 + 2 pi i S (l1 q1 + l2 q2)`, plus `S l3 C / (2 R)` times
+/// the plain plane, then the same inverse DFT. A plain `cue` is [`exact_projection`].
+///
+/// # Panics
+/// If `cue` does not validate ([`Cue::validate`]).
+#[must_use]
+pub fn exact_cued_projection(
+    volume: &Volume<f32>,
+    rotation: &Rotation,
+    lattice: &ImageLattice,
+    cue: &Cue,
+) -> Vec<f64> {
+    let cue = cue
+        .validate()
+        .unwrap_or_else(|e| panic!("the reference's cue: {e}"));
+    let r = half_diagonal_mm(volume.dims().get(), volume.spacing().mm());
+    let r3 = rotation.view_dir();
+    let (strength, l) = cue
+        .light
+        .map_or((0.0, [0.0; 3]), |l| (l.strength, l.direction));
+    let plain_part = strength * l[2] * cue.depth_cue / (2.0 * r);
     let [m1, m2] = lattice.size();
     let [p1, p2] = lattice.pixel_mm();
     let d = volume.spacing().mm();
@@ -32,14 +59,17 @@ pub fn exact_projection(
     let fa = freqs(m1, p1);
     let fb = freqs(m2, p2);
     let tau = -2.0 * std::f64::consts::PI;
-    let voxels: Vec<([f64; 3], f64)> = (0..volume.dims().len())
+    // Each voxel's position, its weighted value and its plain value.
+    let voxels: Vec<([f64; 3], f64, f64)> = (0..volume.dims().len())
         .filter_map(|k| {
             let v = volume.data()[k];
             if v == 0.0 || v.is_nan() {
                 return None;
             }
             let i = [k % n[0], (k / n[0]) % n[1], k / (n[0] * n[1])];
-            Some((volume.position_mm(i), f64::from(v)))
+            let x = volume.position_mm(i);
+            let t = r3[0] * x[0] + r3[1] * x[1] + r3[2] * x[2];
+            Some((x, f64::from(v) * cue.weight(t, r), f64::from(v)))
         })
         .collect();
     let vol = volume.spacing().voxel_volume_mm3();
@@ -53,11 +83,17 @@ pub fn exact_projection(
                 if (0..3).any(|c| k[c].abs() > 0.5 / d[c] * (1.0 + 1e-12)) {
                     return Complex::new(0.0, 0.0);
                 }
-                let mut acc = Complex::new(0.0, 0.0);
-                for (x, v) in voxels {
-                    acc += Complex::from_polar(*v, tau * (k[0] * x[0] + k[1] * x[1] + k[2] * x[2]));
+                let (mut acc, mut plain) = (Complex::new(0.0, 0.0), Complex::new(0.0, 0.0));
+                for (x, v, p) in voxels {
+                    let e =
+                        Complex::from_polar(1.0, tau * (k[0] * x[0] + k[1] * x[1] + k[2] * x[2]));
+                    acc += e * *v;
+                    if plain_part != 0.0 {
+                        plain += e * *p;
+                    }
                 }
-                acc * vol
+                let light = 2.0 * std::f64::consts::PI * strength * (l[0] * qa + l[1] * qb);
+                (acc * Complex::new(1.0, light) + plain * plain_part) * vol
             })
         })
         .collect();

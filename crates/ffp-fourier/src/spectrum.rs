@@ -31,6 +31,11 @@ pub struct PrepareOptions {
     pub preprocess: Preprocess,
     /// Transform only the bounding box of the contributing voxels (default true).
     pub crop_to_support: bool,
+    /// The views will be depth-cued ([`crate::Cue`]): a tolerance picks the setting whose
+    /// depth-cued error meets it ([`Accuracy::resolve_for`]; default false). Plain views of such
+    /// a spectrum are as accurate or more; cued views of a plain one may miss the tolerance by up
+    /// to [`crate::accuracy::derivative_factor`].
+    pub depth_cue: bool,
     /// Bytes the stored spectrum may use (default: [`DEFAULT_SPECTRUM_BUDGET`] or the memory
     /// budget of `limits`, whichever is smaller). The accuracy rule picks the oversampling that fits.
     pub memory_budget: Option<u64>,
@@ -45,6 +50,7 @@ impl Default for PrepareOptions {
             accuracy: Accuracy::default(),
             preprocess: Preprocess::default(),
             crop_to_support: true,
+            depth_cue: false,
             memory_budget: None,
             limits: Limits::system(),
         }
@@ -99,6 +105,13 @@ pub struct Spectrum {
     pub(crate) dc: f32,
     /// The power of two the volume was multiplied by before the transform; views divide by it.
     pub(crate) prescale: f64,
+    /// `sum_i x_i A[i]` (value x mm, the positions from the volume's centre voxel, not
+    /// prescaled), for the exact zero frequency of depth-cued views.
+    pub(crate) moment_mm: [f64; 3],
+    /// `sum_i A[i]` in f64 (not prescaled).
+    pub(crate) sum: f64,
+    /// Half the volume box's diagonal, mm: the `R` of the depth cue.
+    pub(crate) half_diagonal_mm: f64,
     pub(crate) report: PrepareReport,
     pub(crate) limits: Limits,
 }
@@ -181,7 +194,7 @@ impl Spectrum {
             let m = transformed_box(crop.size, sigma);
             stored_bytes(padded_sizes(m, sigma), margin_for(8)) <= budget
         };
-        let setting = options.accuracy.resolve(&fits)?;
+        let setting = options.accuracy.resolve_for(&fits, options.depth_cue)?;
         // The transformed box: the support plus the guard voxels (see [`GUARD`]).
         let m = transformed_box(crop.size, setting.sigma);
         let guard = guard_for(setting.sigma);
@@ -222,22 +235,41 @@ impl Spectrum {
         // One pass over the box in f64: the exact zero frequency, and the magnitudes that decide
         // whether float32 can hold the spectrum and the projections.
         let sm = crop.size;
-        let (sum, abs_sum, max_abs) = (0..sm[1] * sm[2])
+        // With the first moments `sum x_a A` (mm from the volume's centre voxel), the exact zero
+        // frequency of a depth-cued view.
+        let c = dims.centre();
+        let (sum, abs_sum, max_abs, moment) = (0..sm[1] * sm[2])
             .into_par_iter()
             .map(|r| {
-                let base =
-                    crop.lo[0] + n[0] * (crop.lo[1] + r % sm[1] + n[1] * (crop.lo[2] + r / sm[1]));
-                data[base..base + sm[0]]
-                    .iter()
-                    .fold((0.0, 0.0, 0.0f64), |(s, a, mx), &v| {
+                let (i1, i2) = (crop.lo[1] + r % sm[1], crop.lo[2] + r / sm[1]);
+                let base = crop.lo[0] + n[0] * (i1 + n[1] * i2);
+                let (s, a, mx, m0) = data[base..base + sm[0]].iter().enumerate().fold(
+                    (0.0, 0.0, 0.0f64, 0.0),
+                    |(s, a, mx, m0), (j, &v)| {
                         let x = f64::from(pre.apply(v));
-                        (s + x, a + x.abs(), mx.max(x.abs()))
-                    })
+                        let x0 = (crop.lo[0] + j) as f64 - c[0] as f64;
+                        (s + x, a + x.abs(), mx.max(x.abs()), m0 + x * x0)
+                    },
+                );
+                let m = [
+                    m0,
+                    s * (i1 as f64 - c[1] as f64),
+                    s * (i2 as f64 - c[2] as f64),
+                ];
+                (s, a, mx, m)
             })
             .reduce(
-                || (0.0, 0.0, 0.0),
-                |a, b| (a.0 + b.0, a.1 + b.1, a.2.max(b.2)),
+                || (0.0, 0.0, 0.0, [0.0; 3]),
+                |a, b| {
+                    (
+                        a.0 + b.0,
+                        a.1 + b.1,
+                        a.2.max(b.2),
+                        [0, 1, 2].map(|k| a.3[k] + b.3[k]),
+                    )
+                },
             );
+        let moment_mm = [0, 1, 2].map(|a| moment[a] * d[a]);
         // No line through the box is longer than its diagonal, so no projection value exceeds
         // max|A| times it; past float32's range the image cannot be represented: refuse.
         let diagonal_mm = (0..3)
@@ -306,7 +338,6 @@ impl Spectrum {
         let (half, ffts) = half_spectrum(&input)?;
         let dc = (sum * prescale) as f32;
 
-        let c = dims.centre();
         let bricks = if options.crop_to_support {
             support_shell(volume, &pre, &crop)
         } else {
@@ -355,6 +386,9 @@ impl Spectrum {
             centre_mm,
             dc,
             prescale,
+            moment_mm,
+            sum,
+            half_diagonal_mm: crate::cue::half_diagonal_mm(n, d),
             report,
             limits: options.limits,
         })
