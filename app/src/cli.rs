@@ -213,6 +213,18 @@ pub struct MethodArgs {
     /// sum, mip, minip, mean: do not skip bricks that cannot change the result (same image, slower).
     #[arg(long)]
     pub no_skip: bool,
+    /// ffp, sum: linear depth cue C from 0 to 1: points nearest the viewer weigh 1, the farthest
+    /// 1 - C (CONVENTIONS.md), so front and back views differ.
+    #[arg(long, value_name = "C", allow_hyphen_values = true, value_parser = parse::finite_f64)]
+    pub depth_cue: Option<f64>,
+    /// ffp: shade by a directional light travelling along L1,L2,L3 in view coordinates (u to the
+    /// right, v down the image, rays away from the viewer; default 1,1,1 with --shade).
+    #[arg(long, value_name = "L1,L2,L3", allow_hyphen_values = true)]
+    pub light: Option<String>,
+    /// ffp: shading strength in mm, how far along the gradient the light reaches (default the
+    /// smallest voxel spacing with --light).
+    #[arg(long, value_name = "MM", allow_hyphen_values = true, value_parser = parse::non_negative_f64)]
+    pub shade: Option<f64>,
 }
 
 /// How a thick slab is combined.

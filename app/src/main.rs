@@ -73,8 +73,9 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
     let lattice = render::lattice(volume, &[rotation], &a.view)?;
     let picture = output::picture_options(&a.picture, 100)?;
     output::check_image(&a.output, lattice.size(), &picture)?;
+    let cue = render::cue(&a.method, volume)?;
     let mut renderer = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
-    let image = renderer.render(&render::view_of(rotation, lattice, &a.view))?;
+    let image = renderer.render(&render::view_of(rotation, lattice, &a.view, cue))?;
     let report = a.json.then(|| {
         ffp_engine::json::render(
             &renderer,
@@ -120,10 +121,11 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     let lattice = render::lattice(volume, &rotations, &a.view)?;
     let picture = output::picture_options(&a.picture, a.delay)?;
     output::check_cine(&a.output, lattice.size(), a.frames, &picture)?;
+    let cue = render::cue(&a.method, volume)?;
     let mut renderer = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
     let views: Vec<_> = rotations
         .iter()
-        .map(|&r| render::view_of(r, lattice, &a.view))
+        .map(|&r| render::view_of(r, lattice, &a.view, cue))
         .collect();
     let bar = input::progress_bar("views");
     let control = ffp_engine::Control::with_progress({
@@ -144,6 +146,7 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
             Some(angles0),
             &lattice,
             &times,
+            &cue,
         );
         obj.insert("output".into(), json!(a.output.display().to_string()));
         obj.insert("axis".into(), json!(a.axis));

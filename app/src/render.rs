@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
 use ffp_engine::request::{FfpKernel, Interp, MethodName, SlabMode};
 use ffp_engine::{Control, Method, MethodRequest, Renderer, Spelling, View};
+use ffp_fourier::Cue;
 
 use crate::cli::{self, MethodArgs, ViewArgs};
 use crate::input::progress_bar;
@@ -62,7 +63,19 @@ pub fn request(args: &MethodArgs) -> Result<MethodRequest> {
         ray_step: args.ray_step,
         band_limit: args.band_limit,
         no_skip: args.no_skip,
+        depth_cue: args.depth_cue,
+        light: args
+            .light
+            .as_deref()
+            .map(|l| parse::triple(l, "--light"))
+            .transpose()?,
+        shade: args.shade,
     })
+}
+
+/// The depth cue and light of the command line's views of `volume`.
+pub fn cue(args: &MethodArgs, volume: &Volume<f32>) -> Result<Cue> {
+    Ok(request(args)?.cue(volume.spacing().min_mm(), Spelling::Cli)?)
 }
 
 /// The library method of the command line's options, after refusing options that do not
@@ -110,7 +123,9 @@ pub fn lattice(
     Ok(ffp_engine::lattice_for(volume, rotations, size, pixel)?)
 }
 
-/// The library view of the command line's geometry, at its depth.
-pub fn view_of(rotation: Rotation, lattice: ImageLattice, view: &ViewArgs) -> View {
-    View::new(rotation, lattice).at_depth(view.depth)
+/// The library view of the command line's geometry, at its depth, with its cue.
+pub fn view_of(rotation: Rotation, lattice: ImageLattice, view: &ViewArgs, cue: Cue) -> View {
+    View::new(rotation, lattice)
+        .at_depth(view.depth)
+        .with_cue(cue)
 }

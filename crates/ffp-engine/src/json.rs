@@ -4,6 +4,7 @@
 use serde_json::{Map, Value, json};
 
 use ffp_core::{Angles, ImageLattice, Volume};
+use ffp_fourier::Cue;
 use ffp_raycast::{Interpolation, RayOptions, Sampling, Skipping};
 
 use crate::{Method, PrepareDetails, Renderer, ViewDetails, ViewReport};
@@ -193,6 +194,7 @@ pub fn view_account(
     m.insert("view_ms".into(), json!(report.view_ms));
     m.insert("prepare".into(), prepare(renderer));
     m.insert("view".into(), view(report));
+    m.insert("cue".into(), cue(&report.cue));
     m.extend(geometry(angles, lattice));
     if renderer.method().has_depth() {
         m.insert("depth_mm".into(), json!(depth_mm));
@@ -203,7 +205,7 @@ pub fn view_account(
 /// The account of a stack of views, as `ffp cine --json` prints it (without the output file
 /// and the turntable's axis and step): `method`, `input`, `dims`, `spacing`, `frames`,
 /// `prepare_ms`, `view_ms` (the mean), `view_ms_each`, `prepare`, `rot` (the first view's),
-/// `size`, `pixel_mm`.
+/// `size`, `pixel_mm`, and the views' `cue`.
 #[must_use]
 pub fn stack(
     renderer: &Renderer,
@@ -212,6 +214,7 @@ pub fn stack(
     first_angles: Option<Angles>,
     lattice: &ImageLattice,
     view_ms_each: &[f64],
+    view_cue: &Cue,
 ) -> Map<String, Value> {
     let mean = view_ms_each.iter().sum::<f64>() / view_ms_each.len().max(1) as f64;
     let mut m = Map::new();
@@ -226,6 +229,17 @@ pub fn stack(
     m.insert("view_ms".into(), json!(mean));
     m.insert("view_ms_each".into(), json!(view_ms_each));
     m.insert("prepare".into(), prepare(renderer));
+    m.insert("cue".into(), cue(view_cue));
     m.extend(geometry(first_angles, lattice));
     m
+}
+
+/// The depth cue and light of a view: `{"depth_cue": C, "light": null}` or with
+/// `"light": {"direction": [l1, l2, l3], "shade_mm": S}` (the direction normalized).
+#[must_use]
+pub fn cue(c: &Cue) -> Value {
+    json!({
+        "depth_cue": c.depth_cue,
+        "light": c.light.map(|l| json!({"direction": l.direction, "shade_mm": l.strength})),
+    })
 }

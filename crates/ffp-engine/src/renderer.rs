@@ -6,8 +6,9 @@ use std::time::Instant;
 use ffp_core::mpr::{Mpr, MprOptions};
 use ffp_core::{Control, ImageLattice, Limits, Rotation, Volume};
 use ffp_fourier::bandlimit::BandLimitReport;
-use ffp_fourier::{Projector, Spectrum};
+use ffp_fourier::{Cue, Projector, Spectrum};
 use ffp_raycast::{RayCaster, RayStats, SlabOptions};
+use rayon::prelude::*;
 
 use crate::{EngineError, Method, Result};
 
@@ -21,6 +22,9 @@ pub struct View {
     pub lattice: ImageLattice,
     /// Depth `t` of the slice plane, mm.
     pub depth_mm: f64,
+    /// Depth cue and light (ffp; the depth cue also for `sum`): [`Cue::none`] for the plain
+    /// projection.
+    pub cue: Cue,
 }
 
 impl View {
@@ -31,7 +35,14 @@ impl View {
             rotation,
             lattice,
             depth_mm: 0.0,
+            cue: Cue::none(),
         }
+    }
+
+    /// This view with depth cue and light `cue`.
+    #[must_use]
+    pub fn with_cue(self, cue: Cue) -> Self {
+        Self { cue, ..self }
     }
 
     /// The view with `rotation` whose lattice covers the volume's projected box (pixels of
@@ -112,6 +123,8 @@ pub struct ViewReport {
     pub view_ms: f64,
     /// The method's own account.
     pub details: ViewDetails,
+    /// The depth cue and light the view was rendered with (the light normalized).
+    pub cue: Cue,
 }
 
 /// The method-specific part of a [`ViewReport`].
@@ -535,6 +548,7 @@ impl Renderer {
             method: self.method.name(),
             view_ms,
             details,
+            cue: view.cue.validate()?,
         })
     }
 
@@ -542,6 +556,23 @@ impl Renderer {
         if view.depth_mm != 0.0 && !self.method.has_depth() {
             return Err(EngineError::Request(format!(
                 "a depth has no meaning for a whole-ray projection ({}); use MPR or a slab",
+                self.method.name()
+            )));
+        }
+        let cue = view.cue.validate()?;
+        let ray_sum = matches!(
+            self.method,
+            Method::Ray(o) if o.method == ffp_raycast::RayMethod::Sum
+        );
+        let fits = match self.method {
+            Method::Ffp(_) => true,
+            _ if ray_sum => cue.light.is_none(),
+            _ => cue.is_plain(),
+        };
+        if !fits {
+            return Err(EngineError::Request(format!(
+                "a depth cue applies to the transparent projections ffp and sum, shading to ffp; \
+                 not to {}",
                 self.method.name()
             )));
         }
@@ -585,6 +616,35 @@ fn cancel_ray(e: ffp_raycast::RaycastError) -> EngineError {
     }
 }
 
+/// `volume` with each voxel `A[i]` multiplied by the depth cue's `w(r3 . x_i)`, within `limits`.
+fn depth_weighted(
+    volume: &Volume<f32>,
+    rotation: &Rotation,
+    cue: &Cue,
+    limits: &Limits,
+) -> Result<Volume<f32>> {
+    let dims = volume.dims();
+    let n = dims.get();
+    let d = volume.spacing().mm();
+    let c = dims.centre();
+    let r = ffp_fourier::cue::half_diagonal_mm(n, d);
+    let r3 = rotation.view_dir();
+    let mut data = limits.alloc("the depth-weighted volume", dims.len(), 0.0f32)?;
+    let step = [0, 1, 2].map(|a| r3[a] * d[a]);
+    data.par_chunks_mut(n[0])
+        .zip(volume.data().par_chunks(n[0]))
+        .enumerate()
+        .for_each(|(row, (out, src))| {
+            let (i1, i2) = (row % n[1], row / n[1]);
+            let t12 = step[1] * (i1 as f64 - c[1] as f64) + step[2] * (i2 as f64 - c[2] as f64);
+            for (i0, (o, &v)) in out.iter_mut().zip(src).enumerate() {
+                let t = t12 + step[0] * (i0 as f64 - c[0] as f64);
+                *o = (f64::from(v) * cue.weight(t, r)) as f32;
+            }
+        });
+    Ok(Volume::from_vec(dims, volume.spacing(), data)?)
+}
+
 fn render_core(
     core: &mut Core,
     volume: &Volume<f32>,
@@ -595,7 +655,9 @@ fn render_core(
 ) -> Result<ViewDetails> {
     let (rotation, lattice) = (&view.rotation, &view.lattice);
     Ok(match core {
-        Core::Ffp { projector, .. } => ViewDetails::Ffp(projector.render(rotation, lattice, out)?),
+        Core::Ffp { projector, .. } => {
+            ViewDetails::Ffp(projector.render_cued(rotation, lattice, &view.cue, out)?)
+        }
         Core::Mpr { mpr, kernel } => {
             let options = MprOptions {
                 depth_mm: view.depth_mm,
@@ -603,6 +665,22 @@ fn render_core(
             };
             mpr.render_into(rotation, lattice, &options, out)?;
             ViewDetails::Mpr
+        }
+        Core::Ray { caster, options } if view.cue.depth_cue > 0.0 => {
+            // The depth-cued sum casts rays through the voxels weighted by w(r3 . x_i), the
+            // volume whose exact transparent projection defines the depth-cued view, so that the
+            // two compare as plain `sum` and `ffp` do. Its bricks are the volume's: the weight
+            // is positive at every voxel centre (the farthest corner of the box, where a full
+            // cue reaches 0, is no voxel's centre).
+            let weighted = depth_weighted(volume, rotation, &view.cue, limits)?;
+            let caster = RayCaster::with_limits(&weighted, *limits)?;
+            let stats = caster
+                .render_into(rotation, lattice, options, out, control)
+                .map_err(cancel_ray)?;
+            ViewDetails::Rays {
+                stats,
+                band_limit: None,
+            }
         }
         Core::Ray { caster, options } => {
             let stats = caster

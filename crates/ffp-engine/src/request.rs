@@ -5,7 +5,7 @@
 use std::str::FromStr;
 
 use ffp_core::KernelSpec;
-use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Preprocess};
+use ffp_fourier::{Accuracy, Cue, KernelFamily, Light, PrepareOptions, Preprocess};
 use ffp_raycast::{Interpolation, RayMethod, RayOptions, Sampling, SamplingOptions, Skipping};
 
 use crate::{EngineError, Method, Result};
@@ -210,6 +210,15 @@ pub struct MethodRequest {
     pub band_limit: bool,
     /// The ray caster: do not skip bricks that cannot change the result.
     pub no_skip: bool,
+    /// ffp and sum: the linear depth cue `C` in `[0, 1]` (nearest points weigh 1, the farthest
+    /// `1 - C`; see `ffp_fourier::cue`).
+    pub depth_cue: Option<f64>,
+    /// ffp: shading by a directional light travelling along `(l1, l2, l3)` in view coordinates
+    /// (default `(1, 1, 1)`, from the upper left and the viewer's side, when `shade` is given).
+    pub light: Option<[f64; 3]>,
+    /// ffp: the shading's strength, mm (default the smallest voxel spacing when `light` is
+    /// given).
+    pub shade: Option<f64>,
 }
 
 impl MethodRequest {
@@ -280,6 +289,55 @@ impl MethodRequest {
             width: self.width,
             sigma: self.oversample.unwrap_or(2.0),
             deapodize: !self.no_deapodize,
+        })
+    }
+
+    /// The depth cue and light of this request's views, with the shading's default strength
+    /// `voxel_mm` (the volume's smallest spacing), validated.
+    ///
+    /// # Errors
+    /// [`EngineError::Request`] naming the option: a depth cue outside `[0, 1]`, a light of zero
+    /// length or not finite, a negative strength, or any of them for a method they do not apply
+    /// to (the depth cue to ffp and sum, the light to ffp).
+    pub fn cue(&self, voxel_mm: f64, spelling: Spelling) -> Result<Cue> {
+        let o = |n: &str| spelling.option(n);
+        if self.depth_cue.is_some() && !matches!(self.method, MethodName::Ffp | MethodName::Sum) {
+            return Err(request(format!(
+                "{} applies to the transparent projections ffp and sum",
+                o("depth_cue")
+            )));
+        }
+        if self.depth_cue.is_some() && self.band_limit {
+            return Err(request(format!(
+                "{} and {} do not go together (the band limit is ffp's own; use the method ffp)",
+                o("depth_cue"),
+                o("band_limit")
+            )));
+        }
+        let shading = self.light.is_some() || self.shade.is_some();
+        if shading && self.method != MethodName::Ffp {
+            return Err(request(format!(
+                "{} apply to the method ffp (the ray caster does not shade yet)",
+                spelling.list(&["light", "shade"])
+            )));
+        }
+        let light = shading.then(|| Light {
+            direction: self.light.unwrap_or(Light::DEFAULT_DIRECTION),
+            strength: self.shade.unwrap_or(voxel_mm),
+        });
+        let cue = Cue {
+            depth_cue: self.depth_cue.unwrap_or(0.0),
+            light,
+        };
+        cue.validate().map_err(|e| {
+            let which = if !(0.0..=1.0).contains(&cue.depth_cue) {
+                o("depth_cue")
+            } else if e.to_string().contains("direction") {
+                o("light")
+            } else {
+                o("shade")
+            };
+            request(format!("{which}: {e}"))
         })
     }
 
@@ -387,6 +445,7 @@ impl MethodRequest {
                         hounsfield: self.hu,
                     },
                     crop_to_support: !self.no_crop,
+                    depth_cue: self.depth_cue.is_some_and(|c| c > 0.0),
                     memory_budget: self.memory,
                     ..PrepareOptions::default()
                 })
@@ -529,6 +588,48 @@ mod tests {
             ..MethodRequest::new(MethodName::Mpr)
         };
         assert!(slab.method(0.0, Spelling::Cli).is_err());
+        let cued = |method, depth_cue, light, shade| MethodRequest {
+            depth_cue,
+            light,
+            shade,
+            ..MethodRequest::new(method)
+        };
+        let c = cued(MethodName::Ffp, Some(0.5), None, Some(2.0))
+            .cue(0.8, Spelling::Cli)
+            .unwrap();
+        assert_eq!(c.depth_cue, 0.5);
+        assert_eq!(c.light.unwrap().strength, 2.0);
+        let c = cued(MethodName::Ffp, None, Some([0.0, 0.0, 2.0]), None)
+            .cue(0.8, Spelling::Cli)
+            .unwrap();
+        assert_eq!(c.light.unwrap().direction, [0.0, 0.0, 1.0]);
+        assert_eq!(c.light.unwrap().strength, 0.8);
+        assert!(
+            cued(MethodName::Sum, Some(1.0), None, None)
+                .cue(1.0, Spelling::Cli)
+                .unwrap()
+                .light
+                .is_none()
+        );
+        for (bad, word) in [
+            (cued(MethodName::Mip, Some(0.5), None, None), "--depth-cue"),
+            (cued(MethodName::Sum, None, None, Some(1.0)), "--light"),
+            (cued(MethodName::Ffp, Some(1.5), None, None), "--depth-cue"),
+            (cued(MethodName::Ffp, None, Some([0.0; 3]), None), "--light"),
+            (cued(MethodName::Ffp, None, None, Some(-1.0)), "--shade"),
+        ] {
+            let e = bad.cue(1.0, Spelling::Cli).unwrap_err().to_string();
+            assert!(e.contains(word), "{e}");
+        }
+        assert_eq!(
+            cued(MethodName::Ffp, Some(0.3), None, None)
+                .method(0.0, Spelling::Cli)
+                .unwrap(),
+            Method::Ffp(PrepareOptions {
+                depth_cue: true,
+                ..PrepareOptions::default()
+            })
+        );
         for bad in [
             MethodRequest {
                 tol: Some(-1e-3),

@@ -26,6 +26,7 @@ use pyo3::types::{PyDict, PyTuple};
 use ffp_core::{Angles, CoreError, Dims, ImageLattice, Limits, Rotation, Spacing, Volume};
 use ffp_engine::request::{FfpKernel, Interp, MethodName, SlabMode};
 use ffp_engine::{Control, EngineError, MethodRequest, Renderer, Source, Spelling, View};
+use ffp_fourier::Cue;
 use ffp_io::{DataType, Endian, RawOptions, ReadOptions};
 
 /// How often a waiting call looks for Ctrl-C.
@@ -519,6 +520,8 @@ struct PyRenderer {
     last: Mutex<Option<Last>>,
     /// The volume's `source` (the report's `input`).
     input: String,
+    /// The depth cue and light of every view.
+    cue: Cue,
 }
 
 impl PyRenderer {
@@ -575,7 +578,7 @@ impl PyRenderer {
             .map_err(py_err)?;
         let views = rotations
             .iter()
-            .map(|&r| View::new(r, lattice).at_depth(depth))
+            .map(|&r| View::new(r, lattice).at_depth(depth).with_cue(self.cue))
             .collect();
         Ok((views, parsed.first().and_then(|p| p.1)))
     }
@@ -588,7 +591,8 @@ impl PyRenderer {
         volume, method = "ffp", *, tol = None, kernel = None, width = None, oversample = None,
         no_deapodize = false, no_crop = false, threshold = None, background = None, hu = false,
         memory = None, interp = "linear", slab = None, slab_mode = "mip", ray_step = None,
-        band_limit = false, no_skip = false, threads = None, memory_limit = None
+        band_limit = false, no_skip = false, depth_cue = None, light = None, shade = None,
+        threads = None, memory_limit = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -611,6 +615,9 @@ impl PyRenderer {
         ray_step: Option<f64>,
         band_limit: bool,
         no_skip: bool,
+        depth_cue: Option<f64>,
+        light: Option<(f64, f64, f64)>,
+        shade: Option<f64>,
         threads: Option<usize>,
         memory_limit: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
@@ -635,9 +642,15 @@ impl PyRenderer {
             ray_step,
             band_limit,
             no_skip,
+            depth_cue,
+            light: light.map(|(a, b, c)| [a, b, c]),
+            shade,
         };
         let limits = limits_of(memory_limit, threads)?;
         let method = request.method(0.0, Spelling::Python).map_err(py_err)?;
+        let cue = request
+            .cue(volume.get().volume.spacing().min_mm(), Spelling::Python)
+            .map_err(py_err)?;
         let name = request.method.name().to_owned();
         let info: serde_json::Value = serde_json::from_str(&volume.get().info).unwrap_or_default();
         let input = info
@@ -655,6 +668,7 @@ impl PyRenderer {
             method: name,
             last: Mutex::new(None),
             input,
+            cue,
         })
     }
 
@@ -807,6 +821,7 @@ impl PyRenderer {
                 *angles,
                 lattice,
                 times,
+                &self.cue,
             ),
         };
         drop(renderer);
