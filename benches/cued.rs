@@ -136,14 +136,17 @@ fn bench(c: &mut Criterion) {
                 ("cued-plain-spectrum", &mut p_mixed, cue()),
             ] {
                 let mut next = 0;
-                group.bench_function(BenchmarkId::new(format!("{label}/{n}"), format!("tol{tol:e}")), |b| {
-                    b.iter(|| {
-                        next = (next + 1) % rotations.len();
-                        projector
-                            .render_cued(&rotations[next], &lattice, &view_cue, &mut frame)
-                            .expect("view")
-                    });
-                });
+                group.bench_function(
+                    BenchmarkId::new(format!("{label}/{n}"), format!("tol{tol:e}")),
+                    |b| {
+                        b.iter(|| {
+                            next = (next + 1) % rotations.len();
+                            projector
+                                .render_cued(&rotations[next], &lattice, &view_cue, &mut frame)
+                                .expect("view")
+                        });
+                    },
+                );
             }
         }
         group.finish();

@@ -668,6 +668,84 @@ fn every_number_is_validated() {
     let dir = scratch_dir("numbers");
     let table: &[(&[&str], Want)] = &[
         (
+            &["render", "phantom:blobs:16", "--depth-cue", "1.5"],
+            Want::Refused("--depth-cue"),
+        ),
+        (
+            &["render", "phantom:blobs:16", "--depth-cue", "NaN"],
+            Want::Usage("number"),
+        ),
+        (
+            &[
+                "render",
+                "phantom:blobs:16",
+                "--method",
+                "mip",
+                "--depth-cue",
+                "0.5",
+            ],
+            Want::Refused("--depth-cue"),
+        ),
+        (
+            &["render", "phantom:blobs:16", "--light", "0,0,0"],
+            Want::Refused("--light"),
+        ),
+        (
+            &["render", "phantom:blobs:16", "--light", "1,2"],
+            Want::Refused("--light"),
+        ),
+        (
+            &["render", "phantom:blobs:16", "--shade", "-1"],
+            Want::Usage("--shade"),
+        ),
+        (
+            &[
+                "render",
+                "phantom:blobs:16",
+                "--method",
+                "sum",
+                "--light",
+                "1,0,0",
+            ],
+            Want::Refused("--light"),
+        ),
+        (
+            &[
+                "render",
+                "phantom:blobs:16",
+                "--depth-cue",
+                "0.7",
+                "--light",
+                "1,1,1",
+                "--json",
+            ],
+            Want::Picture,
+        ),
+        (
+            &[
+                "render",
+                "phantom:blobs:16",
+                "--method",
+                "sum",
+                "--depth-cue",
+                "1",
+            ],
+            Want::Picture,
+        ),
+        (
+            &[
+                "cine",
+                "phantom:blobs:16",
+                "--frames",
+                "3",
+                "--depth-cue",
+                "0.5",
+                "--shade",
+                "2",
+            ],
+            Want::Picture,
+        ),
+        (
             &["render", "phantom:blobs:16", "--background", "NaN"],
             Want::Usage("number"),
         ),

@@ -291,3 +291,75 @@ fn turning_avx2_off_gives_the_same_bits() {
         );
     }
 }
+
+#[test]
+fn depth_cued_ffp_and_sum_agree_as_their_plain_views_do() {
+    use ffp_fourier::{Cue, PrepareOptions};
+    // Smooth, so that point-sampled rays and the band-limited answer agree closely: two
+    // Gaussians at different depths.
+    let dims = ffp_core::Dims::new([32, 28, 24]).unwrap();
+    let v = Arc::new(
+        Volume::from_fn(dims, ffp_core::Spacing::isotropic_mm(1.0), |i| {
+            let g = |c: [f64; 3], sd: f64| {
+                let r2: f64 = (0..3).map(|a| (i[a] as f64 - c[a]).powi(2)).sum();
+                (-r2 / (2.0 * sd * sd)).exp()
+            };
+            (g([12.0, 14.0, 6.0], 3.0) + 0.7 * g([19.0, 13.0, 17.0], 2.5)) as f32
+        })
+        .unwrap(),
+    );
+    let view = oblique(&v);
+    let cued_view = view.with_cue(Cue::depth(0.8));
+    let ffp = |view: &View, depth_cue| {
+        let method = Method::Ffp(PrepareOptions {
+            depth_cue,
+            ..PrepareOptions::default()
+        });
+        render(&v, method, view)
+    };
+    let sum = |view: &View| render(&v, Method::ray(RayMethod::Sum), view);
+    let as64 = |x: &[f32]| x.iter().map(|&y| f64::from(y)).collect::<Vec<_>>();
+    let plain = ffp_core::metrics::rel_l2(&ffp(&view, false), &as64(&sum(&view)));
+    let cued_sum = sum(&cued_view);
+    let cued = ffp_core::metrics::rel_l2(&ffp(&cued_view, true), &as64(&cued_sum));
+    // The two differ by interpolation (the ray caster's trilinear point samples against the
+    // band-limited answer) for the plain and the weighted voxels alike.
+    assert!(
+        cued < 1.25 * plain + 1e-3,
+        "cued {cued:.3e}, plain {plain:.3e}"
+    );
+    // And the cue changed the picture by far more than that.
+    let change = ffp_core::metrics::rel_l2(&cued_sum, &as64(&sum(&view)));
+    assert!(change > 2.0 * cued, "change {change:.3e}, cued {cued:.3e}");
+    // A zero cue is the plain sum, bit for bit; shading is refused by the ray caster.
+    assert!(same_bits(
+        &sum(&view.with_cue(Cue::depth(0.0))),
+        &sum(&view)
+    ));
+    let lit = view.with_cue(Cue {
+        depth_cue: 0.5,
+        light: Some(ffp_fourier::Light {
+            direction: [1.0, 0.0, 0.0],
+            strength: 1.0,
+        }),
+    });
+    let mut r = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ray(RayMethod::Sum),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap();
+    assert!(matches!(r.render(&lit), Err(EngineError::Request(_))));
+    let mut mip = Renderer::prepare(
+        Arc::clone(&v),
+        Method::ray(RayMethod::Mip),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap();
+    assert!(matches!(
+        mip.render(&cued_view),
+        Err(EngineError::Request(_))
+    ));
+}

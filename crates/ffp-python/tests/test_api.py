@@ -120,6 +120,15 @@ CASES = [
     ("phantom:vessels:40", "mip", {"ray_step": 0.7, "no_skip": True}, ["--ray-step", "0.7", "--no-skip"]),
     ("phantom:shepp-logan:40", "minip", {}, []),
     ("phantom:shepp-logan:40", "mean", {}, []),
+    ("phantom:vessels:40", "ffp", {"depth_cue": 0.7}, ["--depth-cue", "0.7"]),
+    (
+        "phantom:vessels:40",
+        "ffp",
+        {"tol": 1e-2, "depth_cue": 0.5, "light": (1.0, -1.0, 0.5), "shade": 2.0},
+        ["--depth-cue", "0.5", "--light", "1,-1,0.5", "--shade", "2"],
+    ),
+    ("phantom:vessels:40", "ffp", {"light": (0.0, 1.0, 0.0)}, ["--light", "0,1,0"]),
+    ("phantom:vessels:40", "sum", {"depth_cue": 1.0}, ["--depth-cue", "1"]),
 ]
 
 
@@ -139,8 +148,9 @@ def test_render_equals_the_command_line_bit_for_bit(cli, tmp_path, source, metho
     np.testing.assert_array_equal(got, want)
     mine = r.last_report
     assert set(mine) == set(report) - {"output", "window"}
-    for key in ("method", "input", "dims", "spacing", "rot", "size", "pixel_mm", "image", "prepare"):
+    for key in ("method", "input", "dims", "spacing", "rot", "size", "pixel_mm", "image", "prepare", "cue"):
         assert mine[key] == report[key], key
+    assert mine["cue"]["depth_cue"] == options.get("depth_cue", 0.0)
 
 
 @pytest.mark.parametrize(
@@ -288,6 +298,14 @@ def test_bad_arguments_are_value_errors_that_name_the_option(shepp):
         ffp.Renderer(shepp, "mip", threads=0)
     with pytest.raises(ValueError, match="empty"):
         ffp.Renderer(shepp, "mip").render_many([])
+    with pytest.raises(ValueError, match="depth_cue"):
+        ffp.Renderer(shepp, "ffp", depth_cue=1.5)
+    with pytest.raises(ValueError, match="depth_cue"):
+        ffp.Renderer(shepp, "mip", depth_cue=0.5)
+    with pytest.raises(ValueError, match="light"):
+        ffp.Renderer(shepp, "ffp", light=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="light"):
+        ffp.Renderer(shepp, "sum", shade=1.0)
 
 
 def test_the_memory_budget_is_a_memory_error_naming_the_bytes(shepp):

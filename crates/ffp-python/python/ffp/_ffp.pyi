@@ -62,6 +62,9 @@ class Renderer:
     (ray casting), ``mpr`` (a slice at ``depth``; a thick slab with ``slab`` mm and
     ``slab_mode``). Options that do not apply to the method raise ``ValueError``. ``threads``
     renders on a pool of that many threads; ``memory_limit`` caps every allocation.
+    ``depth_cue`` (``ffp``, ``sum``; 0 to 1) weighs points nearest the viewer 1 and the farthest
+    ``1 - depth_cue``; ``light`` (a direction in view coordinates, the way the light travels) and
+    ``shade`` (mm) shade an ``ffp`` view (see CONVENTIONS.md).
     """
 
     def __init__(
@@ -85,6 +88,9 @@ class Renderer:
         ray_step: Optional[float] = None,
         band_limit: bool = False,
         no_skip: bool = False,
+        depth_cue: Optional[float] = None,
+        light: Optional[Tuple[float, float, float]] = None,
+        shade: Optional[float] = None,
         threads: Optional[int] = None,
         memory_limit: Optional[_Bytes] = None,
     ) -> None: ...
