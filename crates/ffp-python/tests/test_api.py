@@ -346,12 +346,17 @@ def test_rendering_releases_the_gil():
 
 
 def test_ctrl_c_cancels_a_long_render_and_leaves_the_renderer_usable():
-    vol = ffp.read("phantom:shepp-logan:96")
-    r = ffp.Renderer(vol, "sum", no_skip=True)
+    # Each view slow enough (quarter-voxel steps through 128^3) that the batch takes seconds even
+    # from a release wheel on a fast machine (at 96^3 with Joseph steps it once finished in
+    # under the timer's 0.3 s).
+    vol = ffp.read("phantom:shepp-logan:128")
+    r = ffp.Renderer(vol, "sum", no_skip=True, ray_step=0.25)
     start = time.perf_counter()
-    r.render((0, 0, 0))
+    r.render((0, 37, 0))
     one = time.perf_counter() - start
-    views = [(0, a, 0) for a in range(0, 360, 1)]  # hundreds of views: many seconds
+    # Enough views for about 5 s (at most 4000: the stack of images is held, 130 KB each).
+    count = min(4000, max(360, int(5.0 / one) + 1))
+    views = [(0, k * 360.0 / count, 0) for k in range(count)]
     timer = threading.Timer(0.3, _thread.interrupt_main)
     start = time.perf_counter()
     timer.start()
