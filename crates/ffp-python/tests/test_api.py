@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pathlib
 import pickle
+import signal
 import threading
 import time
 import _thread
@@ -346,6 +347,16 @@ def test_rendering_releases_the_gil():
 
 
 def test_ctrl_c_cancels_a_long_render_and_leaves_the_renderer_usable():
+    # A shell's background job inherits SIGINT ignored, and then Python installs no handler, so
+    # that Ctrl-C (and interrupt_main) would do nothing: install Python's own for this test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _ctrl_c_cancels()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_cancels():
     # Each view slow enough (quarter-voxel steps through 128^3) that the batch takes seconds even
     # from a release wheel on a fast machine (at 96^3 with Joseph steps it once finished in
     # under the timer's 0.3 s).
