@@ -666,24 +666,21 @@ fn render_core(
             mpr.render_into(rotation, lattice, &options, out)?;
             ViewDetails::Mpr
         }
-        Core::Ray { caster, options } if view.cue.depth_cue > 0.0 => {
+        Core::Ray { caster, options } => {
             // The depth-cued sum casts rays through the voxels weighted by w(r3 . x_i), the
             // volume whose exact transparent projection defines the depth-cued view, so that the
-            // two compare as plain `sum` and `ffp` do. Its bricks are the volume's: the weight
-            // is positive at every voxel centre (the farthest corner of the box, where a full
-            // cue reaches 0, is no voxel's centre).
-            let weighted = depth_weighted(volume, rotation, &view.cue, limits)?;
-            let caster = RayCaster::with_limits(&weighted, *limits)?;
-            let stats = caster
-                .render_into(rotation, lattice, options, out, control)
-                .map_err(cancel_ray)?;
-            ViewDetails::Rays {
-                stats,
-                band_limit: None,
-            }
-        }
-        Core::Ray { caster, options } => {
-            let stats = caster
+            // two compare as plain `sum` and `ffp` do (the weight is positive at every voxel
+            // centre: the farthest corner of the box, where a full cue reaches 0, is none).
+            let weighted = (view.cue.depth_cue > 0.0)
+                .then(|| depth_weighted(volume, rotation, &view.cue, limits))
+                .transpose()?;
+            let own = weighted
+                .as_ref()
+                .map(|w| RayCaster::with_limits(w, *limits))
+                .transpose()?;
+            let stats = own
+                .as_ref()
+                .unwrap_or(caster)
                 .render_into(rotation, lattice, options, out, control)
                 .map_err(cancel_ray)?;
             ViewDetails::Rays {
