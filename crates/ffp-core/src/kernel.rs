@@ -575,17 +575,9 @@ impl TapPolynomials {
                 self.weights(w, g[2], o2),
             ];
         }
-        let offsets = g.map(|x| Self::offset(W, x));
-        let (start, s) = (offsets.map(|o| o.0), offsets.map(|o| o.1));
-        let degree = degree_for(W);
-        if W <= 4 {
-            Self::horner3_on::<4, W>(&self.coef[..=degree], s, out, avx2);
-        } else if W <= 8 {
-            Self::horner3_on::<8, W>(&self.coef[..=degree], s, out, avx2);
-        } else {
-            Self::horner3_on::<MAX_WIDTH, W>(&self.coef[..=degree], s, out, avx2);
-        }
-        start.map(|x| x as i64)
+        let (start, s) = Self::offsets3::<W>(g);
+        Self::horner3_exact::<W>(&self.coef[..=degree_for(W)], s, out, avx2);
+        start
     }
 
     /// [`TapPolynomials::weights3_exact`] with the derivative weights `phi'(x - i)` of the same
@@ -599,23 +591,41 @@ impl TapPolynomials {
         dw: &mut [[f32; W]; 3],
         avx2: Option<Avx2>,
     ) -> [i64; 3] {
-        let start = self.weights3_exact(w, g, out, avx2);
         if w != W {
+            let start = self.weights3_exact(w, g, out, avx2);
             for (d, x) in dw.iter_mut().zip(g) {
                 self.deriv_weights(w, x, d);
             }
             return start;
         }
-        let s = g.map(|x| Self::offset(W, x).1);
-        let rows = &self.dcoef[..degree_for(W)];
-        if W <= 4 {
-            Self::horner3_on::<4, W>(rows, s, dw, avx2);
-        } else if W <= 8 {
-            Self::horner3_on::<8, W>(rows, s, dw, avx2);
-        } else {
-            Self::horner3_on::<MAX_WIDTH, W>(rows, s, dw, avx2);
-        }
+        let (start, s) = Self::offsets3::<W>(g);
+        Self::horner3_exact::<W>(&self.coef[..=degree_for(W)], s, out, avx2);
+        Self::horner3_exact::<W>(&self.dcoef[..degree_for(W)], s, dw, avx2);
         start
+    }
+
+    /// The first taps and polynomial variables of three coordinates, for `W` taps.
+    #[inline(always)]
+    fn offsets3<const W: usize>(g: [f64; 3]) -> ([i64; 3], [f64; 3]) {
+        let offsets = g.map(|x| Self::offset(W, x));
+        (offsets.map(|o| o.0 as i64), offsets.map(|o| o.1))
+    }
+
+    /// [`TapPolynomials::horner3_on`] over the fewest lanes (4, 8 or 16) that hold `W` taps.
+    #[inline(always)]
+    fn horner3_exact<const W: usize>(
+        rows: &[[f64; MAX_WIDTH]],
+        s: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Option<Avx2>,
+    ) {
+        if W <= 4 {
+            Self::horner3_on::<4, W>(rows, s, out, avx2);
+        } else if W <= 8 {
+            Self::horner3_on::<8, W>(rows, s, out, avx2);
+        } else {
+            Self::horner3_on::<MAX_WIDTH, W>(rows, s, out, avx2);
+        }
     }
 
     /// The `out.len()` derivative weights of a kernel of `w` taps at `x`, and the first tap.

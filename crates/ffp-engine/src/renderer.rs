@@ -520,7 +520,7 @@ impl Renderer {
         out: &mut [f32],
         control: &Control,
     ) -> Result<ViewReport> {
-        self.check_view(view)?;
+        let cue = self.check_view(view)?;
         if out.len() != view.lattice.len() {
             let [m1, m2] = view.lattice.size();
             return Err(ffp_core::CoreError::OutputLength {
@@ -548,11 +548,12 @@ impl Renderer {
             method: self.method.name(),
             view_ms,
             details,
-            cue: view.cue.validate()?,
+            cue,
         })
     }
 
-    fn check_view(&self, view: &View) -> Result<()> {
+    /// Refuses what `view` asks of this method that has no meaning; its cue, validated.
+    fn check_view(&self, view: &View) -> Result<Cue> {
         if view.depth_mm != 0.0 && !self.method.has_depth() {
             return Err(EngineError::Request(format!(
                 "a depth has no meaning for a whole-ray projection ({}); use MPR or a slab",
@@ -576,7 +577,7 @@ impl Renderer {
                 self.method.name()
             )));
         }
-        Ok(())
+        Ok(cue)
     }
 
     /// Renders every view in turn (a cine), each on its own lattice, reporting the fraction of

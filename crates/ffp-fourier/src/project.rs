@@ -453,7 +453,10 @@ fn render_full(
     // The zero frequency is the mass of the transformed box, known exactly: use it, so that every
     // view conserves mass to float precision whatever the tolerance (a cued view's: the weighted
     // mass, from the volume's first moments).
-    ws.half[f1] = C32::new(cued.map_or(s.dc, |cf| cf.dc(s, rotation, cue)), 0.0);
+    ws.half[f1] = C32::new(
+        cued.map_or_else(|| s.dc(), |cf| cf.dc(s, rotation, cue)),
+        0.0,
+    );
     let even_m1 = m1 % 2 == 0;
     if even_m1 {
         // For an even M1 the column a = -M1/2 has no partner +M1/2 among the plane points, so the

@@ -101,8 +101,6 @@ pub struct Spectrum {
     pub(crate) shell: Vec<([f64; 3], [f64; 3])>,
     /// Absolute position (mm) of the transformed box's centre voxel `lo + floor(m/2)`.
     pub(crate) centre_mm: [f64; 3],
-    /// The spectrum's exact zero-frequency sample: the sum of the transformed values (prescaled).
-    pub(crate) dc: f32,
     /// The power of two the volume was multiplied by before the transform; views divide by it.
     pub(crate) prescale: f64,
     /// `sum_i x_i A[i]` (value x mm, the positions from the volume's centre voxel, not
@@ -336,7 +334,6 @@ impl Spectrum {
             limits: options.limits,
         };
         let (half, ffts) = half_spectrum(&input)?;
-        let dc = (sum * prescale) as f32;
 
         let bricks = if options.crop_to_support {
             support_shell(volume, &pre, &crop)
@@ -384,7 +381,6 @@ impl Spectrum {
             dims,
             shell,
             centre_mm,
-            dc,
             prescale,
             moment_mm,
             sum,
@@ -392,6 +388,11 @@ impl Spectrum {
             report,
             limits: options.limits,
         })
+    }
+
+    /// The spectrum's exact zero-frequency sample: the sum of the transformed values, prescaled.
+    pub(crate) fn dc(&self) -> f32 {
+        (self.sum * self.prescale) as f32
     }
 
     /// What preparation did.
