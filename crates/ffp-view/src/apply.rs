@@ -10,12 +10,13 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
-use ffp_fourier::{PrepareOptions, Spectrum};
+use ffp_fourier::{Cue, PrepareOptions, Spectrum};
 use ffp_io::Window;
 use ffp_raycast::RayMethod;
 
 use crate::ViewError;
 use crate::arcball::{StandardView, angles_of, drag_rotation, turned};
+use crate::cue::{CueSettings, light_dragged, renders};
 use crate::display::{LutKind, Preset, WindowSetting, WindowTarget, dragged_window};
 use crate::source::{Loaded, Source};
 use crate::state::{
@@ -143,6 +144,23 @@ pub enum Command {
     SetSlab(f64),
     /// How the slab is reduced.
     SetSlabMode(RayMethod),
+    /// The depth cue `C`, 0 to 1 (turning it on prepares a spectrum for cued views in the
+    /// background if the one on hand is not).
+    SetDepthCue(f64),
+    /// The light on or off (on, as the depth cue, prepares a spectrum for cued views).
+    SetLight(bool),
+    /// The light's direction in view coordinates (normalized; it follows the camera).
+    SetLightDirection([f64; 3]),
+    /// The shading strength, mm.
+    SetShade(f64),
+    /// A drag that moves the light instead of the volume, between two arcball points as
+    /// [`Command::Rotate`]; switches the light on. Previews while dragging.
+    DragLight {
+        /// Where the pointer was.
+        from: [f64; 2],
+        /// Where it is.
+        to: [f64; 2],
+    },
     /// The stereo pair on or off.
     SetStereo(bool),
     /// Angle between the eyes, degrees.
@@ -235,6 +253,8 @@ pub enum Effect {
         lattice: ImageLattice,
         /// Whether this is a drag preview.
         preview: bool,
+        /// The depth cue and light (what the method renders of them).
+        cue: Cue,
     },
     /// Ray-cast the views on the same lattice as the live image.
     Refine {
@@ -248,6 +268,8 @@ pub enum Effect {
         lattice: ImageLattice,
         /// MIP, sum, MinIP or mean.
         method: RayMethod,
+        /// The depth cue and light (what the method renders of them).
+        cue: Cue,
     },
     /// Render MPR panes.
     Mpr {
@@ -294,6 +316,8 @@ pub enum Effect {
         views: Vec<Rotation>,
         /// On this lattice.
         lattice: ImageLattice,
+        /// The depth cue and light (what the method renders of them).
+        cue: Cue,
         /// Fixed window, or `None` for one auto window over all frames.
         window: Option<Window>,
         /// Its table.
@@ -443,6 +467,7 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
                         views: state.view_rotations(),
                         lattice,
                         method: state.refine_method,
+                        cue: refine_cue(state),
                     });
                 }
                 _ => state.say(Level::Error, "nothing to refine: no volume is loaded"),
@@ -545,6 +570,47 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
                 if state.mpr.slab_mm > 0.0 {
                     request_mpr(state, &mut fx);
                 }
+            }
+        }
+        Command::SetDepthCue(depth_cue) => set_cue(
+            state,
+            CueSettings {
+                depth_cue,
+                ..state.cue
+            },
+            &mut fx,
+        ),
+        Command::SetLight(light) => set_cue(state, CueSettings { light, ..state.cue }, &mut fx),
+        Command::SetLightDirection(direction) => set_cue(
+            state,
+            CueSettings {
+                direction,
+                ..state.cue
+            },
+            &mut fx,
+        ),
+        Command::SetShade(mm) => set_cue(
+            state,
+            CueSettings {
+                shade_mm: Some(mm),
+                ..state.cue
+            },
+            &mut fx,
+        ),
+        Command::DragLight { from, to } => {
+            // Pointer positions, not typed values: a non-finite one is no drag.
+            if from.iter().chain(&to).all(|x| x.is_finite()) {
+                let direction = light_dragged(state.cue.direction, from, to);
+                state.view.dragging = true;
+                set_cue(
+                    state,
+                    CueSettings {
+                        light: true,
+                        direction,
+                        ..state.cue
+                    },
+                    &mut fx,
+                );
             }
         }
         Command::SetStereo(on) => {
@@ -698,7 +764,55 @@ fn request_live(state: &mut State, fx: &mut Vec<Effect>) {
         views: state.view_rotations(),
         lattice,
         preview,
+        cue: live_cue(state),
     });
+}
+
+/// The cue of the live pane's (and the cine's) views: what the live method renders of it.
+fn live_cue(state: &State) -> Cue {
+    renders(state.method, &state.view_cue()).0
+}
+
+/// The cue of the refinement's views: what its ray method renders of it.
+fn refine_cue(state: &State) -> Cue {
+    renders(LiveMethod::Ray(state.refine_method), &state.view_cue()).0
+}
+
+/// New cue settings, validated: a refused value is a message and changes nothing. The views whose
+/// cue changes are rendered again (the live pane, progressively, as a drag does) or made stale
+/// (the refinement). Turning the cue on prepares a spectrum for cued views in the background,
+/// unless the one on hand or the one being prepared is; meanwhile the views use the one on hand.
+/// Turning it off prepares nothing: a spectrum for cued views meets the tolerance on plain views
+/// too (its setting's plain prediction is at most its cued one).
+fn set_cue(state: &mut State, settings: CueSettings, fx: &mut Vec<Effect>) {
+    let settings = match settings.validated() {
+        Ok(s) => s,
+        Err(e) => {
+            state.say(Level::Error, e);
+            return;
+        }
+    };
+    if settings == state.cue {
+        return;
+    }
+    let (was_plain, live, refine) = (
+        state.view_cue().is_plain(),
+        live_cue(state),
+        refine_cue(state),
+    );
+    state.cue = settings;
+    if was_plain && !state.view_cue().is_plain() {
+        let coming = state.jobs.get(JobKind::Prepare).running && state.ffp.cued;
+        if !state.spectrum_cued() && !coming {
+            request_prepare(state, fx);
+        }
+    }
+    if live_cue(state) != live {
+        request_live(state, fx);
+    }
+    if refine_cue(state) != refine {
+        invalidate_refine(state, fx);
+    }
 }
 
 fn request_mpr(state: &mut State, fx: &mut Vec<Effect>) {
@@ -732,11 +846,13 @@ fn request_mpr(state: &mut State, fx: &mut Vec<Effect>) {
     });
 }
 
+/// Prepares the spectrum of the settings asked for, for cued views when the cue is on.
 fn request_prepare(state: &mut State, fx: &mut Vec<Effect>) {
     cancel_into(state, JobKind::Prepare, fx);
     let Some(volume) = state.volume().cloned() else {
         return;
     };
+    state.ffp.cued = !state.view_cue().is_plain();
     let generation = state.jobs.start(JobKind::Prepare);
     fx.push(Effect::Prepare {
         generation,
@@ -825,6 +941,7 @@ fn export_cine(state: &mut State, path: PathBuf, frames: usize, fx: &mut Vec<Eff
         renderer,
         views,
         lattice,
+        cue: live_cue(state),
         window,
         lut: state.lut,
         frame_delay_ms,

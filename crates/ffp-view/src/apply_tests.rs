@@ -2,24 +2,26 @@
 
 use std::sync::Arc;
 
-use ffp_fourier::Spectrum;
+use ffp_fourier::{Cue, Light, Spectrum};
 use ffp_raycast::RayMethod;
 
 use crate::apply::{Command, Effect, JobEvent, apply};
 use crate::arcball::StandardView;
+use crate::cue::CueSettings;
 use crate::display::{Preset, WindowSetting, WindowTarget};
 use crate::source::Source;
 use crate::state::{
-    Compare, Frame, JobKind, LiveMethod, MIN_PREVIEW_SCALE, Mode, MprPane, State,
+    Compare, Frame, JobKind, Level, LiveMethod, MIN_PREVIEW_SCALE, Mode, MprPane, State,
     adapt_preview_scale,
 };
 
 fn loaded_state() -> (State, Vec<Effect>) {
+    loaded_of("phantom:shepp-logan:16")
+}
+
+fn loaded_of(source: &str) -> (State, Vec<Effect>) {
     let mut s = State::default();
-    let fx = apply(
-        &mut s,
-        Command::Open(Source::parse("phantom:shepp-logan:16")),
-    );
+    let fx = apply(&mut s, Command::Open(Source::parse(source)));
     let Effect::Load { generation, source } = &fx[0] else {
         panic!("{fx:?}")
     };
@@ -39,33 +41,49 @@ fn loaded_state() -> (State, Vec<Effect>) {
 /// A state with a volume and a spectrum, and the live request that the spectrum triggered.
 fn ready_state() -> (State, u64) {
     let (mut s, fx) = loaded_state();
-    let (generation, settings) = fx
+    let fx = prepare_as_asked(&mut s, &fx);
+    let live = project_generation(&fx).expect("a live request once the spectrum is ready");
+    (s, live)
+}
+
+/// Carries out the preparation `fx` asks for (which must be one) and applies its result.
+fn prepare_as_asked(s: &mut State, fx: &[Effect]) -> Vec<Effect> {
+    let (generation, settings, options) = fx
         .iter()
         .find_map(|e| match e {
             Effect::Prepare {
                 generation,
                 settings,
+                options,
                 ..
-            } => Some((*generation, *settings)),
+            } => Some((*generation, *settings, *options)),
             _ => None,
         })
-        .unwrap();
-    let spectrum = Spectrum::prepare(
-        s.volume().unwrap(),
-        &settings.prepare_options(),
-        &ffp_core::Control::none(),
-    )
-    .unwrap();
-    let fx = apply(
-        &mut s,
+        .expect("a preparation");
+    let spectrum =
+        Spectrum::prepare(s.volume().unwrap(), &options, &ffp_core::Control::none()).unwrap();
+    apply(
+        s,
         Command::Job(JobEvent::Prepared {
             generation,
             settings,
             result: Ok(Arc::new(spectrum)),
         }),
-    );
-    let live = project_generation(&fx).expect("a live request once the spectrum is ready");
-    (s, live)
+    )
+}
+
+fn prepares(fx: &[Effect]) -> usize {
+    fx.iter()
+        .filter(|e| matches!(e, Effect::Prepare { .. }))
+        .count()
+}
+
+/// The cue of the live request in `fx`, and whether it is a preview.
+fn live_cue(fx: &[Effect]) -> Option<(Cue, bool)> {
+    fx.iter().find_map(|e| match e {
+        Effect::Project { cue, preview, .. } => Some((*cue, *preview)),
+        _ => None,
+    })
 }
 
 fn project_generation(fx: &[Effect]) -> Option<u64> {
@@ -87,6 +105,7 @@ fn fake_frame(s: &State, value: f32, preview: bool) -> Frame {
         ms: 3.0,
         preview,
         skipped: String::new(),
+        cue: Cue::none(),
     }
 }
 
@@ -526,4 +545,257 @@ fn export_takes_the_hovered_or_chosen_mpr_pane() {
         PaneId::Live,
         "no MPR pane outside MPR mode"
     );
+}
+
+#[test]
+fn cue_commands_set_each_value_and_refuse_bad_ones_with_a_message() {
+    let (mut s, _) = loaded_of("phantom:blobs:12:0.8x1.2x2");
+    assert_eq!(s.cue, CueSettings::default());
+    assert!(s.view_cue().is_plain(), "plain by default");
+    apply(&mut s, Command::SetDepthCue(0.7));
+    assert_eq!(s.cue.depth_cue, 0.7);
+    apply(&mut s, Command::SetLight(true));
+    // The default light: (1, 1, 1) normalized, of the smallest spacing, as `ffp render --light`.
+    let cli = ffp_engine::MethodRequest {
+        depth_cue: Some(0.7),
+        light: Some(Light::DEFAULT_DIRECTION),
+        ..ffp_engine::MethodRequest::new(ffp_engine::request::MethodName::Ffp)
+    }
+    .cue(0.8, ffp_engine::Spelling::Cli)
+    .unwrap();
+    let (ours, theirs) = (s.view_cue(), cli);
+    assert_eq!(ours.depth_cue, theirs.depth_cue);
+    let (ours, theirs) = (ours.light.unwrap(), theirs.light.unwrap());
+    assert_eq!(ours.strength, theirs.strength);
+    assert_eq!(ours.strength, 0.8, "the smallest spacing");
+    assert!(
+        (0..3).all(|a| (ours.direction[a] - theirs.direction[a]).abs() < 1e-15),
+        "{ours:?} {theirs:?}"
+    );
+    apply(&mut s, Command::SetLightDirection([3.0, 0.0, -4.0]));
+    assert_eq!(s.cue.direction, [0.6, 0.0, -0.8]);
+    apply(&mut s, Command::SetShade(2.5));
+    assert_eq!(s.view_cue().light.unwrap().strength, 2.5);
+    let good = s.cue;
+    for (bad, says) in [
+        (Command::SetDepthCue(1.5), "between 0 and 1"),
+        (Command::SetDepthCue(-0.1), "between 0 and 1"),
+        (Command::SetDepthCue(f64::NAN), "between 0 and 1"),
+        (Command::SetLightDirection([0.0; 3]), "nonzero"),
+        (
+            Command::SetLightDirection([f64::INFINITY, 0.0, 0.0]),
+            "finite",
+        ),
+        (Command::SetShade(-1.0), "non-negative"),
+        (Command::SetShade(f64::NAN), "non-negative"),
+    ] {
+        s.messages.clear();
+        let fx = apply(&mut s, bad.clone());
+        assert!(fx.is_empty(), "{bad:?}: {fx:?}");
+        assert_eq!(s.cue, good, "{bad:?} changed the cue");
+        let m = s.messages.last().expect("a message");
+        assert!(
+            m.level == Level::Error && m.text.contains(says),
+            "{bad:?}: {m:?}"
+        );
+    }
+}
+
+#[test]
+fn live_stereo_and_cine_views_carry_the_cue() {
+    let (mut s, _) = ready_state();
+    let fx = apply(&mut s, Command::SetDepthCue(0.7));
+    assert_eq!(live_cue(&fx), Some((Cue::depth(0.7), false)));
+    let fx = apply(&mut s, Command::SetLight(true));
+    let (cue, _) = live_cue(&fx).unwrap();
+    assert_eq!(cue, s.view_cue());
+    assert!(cue.light.is_some() && cue.depth_cue == 0.7);
+    // Both eyes of the stereo pair: one request, the same cue.
+    let fx = apply(&mut s, Command::SetStereo(true));
+    let Some(Effect::Project { views, cue: c, .. }) =
+        fx.iter().find(|e| matches!(e, Effect::Project { .. }))
+    else {
+        panic!("{fx:?}")
+    };
+    assert_eq!((views.len(), *c), (2, cue));
+    // Cine playback.
+    apply(&mut s, Command::PlayCine(true));
+    let fx = apply(&mut s, Command::Tick { dt_s: 0.05 });
+    assert_eq!(live_cue(&fx).map(|c| c.0), Some(cue));
+    // Cine export.
+    let fx = apply(
+        &mut s,
+        Command::ExportCine {
+            path: "turn.gif".into(),
+            frames: 8,
+        },
+    );
+    let Some(Effect::ExportCine { cue: c, views, .. }) = fx.last() else {
+        panic!("{fx:?}")
+    };
+    assert_eq!((*c, views.len()), (cue, 8));
+    // A live ray-cast sum takes the depth cue, MIP none.
+    let fx = apply(&mut s, Command::SetMethod(LiveMethod::Ray(RayMethod::Sum)));
+    assert_eq!(live_cue(&fx).map(|c| c.0), Some(Cue::depth(0.7)));
+    let fx = apply(&mut s, Command::SetMethod(LiveMethod::Ray(RayMethod::Mip)));
+    assert_eq!(live_cue(&fx).map(|c| c.0), Some(Cue::none()));
+    let status = crate::cue::status(&s).unwrap();
+    assert!(status.contains("mip: plain"), "{status}");
+}
+
+#[test]
+fn turning_the_cue_on_prepares_a_cued_spectrum_once_and_off_prepares_none() {
+    let (mut s, _) = ready_state();
+    let plain = Arc::clone(s.spectrum.as_ref().unwrap());
+    assert!(!s.spectrum_cued());
+    let fx = apply(&mut s, Command::SetDepthCue(0.5));
+    assert_eq!(prepares(&fx), 1);
+    let Some(Effect::Prepare {
+        options, settings, ..
+    }) = fx.iter().find(|e| matches!(e, Effect::Prepare { .. }))
+    else {
+        panic!()
+    };
+    assert!(options.depth_cue && settings.cued);
+    // Meanwhile the views are cued and use the plain spectrum, and the status line says so.
+    let Some(Effect::Project {
+        renderer: crate::Renderer::Ffp(_, used),
+        cue,
+        ..
+    }) = fx.iter().find(|e| matches!(e, Effect::Project { .. }))
+    else {
+        panic!("{fx:?}")
+    };
+    assert!(Arc::ptr_eq(used, &plain) && cue.depth_cue == 0.5);
+    let status = crate::cue::status(&s).unwrap();
+    assert!(
+        status.contains("depth cue 0.50") && status.contains("plain spectrum until the cued"),
+        "{status}"
+    );
+    // More cue while it prepares: no second preparation.
+    assert_eq!(prepares(&apply(&mut s, Command::SetDepthCue(0.8))), 0);
+    assert_eq!(prepares(&apply(&mut s, Command::SetLight(true))), 0);
+    let fx = prepare_as_asked(&mut s, &fx);
+    assert!(s.spectrum_cued() && s.spectrum_current());
+    let Some(Effect::Project {
+        renderer: crate::Renderer::Ffp(_, used),
+        ..
+    }) = fx.first()
+    else {
+        panic!("{fx:?}")
+    };
+    assert!(Arc::ptr_eq(used, s.spectrum.as_ref().unwrap()));
+    assert!(crate::cue::status(&s).unwrap().contains("cued spectrum"));
+    // Off prepares nothing (the cued spectrum serves plain views within the tolerance), and on
+    // again needs nothing.
+    assert_eq!(prepares(&apply(&mut s, Command::SetDepthCue(0.0))), 0);
+    assert_eq!(prepares(&apply(&mut s, Command::SetLight(false))), 0);
+    assert!(s.view_cue().is_plain() && crate::cue::status(&s).is_none());
+    assert_eq!(prepares(&apply(&mut s, Command::SetDepthCue(0.3))), 0);
+    // A preparation for another reason is for the cue now on; with the cue off, a plain one.
+    let fx = apply(&mut s, Command::SetTolerance(1e-2));
+    assert!(matches!(fx.first(), Some(Effect::Prepare { options, .. }) if options.depth_cue));
+    apply(&mut s, Command::SetDepthCue(0.0));
+    let fx = apply(&mut s, Command::SetTolerance(1e-3));
+    assert!(
+        fx.iter()
+            .any(|e| matches!(e, Effect::Prepare { options, .. } if !options.depth_cue)),
+        "{fx:?}"
+    );
+}
+
+#[test]
+fn a_cancelled_cued_preparation_starts_again_when_the_cue_comes_on_again() {
+    let (mut s, _) = ready_state();
+    assert_eq!(prepares(&apply(&mut s, Command::SetLight(true))), 1);
+    apply(&mut s, Command::Cancel(JobKind::Prepare));
+    let status = crate::cue::status(&s).unwrap();
+    assert!(
+        status.contains("cued views may miss the tolerance"),
+        "{status}"
+    );
+    assert_eq!(prepares(&apply(&mut s, Command::SetDepthCue(0.4))), 0);
+    apply(&mut s, Command::SetLight(false));
+    apply(&mut s, Command::SetDepthCue(0.0));
+    assert_eq!(prepares(&apply(&mut s, Command::SetDepthCue(0.4))), 1);
+}
+
+#[test]
+fn the_refinement_renders_what_its_method_takes_and_says_what_it_left_out() {
+    let (mut s, g) = ready_state();
+    let f = fake_frame(&s, 1.0, false);
+    apply(&mut s, projected(g, f));
+    apply(&mut s, Command::SetDepthCue(0.7));
+    apply(&mut s, Command::SetLight(true));
+    let refine = |s: &mut State| {
+        let fx = apply(s, Command::Refine);
+        let Some(Effect::Refine {
+            generation, cue, ..
+        }) = fx.first()
+        else {
+            panic!("{fx:?}")
+        };
+        let mut f = fake_frame(s, 2.0, false);
+        f.cue = *cue;
+        apply(
+            s,
+            Command::Job(JobEvent::Refined {
+                generation: *generation,
+                result: Ok(vec![f]),
+            }),
+        );
+        *cue
+    };
+    // MIP takes neither: rendered plain, and the status line says so (no error message).
+    assert_eq!(refine(&mut s), Cue::none());
+    assert_eq!(s.images.refined.len(), 1);
+    assert!(s.messages.iter().all(|m| m.level != Level::Error));
+    let status = crate::cue::status(&s).unwrap();
+    assert!(status.contains("refined mip: plain"), "{status}");
+    // The cue does not change a MIP: the refinement stays.
+    apply(&mut s, Command::SetDepthCue(0.6));
+    assert_eq!(s.images.refined.len(), 1);
+    // The sum takes the depth cue, not the light.
+    apply(&mut s, Command::SetRefineMethod(RayMethod::Sum));
+    assert_eq!(refine(&mut s), Cue::depth(0.6));
+    let status = crate::cue::status(&s).unwrap();
+    assert!(status.contains("refined sum: depth cue only"), "{status}");
+    // Moving the light leaves the sum as it is; a new depth cue makes it stale.
+    apply(&mut s, Command::SetLightDirection([0.0, 1.0, 1.0]));
+    assert_eq!(s.images.refined.len(), 1);
+    apply(&mut s, Command::SetDepthCue(0.5));
+    assert!(s.images.refined.is_empty());
+}
+
+#[test]
+fn a_drag_with_the_light_key_moves_the_light_not_the_volume() {
+    let (mut s, _) = ready_state();
+    let angles = s.view.angles;
+    let before = s.cue.direction;
+    let fx = apply(
+        &mut s,
+        Command::DragLight {
+            from: [0.0, 0.0],
+            to: [0.3, 0.0],
+        },
+    );
+    assert_eq!(s.view.angles, angles);
+    assert!(s.cue.light, "the drag switches the light on");
+    assert_ne!(s.cue.direction, before);
+    let (cue, preview) = live_cue(&fx).unwrap();
+    assert!(preview && cue.light.unwrap().direction == s.cue.direction);
+    let n: f64 = s.cue.direction.iter().map(|x| x * x).sum();
+    assert!((n - 1.0).abs() < 1e-12);
+    let (cue, preview) = live_cue(&apply(&mut s, Command::EndDrag)).unwrap();
+    assert!(!preview && cue == s.view_cue());
+    // A pointer position that is not a number is no drag.
+    let d = s.cue.direction;
+    let fx = apply(
+        &mut s,
+        Command::DragLight {
+            from: [f64::NAN, 0.0],
+            to: [0.3, 0.0],
+        },
+    );
+    assert!(fx.is_empty() && s.cue.direction == d);
 }

@@ -25,7 +25,7 @@ use std::time::Duration;
 
 use ffp_core::{Control, ImageLattice, KernelSpec, Limits, Rotation, Volume};
 use ffp_engine::{Image, Method, Renderer as Engine3, View};
-use ffp_fourier::Spectrum;
+use ffp_fourier::{Cue, Spectrum};
 use ffp_io::{ReadOptions, WindowChoice};
 use ffp_raycast::{RayMethod, SamplingOptions};
 
@@ -126,6 +126,7 @@ struct LiveJob {
     views: Vec<Rotation>,
     lattice: ImageLattice,
     preview: bool,
+    cue: Cue,
 }
 
 struct RefineJob {
@@ -134,6 +135,7 @@ struct RefineJob {
     views: Vec<Rotation>,
     lattice: ImageLattice,
     method: RayMethod,
+    cue: Cue,
     cancel: Arc<AtomicBool>,
 }
 
@@ -273,6 +275,7 @@ impl Engine {
                 views,
                 lattice,
                 preview,
+                cue,
             } => {
                 let job = LiveJob {
                     generation,
@@ -280,6 +283,7 @@ impl Engine {
                     views,
                     lattice,
                     preview,
+                    cue,
                 };
                 if let Err(result) = self.live.put(job) {
                     self.out.send(JobEvent::Projected {
@@ -294,6 +298,7 @@ impl Engine {
                 views,
                 lattice,
                 method,
+                cue,
             } => {
                 let cancel = self.flag(JobKind::Refine, generation);
                 let job = RefineJob {
@@ -302,6 +307,7 @@ impl Engine {
                     views,
                     lattice,
                     method,
+                    cue,
                     cancel,
                 };
                 if let Err(result) = self.refine.put(job) {
@@ -365,6 +371,7 @@ impl Engine {
                 renderer,
                 views,
                 lattice,
+                cue,
                 window,
                 lut,
                 frame_delay_ms,
@@ -383,7 +390,9 @@ impl Engine {
                         opts.window = WindowChoice::Auto;
                     }
                     let result = check_cine_output(&path, &lattice, views.len(), &opts)
-                        .and_then(|()| cine_job(&renderer, &views, &lattice, &limits, &control))
+                        .and_then(|()| {
+                            cine_job(&renderer, &views, &lattice, &cue, &limits, &control)
+                        })
                         .and_then(|frames| {
                             ffp_io::write_stack(&path, &frames, &opts).map_err(ViewError::from)
                         })
@@ -482,6 +491,7 @@ fn frame(image: Image, rotation: Rotation, target: WindowTarget, preview: bool) 
     Frame {
         range: finite_range(&image.data),
         skipped: image.report.skipped(),
+        cue: image.report.cue,
         method: image.report.method,
         ms: image.report.view_ms,
         data: image.data.into(),
@@ -503,11 +513,12 @@ fn target_of(method: &Method) -> WindowTarget {
     }
 }
 
-/// Renders `rotations` on `lattice` by `renderer`, one frame each.
+/// Renders `rotations` on `lattice` with `cue` by `renderer`, one frame each.
 fn frames(
     renderer: &mut Engine3,
     rotations: &[Rotation],
     lattice: &ImageLattice,
+    cue: &Cue,
     preview: bool,
     control: &Control,
 ) -> Result<Vec<Frame>, ViewError> {
@@ -516,7 +527,7 @@ fn frames(
         .iter()
         .enumerate()
         .map(|(k, r)| {
-            let view = View::new(*r, *lattice);
+            let view = View::new(*r, *lattice).with_cue(*cue);
             let image = renderer.render_with(&view, &control.part(k, rotations.len()))?;
             Ok(frame(image, *r, target, preview))
         })
@@ -588,7 +599,14 @@ fn live_worker(mb: &Mailbox<LiveJob>, out: &Outbox, limits: &Limits) {
         };
         let result = fresh.and_then(|(mut full, mut preview)| {
             let r = if job.preview { &mut preview } else { &mut full };
-            let result = frames(r, &job.views, &job.lattice, job.preview, &Control::none());
+            let result = frames(
+                r,
+                &job.views,
+                &job.lattice,
+                &job.cue,
+                job.preview,
+                &Control::none(),
+            );
             current = Some((job.renderer.clone(), full, preview));
             result
         });
@@ -606,7 +624,7 @@ fn refine_worker(mb: &Mailbox<RefineJob>, out: &Outbox, limits: &Limits) {
         let result = engine_renderer(&request, current.as_ref(), limits).and_then(|mut r| {
             // Each eye is an equal share of the whole refinement (stereo has two).
             let control = out.control(JobKind::Refine, job.generation, Arc::clone(&job.cancel));
-            let result = frames(&mut r, &job.views, &job.lattice, false, &control);
+            let result = frames(&mut r, &job.views, &job.lattice, &job.cue, false, &control);
             current = Some(r);
             result
         });
@@ -702,11 +720,15 @@ fn cine_job(
     renderer: &Renderer,
     rotations: &[Rotation],
     lattice: &ImageLattice,
+    cue: &Cue,
     limits: &Limits,
     control: &Control,
 ) -> Result<Vec<ffp_io::ImageF32>, ViewError> {
     let mut r = engine_renderer(renderer, None, limits)?;
-    let views: Vec<View> = rotations.iter().map(|&q| View::new(q, *lattice)).collect();
+    let views: Vec<View> = rotations
+        .iter()
+        .map(|&q| View::new(q, *lattice).with_cue(*cue))
+        .collect();
     Ok(r.render_all(&views, control)?
         .into_iter()
         .map(Image::into_io)
@@ -751,6 +773,7 @@ mod tests {
             views: vec![rotation, rotation],
             lattice,
             method: RayMethod::Sum,
+            cue: Cue::none(),
             cancel: Arc::clone(cancel),
         });
         let worker = std::thread::spawn({

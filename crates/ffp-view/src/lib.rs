@@ -9,7 +9,8 @@
 //!
 //! - [`State`]: the loaded volume and its source, the view angles (arcball, standard views), zoom
 //!   and pan, the live method and the Fourier tolerance and preprocessing, the refinement, windows
-//!   and presets, the LUT, the MPR crosshair and slab, the stereo pair, the cine, and the images.
+//!   and presets, the LUT, the MPR crosshair and slab, the depth cue and light ([`cue`]), the stereo
+//!   pair, the cine, and the images.
 //! - [`apply`]: pure; returns [`Effect`]s. Results come back as [`Command::Job`], and `apply`
 //!   drops stale ones by generation ([`JobStatus`]).
 //! - [`Engine`]: carries out effects off the UI thread with progress and cancel; live previews at
@@ -37,6 +38,7 @@
 pub mod apply;
 pub mod arcball;
 pub mod browse;
+pub mod cue;
 pub mod display;
 pub mod engine;
 pub mod error;
@@ -49,6 +51,7 @@ pub use apply::{
 };
 pub use arcball::StandardView;
 pub use browse::FileBrowser;
+pub use cue::CueSettings;
 pub use display::{LutKind, Preset, WindowSetting, WindowTarget};
 pub use engine::{Engine, Waker};
 pub use error::ViewError;

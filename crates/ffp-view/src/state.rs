@@ -6,10 +6,11 @@ use glam::DVec3;
 
 use ffp_core::lattice::covering_size;
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
-use ffp_fourier::{Accuracy, PrepareOptions, PrepareReport, Preprocess, Spectrum};
+use ffp_fourier::{Accuracy, Cue, PrepareOptions, PrepareReport, Preprocess, Spectrum};
 use ffp_raycast::RayMethod;
 
 use crate::arcball::{StandardView, turned_about_vertical};
+use crate::cue::CueSettings;
 use crate::display::{LutKind, WindowSetting, WindowTarget};
 use crate::source::{Loaded, Source};
 
@@ -158,6 +159,8 @@ pub struct Frame {
     pub preview: bool,
     /// What the renderer skipped, for the status line.
     pub skipped: String,
+    /// The depth cue and light it was rendered with (plain for what takes none).
+    pub cue: Cue,
 }
 
 /// Settings of the Fourier preparation; changing them re-prepares the spectrum in the background.
@@ -171,6 +174,10 @@ pub struct FfpSettings {
     pub background: Option<f32>,
     /// Map Hounsfield units to attenuation before the transform.
     pub hounsfield: bool,
+    /// Prepared for depth-cued views ([`PrepareOptions::depth_cue`]): the tolerance then holds
+    /// for cued views too (and still for plain ones). Set when a preparation starts while the cue
+    /// is on, not by the user.
+    pub cued: bool,
 }
 
 impl Default for FfpSettings {
@@ -180,6 +187,7 @@ impl Default for FfpSettings {
             threshold: None,
             background: None,
             hounsfield: false,
+            cued: false,
         }
     }
 }
@@ -195,6 +203,7 @@ impl FfpSettings {
                 background: self.background,
                 hounsfield: self.hounsfield,
             },
+            depth_cue: self.cued,
             ..PrepareOptions::default()
         }
     }
@@ -491,6 +500,8 @@ pub struct State {
     pub lut: LutKind,
     /// MPR browsing.
     pub mpr: MprState,
+    /// The depth cue and light of the projection's views.
+    pub cue: CueSettings,
     /// The stereo pair.
     pub stereo: Stereo,
     /// The cine turntable.
@@ -520,6 +531,7 @@ impl Default for State {
             value_window: WindowSetting::Auto,
             lut: LutKind::Gray,
             mpr: MprState::default(),
+            cue: CueSettings::default(),
             stereo: Stereo::default(),
             cine: Cine::default(),
             jobs: Jobs::default(),
@@ -621,6 +633,18 @@ impl State {
                 [0, 1, 2].map(|a| p[a].clamp(lo[a], hi[a]))
             }
         }
+    }
+
+    /// The depth cue and light asked for the views of the loaded volume (plain without one).
+    #[must_use]
+    pub fn view_cue(&self) -> Cue {
+        self.volume().map_or_else(Cue::none, |v| self.cue.cue(v))
+    }
+
+    /// Whether the spectrum on hand was prepared for depth-cued views.
+    #[must_use]
+    pub fn spectrum_cued(&self) -> bool {
+        self.spectrum.is_some() && self.spectrum_info.as_ref().is_some_and(|i| i.settings.cued)
     }
 
     /// Whether the spectrum on hand was prepared with the settings asked for.

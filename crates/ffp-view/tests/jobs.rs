@@ -178,3 +178,53 @@ fn cine_export_to_a_missing_folder_is_refused() {
     );
     assert!(!dir.exists());
 }
+
+/// The cue reaches the engine's views: both eyes of the stereo pair and a cine export are the
+/// library's cued views of the spectrum prepared for them, bit for bit.
+#[test]
+fn cued_stereo_and_cine_export_are_the_engines_cued_views() {
+    use ffp_engine::{Renderer, View};
+    let dir = std::env::temp_dir().join(format!("ffp-view-cued-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut ws = open("phantom:blobs:24");
+    ws.dispatch(Command::SetDepthCue(0.7));
+    ws.dispatch(Command::SetLight(true));
+    ws.dispatch(Command::SetStereo(true));
+    assert!(ws.settle(T));
+    let s = &ws.state;
+    assert!(s.spectrum_cued(), "a spectrum prepared for cued views");
+    let cue = s.view_cue();
+    assert!(cue.depth_cue == 0.7 && cue.light.is_some());
+    let limits = ffp_core::Limits::system();
+    let mut direct = Renderer::with_spectrum(
+        Arc::clone(s.volume().unwrap()),
+        Arc::clone(s.spectrum.as_ref().unwrap()),
+        &limits,
+    )
+    .unwrap();
+    assert_eq!(s.images.live.len(), 2);
+    for f in &s.images.live {
+        let image = direct
+            .render(&View::new(f.rotation, f.lattice).with_cue(cue))
+            .unwrap();
+        assert_eq!(f.cue, image.report.cue);
+        assert!(&*f.data == image.data.as_slice(), "an eye differs");
+    }
+    let npy = dir.join("cine.npy");
+    ws.dispatch(Command::ExportCine {
+        path: npy.clone(),
+        frames: 4,
+    });
+    assert!(ws.settle(T));
+    let stack = ffp_io::npy::read_npy_f32(&npy, &limits).unwrap();
+    let lattice = ws.state.base_lattice().unwrap();
+    let first = direct
+        .render(&View::new(ws.state.view.rotation(), lattice).with_cue(cue))
+        .unwrap();
+    assert_eq!(stack.shape[0], 4);
+    assert!(
+        stack.data[..lattice.len()] == first.data[..],
+        "the first cine frame differs"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
