@@ -394,7 +394,8 @@ impl eframe::App for WorkstationApp {
     }
 }
 
-/// The always-visible line: angles, method, frame time, accuracy, what was skipped.
+/// The always-visible line: angles, method, frame time, accuracy, the depth cue and light (and
+/// which spectrum and panes show them), what was skipped.
 #[must_use]
 pub fn status_line(ws: &Workstation, ui_ms: f64) -> String {
     let s = &ws.state;
@@ -432,6 +433,9 @@ pub fn status_line(ws: &Workstation, ui_ms: f64) -> String {
             ));
         }
         None => parts.push(format!("tol {:.0e}", s.ffp.tolerance)),
+    }
+    if let Some(cue) = ffp_view::cue::status(s) {
+        parts.push(cue);
     }
     if let Some(f) = s.images.live.first().filter(|f| !f.skipped.is_empty()) {
         parts.push(f.skipped.clone());

@@ -1,7 +1,8 @@
 //! The image panes and their mouse handling.
 //!
-//! Projection pane: left drag turns the arcball, shift + left drag or middle drag pans, the wheel
-//! zooms, right drag sets window/level. MPR panes: left click or drag moves the crosshair, the
+//! Projection pane: left drag turns the arcball, Ctrl (the command key) + left drag moves the
+//! light instead, shift + left drag or middle drag pans, the wheel zooms, right drag sets
+//! window/level. MPR panes: left click or drag moves the crosshair, the
 //! wheel scrolls slices, right drag sets window/level; in the oblique pane left drag turns the view.
 
 use std::time::Instant;
@@ -124,7 +125,8 @@ fn ball(rect: Rect, p: Pos2) -> [f64; 2] {
     [f64::from(d.x), f64::from(d.y)]
 }
 
-/// Arcball, pan, window/level and "the mouse stopped" on one response.
+/// Arcball (of the volume, or with the command key of the light), pan, window/level and "the
+/// mouse stopped" on one response. `pan_allowed`: the projection pane, which also moves the light.
 fn view_drag(
     app: &mut WorkstationApp,
     ui: &egui::Ui,
@@ -134,16 +136,21 @@ fn view_drag(
     fitted: Vec2,
     pan_allowed: bool,
 ) {
-    let shift = ui.input(|i| i.modifiers.shift);
+    let (shift, command) = ui.input(|i| (i.modifiers.shift, i.modifiers.command));
     let delta = resp.drag_delta();
     let moved = delta != Vec2::ZERO;
     let pan_drag = pan_allowed && shift;
+    let light_drag = pan_allowed && command;
     if resp.dragged_by(PointerButton::Primary) && !pan_drag {
         if moved {
             if let Some(p) = resp.interact_pointer_pos() {
                 let from = ball(area, p - delta);
                 let to = ball(area, p);
-                app.send(Command::Rotate { from, to });
+                app.send(if light_drag {
+                    Command::DragLight { from, to }
+                } else {
+                    Command::Rotate { from, to }
+                });
             }
             app.drag.last_move = Some(Instant::now());
         } else if app.ws.state.view.dragging

@@ -37,6 +37,59 @@ fn number(ui: &mut Ui, label: &str, value: f64, speed: f64, suffix: &str) -> Opt
     (changed && v.is_finite()).then_some(v)
 }
 
+/// The "Depth and light" group: the depth cue, the light, its strength and direction.
+fn depth_and_light(s: &ffp_view::State, ui: &mut Ui, cmds: &mut Vec<Command>) {
+    heading(ui, "Depth and light");
+    let mut c = s.cue.depth_cue;
+    if ui
+        .add(egui::Slider::new(&mut c, 0.0..=1.0).text("Depth cue"))
+        .on_hover_text(
+            "Near points weigh 1, the farthest 1 - C: a transparent projection shows what is in \
+             front (ffp and the ray-cast sum)",
+        )
+        .changed()
+    {
+        cmds.push(Command::SetDepthCue(c));
+    }
+    let mut light = s.cue.light;
+    if ui
+        .checkbox(&mut light, "Light")
+        .on_hover_text(
+            "Directional shading (ffp). The light is fixed in view coordinates, so it follows \
+             the camera as the volume turns; Ctrl + drag in the view moves it.",
+        )
+        .changed()
+    {
+        cmds.push(Command::SetLight(light));
+    }
+    if s.cue.light {
+        let shade = s.volume().map_or(1.0, |v| s.cue.shade_mm(v));
+        if let Some(v) = number(ui, "shade", shade, 0.01, " mm") {
+            cmds.push(Command::SetShade(v.max(0.0)));
+        }
+        ui.horizontal(|ui| {
+            let [a, b, d] = s.cue.direction;
+            ui.label(
+                RichText::new(format!("direction ({a:.2}, {b:.2}, {d:.2})"))
+                    .small()
+                    .color(theme::DIM),
+            );
+            if ui
+                .small_button("Reset light")
+                .on_hover_text("from the upper left and the viewer's side, (1, 1, 1)")
+                .clicked()
+            {
+                cmds.push(Command::SetLightDirection(
+                    ffp_view::cue::default_direction(),
+                ));
+            }
+        });
+    }
+    if let Some(note) = ffp_view::cue::spectrum_note(s) {
+        ui.label(RichText::new(note).small().color(theme::DIM));
+    }
+}
+
 /// The side panel's controls.
 pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
     let mut cmds = Vec::new();
@@ -132,6 +185,8 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
             .color(theme::DIM),
         );
     }
+
+    depth_and_light(s, ui, &mut cmds);
 
     heading(ui, "Refine");
     ui.horizontal_wrapped(|ui| {

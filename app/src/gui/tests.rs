@@ -10,6 +10,7 @@ use egui_kittest::kittest::Queryable;
 use ffp_view::{Compare, JobKind, Mode, Preset, StandardView, WindowSetting};
 
 use super::WorkstationApp;
+use super::app::status_line;
 
 const TIMEOUT: Duration = Duration::from_secs(120);
 
@@ -44,12 +45,24 @@ fn view_centre(h: &Harness<'static, WorkstationApp>) -> Pos2 {
 }
 
 fn drag(h: &mut Harness<'static, WorkstationApp>, button: PointerButton, from: Pos2, to: Pos2) {
+    drag_with(h, button, from, to, Modifiers::NONE);
+}
+
+/// A drag with `modifiers` held from the press to the release.
+fn drag_with(
+    h: &mut Harness<'static, WorkstationApp>,
+    button: PointerButton,
+    from: Pos2,
+    to: Pos2,
+    modifiers: Modifiers,
+) {
+    h.event(Event::ModifiersChanged(modifiers));
     h.event(Event::PointerMoved(from));
     h.event(Event::PointerButton {
         pos: from,
         button,
         pressed: true,
-        modifiers: Modifiers::NONE,
+        modifiers,
     });
     h.step();
     for k in 1..=5 {
@@ -61,8 +74,9 @@ fn drag(h: &mut Harness<'static, WorkstationApp>, button: PointerButton, from: P
         pos: to,
         button,
         pressed: false,
-        modifiers: Modifiers::NONE,
+        modifiers,
     });
+    h.event(Event::ModifiersChanged(Modifiers::NONE));
     h.step();
 }
 
@@ -319,4 +333,63 @@ fn the_open_dialog_browses_to_a_volume_file_and_loads_it() {
     h.step();
     assert!(h.state().browser.is_none());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_depth_cue_slider_and_the_light_cue_the_live_view() {
+    let mut h = harness("phantom:blobs:24");
+    let plain = h.state().ws.state.images.live[0].data.clone();
+    h.get_by_role_and_label(Role::Slider, "Depth cue")
+        .set_value_accesskit(0.7);
+    h.step();
+    settle(&mut h);
+    let s = &h.state().ws.state;
+    assert!((s.cue.depth_cue - 0.7).abs() < 1e-9, "{:?}", s.cue);
+    assert!(s.spectrum_cued(), "a spectrum for cued views was prepared");
+    let f = &s.images.live[0];
+    assert_eq!(f.cue.depth_cue, s.cue.depth_cue);
+    assert_eq!(f.data.len(), plain.len());
+    let changed = f
+        .data
+        .iter()
+        .zip(plain.iter())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > f.data.len() / 4,
+        "{changed} of {} pixels differ",
+        f.data.len()
+    );
+    let _ = h.get_by_label_contains("depth cue 0.70 · cued spectrum");
+
+    h.get_by_role_and_label(Role::CheckBox, "Light").click();
+    h.step();
+    settle(&mut h);
+    let s = &h.state().ws.state;
+    assert!(s.cue.light && s.images.live[0].cue.light.is_some());
+    let line = status_line(&h.state().ws, 0.0);
+    assert!(line.contains("light (0.58, 0.58, 0.58) 1.00 mm"), "{line}");
+
+    // Ctrl + drag moves the light, not the volume.
+    let (angles, direction) = (s.view.angles, s.cue.direction);
+    let c = view_centre(&h);
+    drag_with(
+        &mut h,
+        PointerButton::Primary,
+        c,
+        c + egui::vec2(60.0, 0.0),
+        Modifiers::COMMAND,
+    );
+    settle(&mut h);
+    let s = &h.state().ws.state;
+    assert_eq!(s.view.angles, angles);
+    assert_ne!(s.cue.direction, direction);
+    let f = &s.images.live[0];
+    let shown = f.cue.light.unwrap().direction;
+    assert!(!f.preview);
+    assert!(
+        (0..3).all(|a| (shown[a] - s.cue.direction[a]).abs() < 1e-12),
+        "{shown:?} {:?}",
+        s.cue.direction
+    );
 }
