@@ -570,7 +570,12 @@ mod wide {
             let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
             let mut dcol = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
             for c in 0..chunks {
-                let mut at_slab = T::LANES * base + c * CHUNK;
+                // Two passes over the chunk's lines: the value with axis 2's derivative, then axis
+                // 1's derivative, each accumulator updated in the portable twin's order (so the same
+                // bits). One pass holding both needs more registers than there are, and the
+                // compiler then spills every loaded line to the stack; the second pass reloads them
+                // from L1 instead.
+                let start = T::LANES * base + c * CHUNK;
                 // SAFETY (the intrinsics below): an `Avx2` exists only where AVX2 was
                 // detected on this CPU.
                 let (mut acc, mut acc1, mut acc2) = unsafe {
@@ -580,23 +585,40 @@ mod wide {
                         _mm256_setzero_ps(),
                     )
                 };
+                let mut at_slab = start;
                 for (&wz, &dz) in w[2].iter().zip(&dw[2]) {
-                    let (mut slab, mut dslab) =
-                        unsafe { (_mm256_setzero_ps(), _mm256_setzero_ps()) };
+                    let mut slab = unsafe { _mm256_setzero_ps() };
                     let mut at = at_slab;
-                    for (&wy, &dy) in w[1].iter().zip(&dw[1]) {
+                    for &wy in &w[1] {
                         // SAFETY: AVX2 as above; `at + CHUNK <= end <= data.len()` (asserted).
                         unsafe {
                             let v = _mm256_loadu_ps(data.as_ptr().add(at));
                             slab = _mm256_add_ps(slab, _mm256_mul_ps(v, _mm256_set1_ps(wy)));
-                            dslab = _mm256_add_ps(dslab, _mm256_mul_ps(v, _mm256_set1_ps(dy)));
                         }
                         at += row;
                     }
                     unsafe {
                         acc = _mm256_add_ps(acc, _mm256_mul_ps(slab, _mm256_set1_ps(wz)));
-                        acc1 = _mm256_add_ps(acc1, _mm256_mul_ps(dslab, _mm256_set1_ps(wz)));
                         acc2 = _mm256_add_ps(acc2, _mm256_mul_ps(slab, _mm256_set1_ps(dz)));
+                    }
+                    at_slab += slab_stride;
+                }
+                // Opaque to the compiler, which would otherwise see the same addresses, keep the
+                // first pass's loads for the second and spill them after all.
+                let mut at_slab = std::hint::black_box(start);
+                for &wz in &w[2] {
+                    let mut dslab = unsafe { _mm256_setzero_ps() };
+                    let mut at = at_slab;
+                    for &dy in &dw[1] {
+                        // SAFETY: AVX2 as above; `at + CHUNK <= end <= data.len()` (asserted).
+                        unsafe {
+                            let v = _mm256_loadu_ps(data.as_ptr().add(at));
+                            dslab = _mm256_add_ps(dslab, _mm256_mul_ps(v, _mm256_set1_ps(dy)));
+                        }
+                        at += row;
+                    }
+                    unsafe {
+                        acc1 = _mm256_add_ps(acc1, _mm256_mul_ps(dslab, _mm256_set1_ps(wz)));
                     }
                     at_slab += slab_stride;
                 }
@@ -1146,9 +1168,10 @@ fn sum_axis0<T: Sample, const W: usize>(
     T::from_lanes(&acc)
 }
 
-/// [`interior_taps`] with the derivative along `dir`: a second partial sum per line with the
-/// derivative weights of axis 1, and per slab with those of axis 2, from the same loads; axis 0's
-/// derivative weights enter at the end ([`jet_axis0`]). The value is [`interior_taps`]' bits.
+/// [`interior_taps`] with the derivative along `dir`: partial sums per line with the derivative
+/// weights of axis 1 (a second pass over the lines, which the first brought into L1), and per slab
+/// with those of axis 2; axis 0's derivative weights enter at the end ([`jet_axis0`]). The value
+/// is [`interior_taps`]' bits.
 #[inline(always)]
 fn interior_jet_taps<T: Sample, const W: usize>(
     grid: &Grid3<'_, T>,
@@ -1160,27 +1183,41 @@ fn interior_jet_taps<T: Sample, const W: usize>(
     let [n0, n1, _] = grid.dims;
     let chunks = line_chunks(T::LANES * W);
     let data = T::lanes(grid.data);
+    let line = |at: usize| -> &[f32; CHUNK] {
+        // A range CHUNK long is a [f32; CHUNK]: the conversion cannot fail.
+        #[allow(clippy::expect_used)]
+        data[at..at + CHUNK].try_into().expect("a CHUNK-long range")
+    };
     let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
     let mut dcol = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
     for (c, (col, dcol)) in col.iter_mut().zip(dcol.iter_mut()).enumerate().take(chunks) {
         let start = T::LANES * base + c * CHUNK;
+        // Two passes over the lines, as the AVX2 engine makes them: the value with axis 2's
+        // derivative (`acc2`), then axis 1's derivative (`acc1`).
         let (mut acc1, mut acc2) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
         for (j2, (&wz, &dz)) in w[2].iter().zip(&dw[2]).enumerate() {
-            let (mut slab, mut dslab) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
-            for (j1, (&wy, &dy)) in w[1].iter().zip(&dw[1]).enumerate() {
-                let at = start + T::LANES * n0 * (j1 + n1 * j2);
-                // A range CHUNK long is a [f32; CHUNK]: the conversion cannot fail.
-                #[allow(clippy::expect_used)]
-                let v: &[f32; CHUNK] = data[at..at + CHUNK].try_into().expect("a CHUNK-long range");
-                for ((p, q), &v) in slab.iter_mut().zip(dslab.iter_mut()).zip(v) {
+            let mut slab = [0.0f32; CHUNK];
+            for (j1, &wy) in w[1].iter().enumerate() {
+                let v = line(start + T::LANES * n0 * (j1 + n1 * j2));
+                for (p, &v) in slab.iter_mut().zip(v) {
                     *p += v * wy;
-                    *q += v * dy;
                 }
             }
             for k in 0..CHUNK {
                 col[k] += slab[k] * wz;
-                acc1[k] += dslab[k] * wz;
                 acc2[k] += slab[k] * dz;
+            }
+        }
+        for (j2, &wz) in w[2].iter().enumerate() {
+            let mut dslab = [0.0f32; CHUNK];
+            for (j1, &dy) in dw[1].iter().enumerate() {
+                let v = line(start + T::LANES * n0 * (j1 + n1 * j2));
+                for (q, &v) in dslab.iter_mut().zip(v) {
+                    *q += v * dy;
+                }
+            }
+            for k in 0..CHUNK {
+                acc1[k] += dslab[k] * wz;
             }
         }
         for k in 0..CHUNK {

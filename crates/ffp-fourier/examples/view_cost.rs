@@ -7,12 +7,17 @@
 //! as `ffp cine` does) of a 256^3 ball on a 256^2 image; the cost is the median view time, and the
 //! printed table is the median over `ROUNDS` rounds that visit the settings in turn (so that a
 //! slow spell of this shared machine spreads over all of them), relative to w=4, sigma=2.
-#![allow(clippy::unwrap_used)] // a developer tool
+//!
+//! With `FFP_CUED=1` it measures depth-cued and shaded views as well (`--depth-cue 0.7 --light
+//! 1,1,1`, the value and its derivative from the same taps), alternating with the plain ones, and
+//! prints their table relative to the same plain reference: what a cost table for spectra
+//! prepared for cued views would hold (the tolerance rule still prices them by the plain table).
+#![allow(clippy::unwrap_used, clippy::needless_range_loop)] // a developer tool; tables indexed [cue][sigma][width]
 
 use ffp_core::{Angles, ImageLattice, Rotation};
 use ffp_fourier::accuracy::{MIN_WIDTH, SIGMAS};
 use ffp_fourier::reference::timing_ball;
-use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Projector, Spectrum};
+use ffp_fourier::{Accuracy, Cue, KernelFamily, Light, PrepareOptions, Projector, Spectrum};
 
 const FRAMES: usize = 25;
 const ROUNDS: usize = 5;
@@ -30,10 +35,23 @@ fn main() {
         .unwrap_or(256);
     let v = timing_ball(n, true);
     let lattice = ImageLattice::new([n, n], [1.0, 1.0]).unwrap();
-    let mut times = vec![vec![Vec::new(); WIDTHS]; SIGMAS.len()];
+    let cued = std::env::var_os("FFP_CUED").is_some();
+    let mut cues = vec![Cue::none()];
+    if cued {
+        cues.push(Cue {
+            depth_cue: 0.7,
+            light: Some(Light {
+                direction: Light::DEFAULT_DIRECTION,
+                strength: 1.0,
+            }),
+        });
+    }
+    // times[cue][sigma][width]: one median per round.
+    let mut times = vec![vec![vec![Vec::new(); WIDTHS]; SIGMAS.len()]; cues.len()];
+    let mut out = vec![0.0f32; lattice.len()];
     for round in 0..ROUNDS {
         for (si, &sigma) in SIGMAS.iter().enumerate() {
-            for (wi, t) in times[si].iter_mut().enumerate() {
+            for wi in 0..WIDTHS {
                 let s = Spectrum::prepare(
                     &v,
                     &PrepareOptions {
@@ -49,36 +67,45 @@ fn main() {
                 )
                 .unwrap();
                 let mut p = Projector::new(&s);
-                let mut each = Vec::with_capacity(FRAMES);
-                for k in 0..=FRAMES {
-                    let beta = 20.0 + 360.0 * k as f64 / FRAMES as f64;
-                    let r = Rotation::from_angles(Angles::new(30.0, beta, 10.0).unwrap());
-                    let (_, rep) = p.render_image(&r, &lattice).unwrap();
-                    if k > 0 {
-                        each.push(rep.view_ms);
+                for (ci, cue) in cues.iter().enumerate() {
+                    let mut each = Vec::with_capacity(FRAMES);
+                    for k in 0..=FRAMES {
+                        let beta = 20.0 + 360.0 * k as f64 / FRAMES as f64;
+                        let r = Rotation::from_angles(Angles::new(30.0, beta, 10.0).unwrap());
+                        let rep = p.render_cued(&r, &lattice, cue, &mut out).unwrap();
+                        if k > 0 {
+                            each.push(rep.view_ms);
+                        }
                     }
+                    times[ci][si][wi].push(median(each));
                 }
-                t.push(median(each));
             }
             eprintln!("round {round} sigma {sigma} done");
         }
     }
-    let ms: Vec<Vec<f64>> = times
+    let ms: Vec<Vec<Vec<f64>>> = times
         .into_iter()
-        .map(|row| row.into_iter().map(median).collect())
+        .map(|table| {
+            table
+                .into_iter()
+                .map(|row| row.into_iter().map(median).collect())
+                .collect()
+        })
         .collect();
-    let reference = ms[SIGMAS.len() - 1][4 - MIN_WIDTH];
-    println!("median view ms, {n}^3 ball, {n}^2 image, widths {MIN_WIDTH}..:");
-    for (sigma, row) in SIGMAS.iter().zip(&ms) {
-        let cells: Vec<String> = row.iter().map(|t| format!("{t:.2}")).collect();
-        println!("  sigma {sigma}: {}", cells.join(" "));
-    }
-    println!("relative to w=4, sigma=2 (VIEW_COST):");
-    for row in &ms {
-        let cells: Vec<String> = row
-            .iter()
-            .map(|t| format!("{:.2}", t / reference))
-            .collect();
-        println!("    [{}],", cells.join(", "));
+    let reference = ms[0][SIGMAS.len() - 1][4 - MIN_WIDTH];
+    for (table, name) in ms.iter().zip(["VIEW_COST", "cued views"]) {
+        println!("median view ms ({name}), {n}^3 ball, {n}^2 image, widths {MIN_WIDTH}..:");
+        for (sigma, row) in SIGMAS.iter().zip(table) {
+            let cells: Vec<String> = row.iter().map(|t| format!("{t:.2}")).collect();
+            println!("  sigma {sigma}: {}", cells.join(" "));
+        }
+        println!("relative to plain w=4, sigma=2 ({name}):");
+        for row in table {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|t| format!("{:.2}", t / reference))
+                .collect();
+            println!("    [{}],", cells.join(", "));
+        }
     }
 }
