@@ -35,6 +35,8 @@ pub struct Results {
     pub aliasing: Aliasing,
     /// Section 8, when the Python benchmark's file exists.
     pub python: Option<crate::python::PythonFile>,
+    /// Section 9.
+    pub cued: crate::cued::Cued,
 }
 
 /// The markdown and its headline lines.
@@ -576,7 +578,10 @@ pub fn markdown(
          `|sum P p1 p2 - sum A d1 d2 d3| / |sum A d1 d2 d3|` <= {MASS_BOUND:.0e} (the zero frequency is the exact voxel sum \
          rounded to f32, 6e-8, and the 2D inverse FFT adds about eps log2(M1 M2) = 1.2e-6; absolute errors where the \
          reference is 0). The Joseph ray-cast sum's mass error and finiteness are shown beside it (not part of the \
-         verdict). Unless said otherwise the object is a hard-edged, textured ellipsoid (every frequency present).\n"
+         verdict). The cued error is the depth-cued and shaded view (`--depth-cue 0.7 --light 1,1,1 --shade d`, \
+         section 9) at the same tolerance against the direct DFT of its definition \
+         (`reference::exact_cued_projection`), part of the verdict; `-` where the reference is the axis sum. \
+         Unless said otherwise the object is a hard-edged, textured ellipsoid (every frequency present).\n"
     );
     let mut t = Table::new(&[
         "case",
@@ -587,6 +592,7 @@ pub fn markdown(
         "reference",
         ">ffp error",
         ">ffp mass error",
+        ">cued error",
         ">ray sum mass error",
         "verdict",
         "notes",
@@ -607,6 +613,7 @@ pub fn markdown(
                 format!("{} (non-finite pixels)", sci(x.ffp_error))
             },
             sci(x.ffp_mass_error),
+            x.cued_error.map_or("-".to_owned(), sci),
             if x.sum_finite {
                 sci(x.sum_mass_error)
             } else {
@@ -735,6 +742,10 @@ pub fn markdown(
         r.python.as_ref(),
         opts.python.as_deref(),
     ));
+    // 9. Depth cue and shading.
+    let (cued, cued_headline) = crate::cued::section(&r.cued, &|p: &Path| rel(p));
+    md.push_str(&cued);
+    headlines.extend(cued_headline);
     let _ = writeln!(md, "## Files\n");
     for f in files {
         let _ = writeln!(md, "- [{}]({})", rel(f), rel(f));

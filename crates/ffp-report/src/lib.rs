@@ -9,7 +9,9 @@
 //! `scripts/peers/run_peers.py`; (6) guided fuzzing of the readers and number syntaxes, read from the
 //! JSON of `scripts/fuzz/run.sh`; (7) at pixels coarser than the voxels, the ray caster's
 //! point-sampled and band-limited sums against Fourier projection's band-limited answer; (8) what
-//! the Python package and Dask cost, read from the JSON of `benches/python/bench_python.py`.
+//! the Python package and Dask cost, read from the JSON of `benches/python/bench_python.py`; (9)
+//! depth-cued and shaded Fourier projection: error against time, cost against plain views over new
+//! angles, and pictures.
 //!
 //! ```no_run
 //! use ffp_report::{ReportOptions, run};
@@ -19,6 +21,7 @@
 //! ```
 
 pub mod aliasing;
+pub mod cued;
 pub mod document;
 pub mod fit;
 pub mod fuzz;
@@ -91,6 +94,9 @@ pub enum ReportError {
     /// file, if any, is left as it was.
     #[error(transparent)]
     Output(#[from] ffp_io::IoError),
+    /// The engine refused a picture's volume or view.
+    #[error(transparent)]
+    Engine(#[from] ffp_engine::EngineError),
     /// A core value was refused (a resource limit, or a bug in the report's cases).
     #[error(transparent)]
     Core(#[from] ffp_core::CoreError),
@@ -297,9 +303,19 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         fuzz,
         aliasing: aliasing::run(&ctx)?,
         python,
+        cued: cued::run(
+            &ctx,
+            if opts.quick {
+                None
+            } else {
+                opts.data_dir.as_deref()
+            },
+            &assets,
+        )?,
     };
     ctx.say("plots and markdown");
-    let files = document::plots(&results, &assets)?;
+    let mut files = document::plots(&results, &assets)?;
+    files.extend(results.cued.pictures.iter().map(|p| p.file.clone()));
     let data_path = assets.join("data.json");
     let data = serde_json::json!({
         "machine": machine,
@@ -312,6 +328,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         "fuzz": results.fuzz,
         "aliasing": results.aliasing,
         "python": results.python,
+        "cued": results.cued,
     });
     write(
         &data_path,

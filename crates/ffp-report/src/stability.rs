@@ -2,7 +2,7 @@
 
 use ffp_core::{Angles, Dims, ImageLattice, Rotation, Spacing, Volume};
 use ffp_fourier::Preprocess;
-use ffp_fourier::reference::exact_projection;
+use ffp_fourier::reference::{exact_cued_projection, exact_projection};
 use ffp_phantom::Phantom;
 use ffp_raycast::{RayCaster, RayMethod, RayOptions};
 
@@ -75,7 +75,12 @@ pub struct StabilityRow {
     /// Share of the error's energy at the unpaired Nyquist column `a = -M1/2` or row `b = -M2/2`
     /// of the image's 2D DFT (only computed for failing cases; 0 otherwise).
     pub nyquist_share: f64,
-    /// Pass: finite, error <= `CASE_TOL`, mass error <= `MASS_BOUND`.
+    /// The relative L2 error of the depth-cued and shaded view (`--depth-cue 0.7 --light 1,1,1`,
+    /// section 9's cue) at `CASE_TOL` against the direct DFT of its definition: `None` where the
+    /// reference is the axis sum (no cued counterpart) or the case is refused.
+    pub cued_error: Option<f64>,
+    /// Pass: finite, error <= `CASE_TOL`, mass error <= `MASS_BOUND`, and the cued error (where
+    /// measured) finite and <= `CASE_TOL`.
     pub pass: bool,
     /// Explanation.
     pub note: String,
@@ -443,15 +448,28 @@ pub fn run(ctx: &Context) -> Result<Vec<StabilityRow>> {
             Err(_) => (f64::NAN, false),
         };
         let refused = ffp_image.is_none();
-        let pass = (ffp_finite && ffp_error <= CASE_TOL && ffp_mass_error <= MASS_BOUND)
+        let mut cued_note = String::new();
+        let cued_error = match (case.reference, refused) {
+            (Reference::Direct, false) => Some(
+                cued_error(&refvol, &rotation, &lattice).unwrap_or_else(|e| {
+                    cued_note = format!("the cued view was refused: {e}");
+                    f64::NAN
+                }),
+            ),
+            _ => None,
+        };
+        let cued_ok = cued_error.is_none_or(|e| e <= CASE_TOL);
+        let pass = (ffp_finite && ffp_error <= CASE_TOL && ffp_mass_error <= MASS_BOUND && cued_ok)
             || (refused && case.refusal_ok);
         let nyquist_share = match (&ffp_image, pass) {
             (Some(img), false) if ffp_finite => nyquist_share(img, &reference, lattice.size()),
             _ => 0.0,
         };
         let mut note = case.note.clone();
-        if !ffp_note.is_empty() {
-            note = format!("{note}; {ffp_note}");
+        for extra in [&ffp_note, &cued_note] {
+            if !extra.is_empty() {
+                note = format!("{note}; {extra}");
+            }
         }
         rows.push(StabilityRow {
             case: case.name.clone(),
@@ -471,11 +489,27 @@ pub fn run(ctx: &Context) -> Result<Vec<StabilityRow>> {
             sum_finite,
             voxel_sum: refvol.stats().sum,
             nyquist_share,
+            cued_error,
             pass,
             note,
         });
     }
     Ok(rows)
+}
+
+/// The error of the case's depth-cued and shaded view against the direct DFT of its definition
+/// (NaN for an image that is not finite).
+fn cued_error(volume: &Volume<f32>, rotation: &Rotation, lattice: &ImageLattice) -> Result<f64> {
+    let cue = crate::cued::cue(Some(volume.spacing().min_mm()));
+    let reference = exact_cued_projection(volume, rotation, lattice, &cue);
+    let spectrum = crate::cued::prepare(volume, CASE_TOL, true)?;
+    let mut out = vec![0.0f32; lattice.len()];
+    ffp_fourier::Projector::new(&spectrum).render_cued(rotation, lattice, &cue, &mut out)?;
+    Ok(if all_finite(&out) {
+        rel_l2(&out, &reference)
+    } else {
+        f64::NAN
+    })
 }
 
 /// Why a failing row fails, for the report.
@@ -513,6 +547,13 @@ pub fn explain(row: &StabilityRow) -> String {
                 100.0 * row.nyquist_share
             ));
         }
+    }
+    if let Some(e) = row.cued_error
+        && (e.is_nan() || e > CASE_TOL)
+    {
+        why.push(format!(
+            "the depth-cued and shaded view errs {e:.1e}, beyond the tolerance {CASE_TOL:.0e}"
+        ));
     }
     if row.ffp_mass_error.is_finite() && row.ffp_mass_error > MASS_BOUND {
         why.push(format!(

@@ -25,6 +25,10 @@ fn quick_report_writes_markdown_plots_and_data() {
         "No fuzzing file",
         "## 7. Pixels coarser than the voxels",
         "band-limited sum vs ffp",
+        "## 9. Depth cue and shading",
+        "three-spectra error",
+        "cued error",
+        "cued / plain",
         "total run time",
         "Pareto",
     ] {
@@ -34,5 +38,9 @@ fn quick_report_writes_markdown_plots_and_data() {
     assert!(dir.join("report/scaling-time.svg").exists());
     assert!(dir.join("report/tradeoff-shepp-logan-24.svg").exists());
     assert!(!summary.headlines.is_empty());
+    for tag in ["plain", "depth", "shaded", "sum-depth"] {
+        let png = dir.join(format!("report/cued-vessels-{tag}.png"));
+        assert!(png.exists(), "{}", png.display());
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
