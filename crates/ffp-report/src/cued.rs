@@ -122,6 +122,19 @@ pub fn prepare(volume: &Volume<f32>, tol: f64, depth_cue: bool) -> Result<Spectr
     Ok(Spectrum::prepare(volume, &options, &Control::none())?)
 }
 
+/// One view of `projector` with `cue` into `out`: the view's time in ms.
+fn view_into(
+    projector: &mut Projector<'_>,
+    rotation: &Rotation,
+    lattice: &ImageLattice,
+    cue: &Cue,
+    out: &mut [f32],
+) -> Result<f64> {
+    let t = Instant::now();
+    projector.render_cued(rotation, lattice, cue, out)?;
+    Ok(t.elapsed().as_secs_f64() * 1e3)
+}
+
 /// One view of `projector` with `cue`: the image and the view's time in ms.
 fn view(
     projector: &mut Projector<'_>,
@@ -130,9 +143,8 @@ fn view(
     cue: &Cue,
 ) -> Result<(Vec<f32>, f64)> {
     let mut out = vec![0.0f32; lattice.len()];
-    let t = Instant::now();
-    projector.render_cued(rotation, lattice, cue, &mut out)?;
-    Ok((out, t.elapsed().as_secs_f64() * 1e3))
+    let ms = view_into(projector, rotation, lattice, cue, &mut out)?;
+    Ok((out, ms))
 }
 
 /// The median time of `runs` views (after one warm-up), ms.
@@ -143,10 +155,11 @@ fn timed(
     cue: &Cue,
     runs: usize,
 ) -> Result<f64> {
-    view(projector, rotation, lattice, cue)?;
+    let mut out = vec![0.0f32; lattice.len()];
+    view_into(projector, rotation, lattice, cue, &mut out)?;
     let mut times = Vec::with_capacity(runs);
     for _ in 0..runs {
-        times.push(view(projector, rotation, lattice, cue)?.1);
+        times.push(view_into(projector, rotation, lattice, cue, &mut out)?);
     }
     Ok(median(&times))
 }
@@ -239,15 +252,11 @@ fn accuracy(ctx: &Context, n: usize) -> Result<Vec<AccuracyRow>> {
 /// `benches/cued.rs` does), at each of [`TOLERANCES`].
 fn cost(ctx: &Context, n: usize, views: usize) -> Result<Vec<CostRow>> {
     let volume = phantom("shepp-logan", n)?;
-    let rotations: Vec<Rotation> = (0..views)
-        .map(|k| Angles::new(0.0, 360.0 * k as f64 / views as f64, 0.0).map(Rotation::from_angles))
-        .collect::<std::result::Result<_, _>>()?;
-    let mut size = [1, 1];
-    for r in &rotations {
-        let l = ImageLattice::covering(&volume, r, None)?;
-        size = [size[0].max(l.size()[0]), size[1].max(l.size()[1])];
-    }
-    let lattice = ImageLattice::new(size, [volume.spacing().min_mm(); 2])?;
+    let rotations =
+        ffp_engine::turntable(Angles::new(0.0, 0.0, 0.0)?, 2, 360.0 / views as f64, views)?;
+    let lattice = ffp_engine::covering_all(&volume, &rotations, None)?;
+    let size = lattice.size();
+    let mut out = vec![0.0f32; lattice.len()];
     let shaded = cue(Some(volume.spacing().min_mm()));
     let rounds = if ctx.quick { 1 } else { 3 };
     let mut rows = Vec::new();
@@ -265,7 +274,7 @@ fn cost(ctx: &Context, n: usize, views: usize) -> Result<Vec<CostRow>> {
         for _ in 0..rounds {
             for (projector, cue, times) in &mut runs {
                 for r in &rotations {
-                    times.push(view(projector, r, &lattice, cue)?.1);
+                    times.push(view_into(projector, r, &lattice, cue, &mut out)?);
                 }
             }
         }
