@@ -104,6 +104,28 @@ impl Bricks {
     pub fn index_of(&self, b: [usize; 3]) -> usize {
         b[0] + self.nb[0] * (b[1] + self.nb[1] * b[2])
     }
+
+    /// The brick coordinates of the brick with linear index `b` (the inverse of
+    /// [`Bricks::index_of`]).
+    #[inline]
+    pub fn coords(&self, b: usize) -> [usize; 3] {
+        [
+            b % self.nb[0],
+            (b / self.nb[0]) % self.nb[1],
+            b / (self.nb[0] * self.nb[1]),
+        ]
+    }
+
+    /// The box of bricks `lo..=hi` widened by `halo` bricks on every side, within the array of
+    /// bricks: the bricks holding every voxel that a lookup reading up to `halo` bricks beyond
+    /// its node's brick can reach.
+    #[inline]
+    pub fn widened(&self, lo: [usize; 3], hi: [usize; 3], halo: usize) -> ([usize; 3], [usize; 3]) {
+        (
+            lo.map(|x| x.saturating_sub(halo)),
+            [0, 1, 2].map(|a| (hi[a] + halo).min(self.nb[a] - 1)),
+        )
+    }
 }
 
 #[cfg(test)]

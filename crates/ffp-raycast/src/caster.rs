@@ -9,16 +9,17 @@ use crate::control::RowCounter;
 #[cfg(target_arch = "x86_64")]
 use crate::march::Extremum;
 use crate::march::{
-    Acc, Ctx, CubicNodes, Extent, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler, SkipHint,
-    SliceNodes, StepNodes, SumAcc, each3, snap,
+    Acc, Ctx, CubicNodes, Extent, LightNodes, MaxAcc, MeanAcc, MinAcc, NodeLattice, NodeSampler,
+    SkipHint, SliceNodes, StepNodes, SumAcc, each3, snap,
 };
-use crate::sampler::{TapRule, VolView};
+use crate::sampler::{GradientKernel, TapRule, VolView};
 #[cfg(target_arch = "x86_64")]
 use crate::tile::{Engine, TILE, TileRays};
 use crate::{
     Interpolation, RayImage, RayMethod, RayOptions, RayStats, RaycastError, Result, Sampling,
-    SamplingOptions, Skipping, SlabOptions,
+    SamplingOptions, Shading, Skipping, SlabOptions,
 };
+use ffp_core::kernel::{Cubic, Linear};
 
 /// The most samples one ray may take with [`Sampling::StepMm`] (a guard against steps so small that
 /// a render would never end).
@@ -293,6 +294,54 @@ impl<'v> RayCaster<'v> {
         )
     }
 
+    /// The light term of a shaded `sum` (CONVENTIONS.md, "Depth cue and shading") into `out`
+    /// (row-major, `M2` rows of `M1`), with progress and cancel as [`RayCaster::render_into`]:
+    /// per ray `S sum_k omega_k w(t_k) L . grad f~(x_k)`, on the nodes `x_k` and with the weights
+    /// `omega_k` of the whole-ray `sum` of `sampling`, where `f~` is its zero-padded interpolant
+    /// (trilinear or Keys' cubic) and `grad f~` the gradient in mm^-1, each component on a face of
+    /// the cells where it jumps the mean of its two one-sided values. Joseph's lattice takes the
+    /// voxel planes `-1` and `n` of the dominant axis too, where `f~` is 0 but its gradient is not.
+    /// A shaded view is the `sum` of the same view (of the depth-weighted voxels with a depth cue)
+    /// plus this image. Bricks of zeros are skipped with a halo of one brick (a derivative on a
+    /// face reads the voxels on either side of it), so the image is the one without skipping, bit
+    /// for bit. Slower than the sum: 12 voxel reads a node, in f64.
+    ///
+    /// # Errors
+    /// [`RaycastError::BadShading`] for a light or depth weight that is not finite,
+    /// [`RaycastError::Overflow`] where the term could exceed float32's range, and as
+    /// [`RayCaster::render_into`].
+    pub fn render_light_into(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        sampling: &SamplingOptions,
+        shading: &Shading,
+        out: &mut [f32],
+        control: &Control,
+    ) -> Result<RayStats> {
+        let Shading {
+            light_mm,
+            depth_weight,
+        } = *shading;
+        if !(light_mm.iter().chain(&depth_weight).all(|x| x.is_finite())) {
+            return Err(RaycastError::BadShading {
+                light_mm,
+                depth_weight,
+            });
+        }
+        self.render_with(
+            rotation,
+            lattice,
+            RayMethod::Sum,
+            Extent::Full,
+            sampling,
+            out,
+            control,
+            Order::Fastest,
+            Some(shading),
+        )
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn render_impl(
         &self,
@@ -304,6 +353,26 @@ impl<'v> RayCaster<'v> {
         out: &mut [f32],
         control: &Control,
         order: Order,
+    ) -> Result<RayStats> {
+        self.render_with(
+            rotation, lattice, method, extent, sampling, out, control, order, None,
+        )
+    }
+
+    /// Every render: of `method` over `extent`, or with `light` the light term of a whole-ray
+    /// `sum` ([`RayCaster::render_light_into`]).
+    #[allow(clippy::too_many_arguments)]
+    fn render_with(
+        &self,
+        rotation: &Rotation,
+        lattice: &ImageLattice,
+        method: RayMethod,
+        extent: Extent,
+        sampling: &SamplingOptions,
+        out: &mut [f32],
+        control: &Control,
+        order: Order,
+        light: Option<&Shading>,
     ) -> Result<RayStats> {
         if out.len() != lattice.len() {
             return Err(RaycastError::OutputLength {
@@ -344,11 +413,29 @@ impl<'v> RayCaster<'v> {
             }
         };
         let cubic = sampling.interpolation == Interpolation::Cubic;
-        let (dt_mm, taps) = match node_lattice {
-            NodeLattice::Slices { axes } => {
-                (d[axes[0]] / r[2][axes[0]].abs(), if cubic { 16 } else { 4 })
-            }
-            NodeLattice::Step { h } => (h, if cubic { 64 } else { 8 }),
+        // Voxel reads a sample: the light term's derivative on a node's plane reads the slices on
+        // either side too (3 x 2 x 2 trilinear, 3 x 4 x 4 cubic), anywhere else up to 3 x 2 x 2 and
+        // 4 x 4 x 4.
+        let (dt_mm, taps) = match (node_lattice, light.is_some()) {
+            (NodeLattice::Slices { axes }, lit) => (
+                d[axes[0]] / r[2][axes[0]].abs(),
+                match (cubic, lit) {
+                    (false, false) => 4,
+                    (true, false) => 16,
+                    (false, true) => 12,
+                    (true, true) => 48,
+                },
+            ),
+            (NodeLattice::Step { h }, lit) => (
+                h,
+                if cubic {
+                    64
+                } else if lit {
+                    12
+                } else {
+                    8
+                },
+            ),
         };
         self.check_request(lattice, (dt_mm, taps), method, extent)?;
         let reach = if cubic { 2.0 } else { 1.0 };
@@ -361,6 +448,7 @@ impl<'v> RayCaster<'v> {
             miss: self.miss_value(method),
             centre_hi: n.map(|m| (m - 1) as f64),
             support: ([-reach; 3], n.map(|m| (m - 1) as f64 + reach)),
+            slice_reach: i64::from(light.is_some()),
         };
         let c = self.volume.dims().centre();
         let geometry = RayGeometry {
@@ -388,6 +476,25 @@ impl<'v> RayCaster<'v> {
         if control.is_cancelled() {
             return Err(RaycastError::Cancelled);
         }
+        if let Some(light) = light {
+            let slices = match node_lattice {
+                NodeLattice::Slices { axes } => Some(axes[0]),
+                NodeLattice::Step { .. } => None,
+            };
+            let stats = if cubic {
+                self.light_rows(
+                    Cubic, light, rotation, slices, &ctx, &geometry, out, control,
+                )?
+            } else {
+                self.light_rows(
+                    Linear, light, rotation, slices, &ctx, &geometry, out, control,
+                )?
+            };
+            if control.is_cancelled() {
+                return Err(RaycastError::Cancelled);
+            }
+            return Ok(stats);
+        }
         let stats = match (cubic, node_lattice) {
             (true, _) => dispatch(&ctx, &geometry, &CubicNodes { rule }, method, out, control),
             (false, NodeLattice::Slices { axes }) => {
@@ -413,6 +520,60 @@ impl<'v> RayCaster<'v> {
             return Err(RaycastError::Cancelled);
         }
         Ok(stats)
+    }
+
+    /// The rays of the light term with `kernel`'s gradient, after refusing terms that float32
+    /// cannot hold: at most the largest voxel magnitude times the light's index-unit length, the
+    /// kernel's bounds on its weights, the largest depth weight in the support box and its
+    /// diagonal.
+    #[allow(clippy::too_many_arguments)]
+    fn light_rows<K: GradientKernel>(
+        &self,
+        kernel: K,
+        light: &Shading,
+        rotation: &Rotation,
+        slices: Option<usize>,
+        ctx: &Ctx<'_>,
+        geometry: &RayGeometry,
+        out: &mut [f32],
+        control: &Control,
+    ) -> Result<RayStats> {
+        let r = rotation.rows();
+        let d = geometry.spacing;
+        let c = geometry.centre;
+        let [w_centre, w_mm] = light.depth_weight;
+        // L in the array's axes, then per index unit: d f / d x_a = (d f~ / d g_a) / d_a.
+        let e = each3(|a| {
+            (light.light_mm[0] * r[0][a]
+                + light.light_mm[1] * r[1][a]
+                + light.light_mm[2] * r[2][a])
+                / d[a]
+        });
+        // t = r3 . x with x = (g - c) d, so w = w_centre + w_mm t is affine in g.
+        let beta = each3(|a| w_mm * d[a] * r[2][a]);
+        let w0 = w_centre - (beta[0] * c[0] + beta[1] * c[1] + beta[2] * c[2]);
+        let diagonal = self.box_diagonal_mm();
+        let max_abs = f64::from(self.min.abs().max(self.max.abs()));
+        let bound = max_abs
+            * e.iter().map(|x| x.abs()).sum::<f64>()
+            * K::SLOPE_SUM
+            * K::VALUE_SUM
+            * K::VALUE_SUM
+            * (w_centre.abs() + w_mm.abs() * 0.5 * diagonal)
+            * diagonal;
+        if !(bound < f64::from(f32::MAX)) {
+            return Err(RaycastError::Overflow { max_abs, bound });
+        }
+        let s = LightNodes {
+            kernel,
+            e,
+            w0,
+            beta,
+            slices,
+        };
+        Ok(rows::<LightNodes<K>, SumAcc>(
+            ctx, geometry, &s, out, control,
+        ))
     }
 }
 

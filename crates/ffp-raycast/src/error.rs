@@ -70,6 +70,14 @@ pub enum RaycastError {
         /// Depth asked for.
         depth_mm: f64,
     },
+    /// The caller's argument: a shading light or depth weight that is not finite.
+    #[error("shading light {light_mm:?} mm and depth weight {depth_weight:?} must be finite")]
+    BadShading {
+        /// The light asked for, `S (l1, l2, l3)`.
+        light_mm: [f64; 3],
+        /// The depth weight asked for.
+        depth_weight: [f64; 2],
+    },
     /// The caller's argument: the output buffer does not hold one value per pixel.
     #[error("output buffer has {got} values but the image has {want} pixels")]
     OutputLength {

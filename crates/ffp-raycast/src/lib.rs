@@ -94,7 +94,7 @@ pub use caster::{MAX_SAMPLES_PER_RAY, RayCaster};
 pub use error::{RaycastError, Result};
 pub use ffp_core::Control;
 pub use options::{
-    Interpolation, RayMethod, RayOptions, Sampling, SamplingOptions, Skipping, SlabOptions,
-    UnknownMethod,
+    Interpolation, RayMethod, RayOptions, Sampling, SamplingOptions, Shading, Skipping,
+    SlabOptions, UnknownMethod,
 };
 pub use stats::{RayImage, RayStats};

@@ -18,7 +18,7 @@ use ffp_core::kernel::{Cubic, Linear};
 
 use crate::bricks::{BRICK, BRICK_SHIFT, Bricks};
 use crate::clip::{Direction, clip, greater, lesser};
-use crate::sampler::{TapRule, VolView};
+use crate::sampler::{GradientKernel, TapRule, VolView};
 use crate::{RayMethod, RayStats};
 
 /// [`snap`]'s window: coordinates within this of an integer are snapped to it (as MPR's are),
@@ -125,6 +125,10 @@ fn shrink(mut lo: i64, mut hi: i64, keep: impl Fn(i64) -> bool) -> (i64, i64) {
 pub(crate) trait NodeSampler: Sync {
     /// Bricks bound this sampler's values (false for the overshooting cubic kernel).
     const BRICKS: bool;
+    /// How many bricks beyond the brick of a node's cell its lookup may read, on each side: 0 for
+    /// the interpolants, whose taps lie in the brick; 1 for the light term, whose derivative on a
+    /// cell face reads the voxels on either side of it. Skipping tests the box widened by as much.
+    const HALO: usize = 0;
     /// The sampler reads only the centre box, so nodes beyond it need the careful lookup (`sum`).
     const NEEDS_MARGINS: bool;
     /// Node `k` of `p`, which lies in the centre box up to rounding (NaN if a tap is NaN).
@@ -608,6 +612,49 @@ impl NodeSampler for CubicNodes {
     }
 }
 
+/// The light term of a shaded `sum` at every node and chord end `g`: `w(g) (e . grad f~)(g)`, the
+/// depth weight times the derivative of the zero-padded interpolant of `K` along the light, by
+/// the careful rules everywhere ([`VolView::slope`]; NaN voxels read as 0).
+pub(crate) struct LightNodes<K> {
+    pub kernel: K,
+    /// The light in index units: `e_a = S L_a / d_a`, so that `e . grad_g f~ = S L . grad f~`.
+    pub e: [f64; 3],
+    /// The depth weight as an affine function of the continuous index: `w = w0 + beta . g`.
+    pub w0: f64,
+    pub beta: [f64; 3],
+    /// The axis whose voxel planes carry the nodes (Joseph's lattice), if they lie on planes.
+    pub slices: Option<usize>,
+}
+
+impl<K: GradientKernel> LightNodes<K> {
+    #[inline]
+    fn at(&self, vol: &VolView<'_>, g: [f64; 3]) -> f32 {
+        let w = self.w0 + self.beta[0] * g[0] + self.beta[1] * g[1] + self.beta[2] * g[2];
+        (w * vol.slope(self.kernel, g, self.e)) as f32
+    }
+}
+
+impl<K: GradientKernel> NodeSampler for LightNodes<K> {
+    // Zero voxels have a zero gradient whatever the kernel, and bricks are only asked whether
+    // they hold zeros (`SumAcc`), so the cubic kernel's overshoot does not matter here.
+    const BRICKS: bool = true;
+    // Every node goes through the careful lookup (and so do chord ends, in `Ctx::point`).
+    const NEEDS_MARGINS: bool = false;
+    const HALO: usize = 1;
+    type Ray = ();
+    fn ray(&self, _: &VolView<'_>, _: &Prog, _: i64, _: i64) {}
+    #[inline]
+    fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
+        self.at(vol, p.pos(k))
+    }
+    fn careful(&self, vol: &VolView<'_>, g: [f64; 3], _: TapRule) -> f32 {
+        self.at(vol, g)
+    }
+    fn slice_axis(&self) -> Option<usize> {
+        self.slices
+    }
+}
+
 /// A method's running value along one ray.
 pub(crate) trait Acc: Copy {
     const METHOD: RayMethod;
@@ -778,6 +825,10 @@ pub(crate) struct Ctx<'a> {
     pub centre_hi: [f64; 3],
     /// The support of the zero-padded interpolant (`[-1, n]` trilinear, `[-2, n + 1]` cubic).
     pub support: ([f64; 3], [f64; 3]),
+    /// Voxel planes beyond the array on each side that carry nodes of a `Slices` lattice: 0 for
+    /// the value, which is 0 on them; 1 for the light term, whose derivative on the planes `-1`
+    /// and `n` of the dominant axis is half the jump to the first and last slice.
+    pub slice_reach: i64,
 }
 
 /// A ray's part in its box and extent ([`Ctx::chord`]).
@@ -806,8 +857,8 @@ impl Ctx<'_> {
                     c,
                     t0: -p[ax] * inv,
                     dt: inv,
-                    kmin: 0,
-                    kmax: self.vol.n[ax] as i64 - 1,
+                    kmin: -self.slice_reach,
+                    kmax: self.vol.n[ax] as i64 - 1 + self.slice_reach,
                 }
             }
             NodeLattice::Step { h } => Prog {
@@ -904,7 +955,14 @@ impl Ctx<'_> {
                 let mut k = k0;
                 while k <= k1 {
                     let (b, next) = self.brick_run(bricks, p, k, k1);
-                    if acc.skip(bricks, b) {
+                    let skip = if S::HALO == 0 {
+                        acc.skip(bricks, b)
+                    } else {
+                        let c = bricks.coords(b);
+                        let (lo, hi) = bricks.widened(c, c, S::HALO);
+                        acc.skip_box(bricks, lo, hi)
+                    };
+                    if skip {
                         st.samples_skipped += (next - k) as u64;
                     } else {
                         for j in k..next {
@@ -941,7 +999,8 @@ impl Ctx<'_> {
         hint: &mut SkipHint,
     ) {
         const GROUP: i64 = BRICK as i64;
-        // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
+        // Nodes are slices 0..n (and -1 and n for the light term), and `k | (GROUP - 1)` ends k's
+        // aligned group (for k = -1 in two's complement, the group of -1 alone).
         let groups = || {
             std::iter::successors(Some(k0), move |&k| Some((k | (GROUP - 1)) + 1))
                 .take_while(move |&k| k <= k1)
@@ -970,8 +1029,11 @@ impl Ctx<'_> {
             flush(&mut pending, k - 1, acc, st);
             let first = s.ray_cells(&self.vol, p, &ray, k);
             let last = s.ray_cells(&self.vol, p, &ray, end);
-            let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
-            let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
+            let mut lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
+            let mut hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
+            if S::HALO > 0 {
+                (lo, hi) = bricks.widened(lo, hi, S::HALO);
+            }
             let skip = acc.skip_box(bricks, lo, hi);
             tests.record(skip);
             if skip {

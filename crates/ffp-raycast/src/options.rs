@@ -128,6 +128,32 @@ impl RayOptions {
     }
 }
 
+/// The light of a shaded `sum` (CONVENTIONS.md, "Depth cue and shading"), for
+/// [`crate::RayCaster::render_light_into`]: the term `S sum_k omega_k w(t_k) L . grad f~(x_k)` that
+/// shading adds to a (depth-cued) `sum`, on the sum's own nodes `x_k` and weights `omega_k`, with
+/// `f~` the zero-padded interpolant of the voxels and `grad f~` its gradient in mm^-1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shading {
+    /// `S (l1, l2, l3)`, mm: the direction the light travels in view coordinates (along `r1`,
+    /// `r2`, `r3`; `l3 > 0` is light from the viewer's side), of length the strength `S`.
+    pub light_mm: [f64; 3],
+    /// The depth weight `w(t) = depth_weight[0] + depth_weight[1] t` at depth `t` mm along the
+    /// ray (`t = r3 . x`, `x` from the volume's centre voxel): `[1, 0]` without a depth cue,
+    /// `[1 - C / 2, -C / (2 R)]` for the depth cue `C`.
+    pub depth_weight: [f64; 2],
+}
+
+impl Shading {
+    /// The light `light_mm` without a depth cue.
+    #[must_use]
+    pub fn new(light_mm: [f64; 3]) -> Self {
+        Self {
+            light_mm,
+            depth_weight: [1.0, 0.0],
+        }
+    }
+}
+
 /// A thick slab: the points `x = s1 r1 + s2 r2 + tau r3` with `tau` in
 /// `[depth_mm - thickness_mm / 2, depth_mm + thickness_mm / 2]` (what 3D Slicer and VTK call a thick
 /// slab), reduced by `mode`.

@@ -2,7 +2,7 @@
 //! and the careful sampler (any ffp-core kernel, zero or clamped edges, NaN rules) that is both their
 //! fallback and their slow, obviously right twin.
 
-use ffp_core::kernel::{Kernel, MAX_WIDTH};
+use ffp_core::kernel::{Cubic, Kernel, Linear, MAX_WIDTH, first_tap};
 use ffp_core::memory::prefetch;
 
 /// How the careful sampler treats taps beyond the array and NaN voxels.
@@ -171,6 +171,125 @@ impl<'a> VolView<'a> {
     }
 }
 
+/// One axis of a point's stencil for the gradient: the first tap, the taps' value weights and
+/// the weights of the derivative along this axis (per index unit), over the same taps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AxisJet {
+    pub start: i64,
+    pub len: usize,
+    pub value: [f64; 4],
+    pub slope: [f64; 4],
+}
+
+/// The kernels whose interpolant's gradient a shaded `sum` takes (CONVENTIONS.md, "Depth cue and
+/// shading"): the derivative of the interpolant along an axis is, wherever it jumps, the mean of
+/// its two one-sided values, the limit of the symmetric difference quotient.
+pub(crate) trait GradientKernel: Kernel {
+    /// At least `sum_j |value_j|` at any coordinate.
+    const VALUE_SUM: f64;
+    /// At least `sum_j |slope_j|` at any coordinate.
+    const SLOPE_SUM: f64;
+    /// The stencil at coordinate `x` (finite), in f64.
+    fn jet(&self, x: f64) -> AxisJet;
+}
+
+impl GradientKernel for Linear {
+    const VALUE_SUM: f64 = 1.0;
+    const SLOPE_SUM: f64 = 2.0;
+    #[inline]
+    fn jet(&self, x: f64) -> AxisJet {
+        let i = x.floor();
+        let f = x - i;
+        if f == 0.0 {
+            // On a face between cells i - 1 and i, where the slope jumps from f_i - f_(i-1) to
+            // f_(i+1) - f_i: their mean, the central difference.
+            AxisJet {
+                start: i as i64 - 1,
+                len: 3,
+                value: [0.0, 1.0, 0.0, 0.0],
+                slope: [-0.5, 0.0, 0.5, 0.0],
+            }
+        } else {
+            AxisJet {
+                start: i as i64,
+                len: 2,
+                value: [1.0 - f, f, 0.0, 0.0],
+                slope: [-1.0, 1.0, 0.0, 0.0],
+            }
+        }
+    }
+}
+
+impl GradientKernel for Cubic {
+    // Keys' kernel at the offsets (u + 1, u, u - 1, u - 2): both sums peak at u = 1/2, at 1.25
+    // and 3 (tested).
+    const VALUE_SUM: f64 = 1.25;
+    const SLOPE_SUM: f64 = 3.0;
+    /// Keys' cubic (`a = -1/2`) has a continuous derivative: no face needs a rule.
+    #[inline]
+    fn jet(&self, x: f64) -> AxisJet {
+        let start = first_tap(x, 4);
+        let mut jet = AxisJet {
+            start: start as i64,
+            len: 4,
+            value: [0.0; 4],
+            slope: [0.0; 4],
+        };
+        let mut z = x - start;
+        for j in 0..4 {
+            jet.value[j] = self.eval(z);
+            jet.slope[j] = self.deriv(z);
+            z -= 1.0;
+        }
+        jet
+    }
+}
+
+impl VolView<'_> {
+    /// `e . grad f~` at continuous index `g`, with `e_a` multiplying `d f~ / d g_a` (index units),
+    /// for the zero-padded interpolant `f~` of `kernel` with NaN voxels read as 0 (the `sum`'s
+    /// rules), its derivatives by [`GradientKernel::jet`]. Taps of weight 0 are not read (a NaN or
+    /// infinite voxel under one does not spread), products and sum in f64: slow and obviously
+    /// right, as [`VolView::careful`].
+    pub fn slope<K: GradientKernel>(&self, kernel: K, g: [f64; 3], e: [f64; 3]) -> f64 {
+        if !g.iter().all(|x| x.is_finite()) {
+            return 0.0;
+        }
+        let jet = [kernel.jet(g[0]), kernel.jet(g[1]), kernel.jet(g[2])];
+        let n = self.n.map(|m| m as i64);
+        let mut acc = 0.0f64;
+        for j2 in 0..jet[2].len {
+            let i2 = jet[2].start + j2 as i64;
+            if !(0..n[2]).contains(&i2) {
+                continue;
+            }
+            let (v2, s2) = (jet[2].value[j2], jet[2].slope[j2]);
+            for j1 in 0..jet[1].len {
+                let i1 = jet[1].start + j1 as i64;
+                if !(0..n[1]).contains(&i1) {
+                    continue;
+                }
+                let (v1, s1) = (jet[1].value[j1], jet[1].slope[j1]);
+                // The weights of the first axis's taps: e0 s0 v1 v2 + (e1 s1 v2 + e2 v1 s2) v0.
+                let (a, b) = (e[0] * v1 * v2, e[1] * s1 * v2 + e[2] * v1 * s2);
+                let row = i1 as usize * self.index_stride[1] + i2 as usize * self.index_stride[2];
+                for j0 in 0..jet[0].len {
+                    let i0 = jet[0].start + j0 as i64;
+                    let w = a * jet[0].slope[j0] + b * jet[0].value[j0];
+                    if w == 0.0 || !(0..n[0]).contains(&i0) {
+                        continue;
+                    }
+                    let v = self.data[row + i0 as usize];
+                    if !v.is_nan() {
+                        acc += w * f64::from(v);
+                    }
+                }
+            }
+        }
+        acc
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -269,6 +388,170 @@ mod tests {
             0.5
         );
         assert!(vol.trilinear([1.0, 1.0, 0.5]).is_nan());
+    }
+
+    /// The zero-padded interpolant of `kernel` by its definition, in f64: the sum over every
+    /// voxel of the product of the kernel at the offsets.
+    fn textbook_of<K: Kernel>(kernel: K, data: &[f32], n: [usize; 3], g: [f64; 3]) -> f64 {
+        let mut acc = 0.0;
+        for i2 in 0..n[2] {
+            for i1 in 0..n[1] {
+                for i0 in 0..n[0] {
+                    let w = [i0, i1, i2]
+                        .iter()
+                        .zip(g)
+                        .map(|(&i, x)| kernel.eval(x - i as f64))
+                        .product::<f64>();
+                    acc += w * f64::from(data[i0 + n[0] * (i1 + n[1] * i2)]);
+                }
+            }
+        }
+        acc
+    }
+
+    /// Inside a cell (and in the margins, where taps beyond the array read 0) the slope is the
+    /// derivative of the interpolant: against its central difference with step `h` inside the
+    /// cell. Trilinear is linear along each axis within a cell, so the difference is exact up to
+    /// rounding (about `1e-16 |f| / h`); Keys' cubic is a cubic there, and the difference errs by
+    /// `(h^2 / 6) |f'''|` with `|f'''| <= 24 max|f| 1.25^2` (the kernel's third derivative is 9 and
+    /// -3 on its two pieces, and the other axes' weights sum to at most 1.25 in magnitude).
+    #[test]
+    fn slope_is_the_derivative_of_the_interpolant_inside_cells() {
+        fn check<K: GradientKernel>(kernel: K, truncation: f64) {
+            let n = [5, 4, 3];
+            let data = random_volume(n, 21);
+            let vol = VolView::new(&data, n);
+            let mut rng = StdRng::seed_from_u64(23);
+            let h = 1e-4;
+            for _ in 0..300 {
+                // Points in the support (linear: [-1, n]; cubic [-2, n + 1]), at least h from a face.
+                let g = [0, 1, 2].map(|a| {
+                    let x: f64 = rng.random_range(-2.0..n[a] as f64 + 1.0);
+                    let i = x.floor();
+                    i + (x - i).clamp(2.0 * h, 1.0 - 2.0 * h)
+                });
+                let e = [0, 1, 2].map(|_| rng.random_range(-2.0..2.0));
+                let fd = (0..3)
+                    .map(|a| {
+                        let (mut hi, mut lo) = (g, g);
+                        hi[a] += h;
+                        lo[a] -= h;
+                        e[a] * (textbook_of(kernel, &data, n, hi)
+                            - textbook_of(kernel, &data, n, lo))
+                            / (2.0 * h)
+                    })
+                    .sum::<f64>();
+                let got = vol.slope(kernel, g, e);
+                let scale: f64 = e.iter().map(|x| x.abs()).sum();
+                let tol = scale * (truncation * h * h + 1e-9);
+                assert!((got - fd).abs() < tol, "{g:?} {e:?}: {got} vs {fd}");
+            }
+        }
+        check(Linear, 0.0);
+        // Voxels below 5 in magnitude.
+        check(Cubic, 24.0 * 5.0 * 1.25 * 1.25 / 6.0);
+    }
+
+    /// On a face of the cells along an axis (`g_a` an integer, the voxel planes -1 and n of the
+    /// support included) the trilinear slope along it is the mean of the two one-sided slopes,
+    /// which are constant in `g_a` within the cells on either side: the central difference.
+    /// Off the face the other axes are untouched (their weights are the interpolant's).
+    #[test]
+    fn slope_on_a_face_is_the_mean_of_its_one_sided_values() {
+        let n = [5, 4, 3];
+        let data = random_volume(n, 31);
+        let vol = VolView::new(&data, n);
+        let mut rng = StdRng::seed_from_u64(37);
+        for _ in 0..300 {
+            let mut g = [0, 1, 2].map(|a| rng.random_range(-1.5..n[a] as f64 + 0.5));
+            let a = rng.random_range(0..3);
+            g[a] = f64::from(rng.random_range(-1..=n[a] as i32));
+            // Sometimes a second coordinate on a face too (an edge of the cells).
+            if rng.random_bool(0.3) {
+                let b = (a + 1) % 3;
+                g[b] = f64::from(rng.random_range(-1..=n[b] as i32));
+            }
+            let mut e = [0.0; 3];
+            e[a] = 1.0;
+            let side = |s: f64| {
+                let mut x = g;
+                x[a] += s * 0.25;
+                vol.slope(Linear, x, e)
+            };
+            let want = 0.5 * (side(1.0) + side(-1.0));
+            let got = vol.slope(Linear, g, e);
+            assert!(
+                (got - want).abs() < 1e-12,
+                "{g:?} along {a}: {got} vs {want}"
+            );
+            // The central difference of the voxels, interpolated on the face.
+            let (mut hi, mut lo) = (g, g);
+            hi[a] += 1.0;
+            lo[a] -= 1.0;
+            let cd = 0.5 * (textbook(&data, n, hi) - textbook(&data, n, lo));
+            assert!((got - cd).abs() < 1e-12, "{g:?} along {a}: {got} vs {cd}");
+        }
+        // Beyond the support the slope is 0, on its faces half the jump.
+        let mut out = [2.0, 1.5, 1.0];
+        out[0] = -1.0 - 1e-9;
+        assert_eq!(vol.slope(Linear, out, [1.0; 3]), 0.0);
+        out[0] = -1.0;
+        let jump = textbook(&data, n, [0.0, 1.5, 1.0]);
+        assert!((vol.slope(Linear, out, [1.0, 0.0, 0.0]) - 0.5 * jump).abs() < 1e-12);
+    }
+
+    /// The jets' value weights are the interpolant's (the gradient is of the very function the
+    /// `sum` samples), and the bounds on their sums used against overflow hold.
+    #[test]
+    fn jets_are_the_interpolants_and_their_bounds_hold() {
+        fn check<K: GradientKernel>(kernel: K) {
+            let n = [5, 4, 3];
+            let data = random_volume(n, 41);
+            let mut rng = StdRng::seed_from_u64(43);
+            for i in 0..2000 {
+                let x = if i % 10 == 0 {
+                    f64::from(rng.random_range(-3..8))
+                } else {
+                    rng.random_range(-3.0..8.0)
+                };
+                let jet = kernel.jet(x);
+                let (v, s) = (&jet.value[..jet.len], &jet.slope[..jet.len]);
+                assert!(v.iter().map(|w| w.abs()).sum::<f64>() <= K::VALUE_SUM + 1e-12);
+                assert!(s.iter().map(|w| w.abs()).sum::<f64>() <= K::SLOPE_SUM + 1e-12);
+                assert!(s.iter().sum::<f64>().abs() < 1e-12, "{x}: slopes sum to 0");
+                for (j, &w) in v.iter().enumerate() {
+                    let want = kernel.eval(x - (jet.start + j as i64) as f64);
+                    assert!((w - want).abs() < 1e-15, "{x} tap {j}: {w} vs {want}");
+                }
+            }
+            // The value the jets interpolate is the careful lookup's, up to its f32 weights.
+            let vol = VolView::new(&data, n);
+            for _ in 0..200 {
+                let g = [0, 1, 2].map(|a| rng.random_range(-2.0..n[a] as f64 + 1.0));
+                let jet = g.map(|x| kernel.jet(x));
+                let mut value = 0.0;
+                for (j2, w2) in jet[2].value[..jet[2].len].iter().enumerate() {
+                    for (j1, w1) in jet[1].value[..jet[1].len].iter().enumerate() {
+                        for (j0, w0) in jet[0].value[..jet[0].len].iter().enumerate() {
+                            let i = [j0, j1, j2].map(|j| j as i64);
+                            let i = [0, 1, 2].map(|a| jet[a].start + i[a]);
+                            if (0..3).all(|a| (0..n[a] as i64).contains(&i[a])) {
+                                let v = data
+                                    [i[0] as usize + n[0] * (i[1] as usize + n[1] * i[2] as usize)];
+                                value += w0 * w1 * w2 * f64::from(v);
+                            }
+                        }
+                    }
+                }
+                let careful = f64::from(vol.careful(kernel, g, TapRule::ZeroPadded));
+                assert!(
+                    (value - careful).abs() < 1e-5,
+                    "{g:?}: {value} vs {careful}"
+                );
+            }
+        }
+        check(Linear);
+        check(Cubic);
     }
 
     #[test]
