@@ -22,8 +22,7 @@ pub struct View {
     pub lattice: ImageLattice,
     /// Depth `t` of the slice plane, mm.
     pub depth_mm: f64,
-    /// Depth cue and light (ffp; the depth cue also for `sum`): [`Cue::none`] for the plain
-    /// projection.
+    /// Depth cue and light (ffp and `sum`): [`Cue::none`] for the plain projection.
     pub cue: Cue,
 }
 
@@ -537,7 +536,7 @@ impl Renderer {
         let pool = self.pool.clone();
         let (core, volume, limits) = (&mut self.core, &self.volume, &self.limits);
         let details = install(pool.as_deref(), || {
-            render_core(core, volume, limits, view, out, control)
+            render_core(core, volume, limits, view, &cue, out, control)
         })?;
         let view_ms = match &details {
             ViewDetails::Ffp(r) => r.view_ms,
@@ -565,15 +564,10 @@ impl Renderer {
             self.method,
             Method::Ray(o) if o.method == ffp_raycast::RayMethod::Sum
         );
-        let fits = match self.method {
-            Method::Ffp(_) => true,
-            _ if ray_sum => cue.light.is_none(),
-            _ => cue.is_plain(),
-        };
-        if !fits {
+        if !(matches!(self.method, Method::Ffp(_)) || ray_sum || cue.is_plain()) {
             return Err(EngineError::Request(format!(
-                "a depth cue applies to the transparent projections ffp and sum, shading to ffp; \
-                 not to {}",
+                "a depth cue and shading apply to the transparent projections ffp and sum; not \
+                 to {}",
                 self.method.name()
             )));
         }
@@ -646,11 +640,26 @@ fn depth_weighted(
     Ok(Volume::from_vec(dims, volume.spacing(), data)?)
 }
 
+/// The light of a shaded `sum` of `volume` at `rotation` for the ray caster: `S (l1, l2, l3)` and
+/// the depth cue's weight `w(t) = 1 - C (t + R) / (2 R)` as `w(0) + w'(0) t`.
+fn ray_shading(
+    volume: &Volume<f32>,
+    cue: &Cue,
+    light: &ffp_fourier::Light,
+) -> ffp_raycast::Shading {
+    let r = ffp_fourier::cue::half_diagonal_mm(volume.dims().get(), volume.spacing().mm());
+    ffp_raycast::Shading {
+        light_mm: light.direction.map(|l| l * light.strength),
+        depth_weight: [cue.weight(0.0, r), -cue.depth_cue / (2.0 * r)],
+    }
+}
+
 fn render_core(
     core: &mut Core,
     volume: &Volume<f32>,
     limits: &Limits,
     view: &View,
+    cue: &Cue,
     out: &mut [f32],
     control: &Control,
 ) -> Result<ViewDetails> {
@@ -668,22 +677,50 @@ fn render_core(
             ViewDetails::Mpr
         }
         Core::Ray { caster, options } => {
+            // A light of strength 0 is none: the unshaded sum, bit for bit.
+            let light = cue.light.filter(|l| l.strength > 0.0);
+            let parts = if light.is_some() { 2 } else { 1 };
             // The depth-cued sum casts rays through the voxels weighted by w(r3 . x_i), the
             // volume whose exact transparent projection defines the depth-cued view, so that the
             // two compare as plain `sum` and `ffp` do (the weight is positive at every voxel
             // centre: the farthest corner of the box, where a full cue reaches 0, is none).
-            let weighted = (view.cue.depth_cue > 0.0)
-                .then(|| depth_weighted(volume, rotation, &view.cue, limits))
+            let weighted = (cue.depth_cue > 0.0)
+                .then(|| depth_weighted(volume, rotation, cue, limits))
                 .transpose()?;
             let own = weighted
                 .as_ref()
                 .map(|w| RayCaster::with_limits(w, *limits))
                 .transpose()?;
-            let stats = own
+            let mut stats = own
                 .as_ref()
                 .unwrap_or(caster)
-                .render_into(rotation, lattice, options, out, control)
+                .render_into(rotation, lattice, options, out, &control.part(0, parts))
                 .map_err(cancel_ray)?;
+            if let Some(light) = light {
+                // Shading adds the light along the gradient of the unweighted voxels'
+                // interpolant, weighed by the depth cue, on the same nodes (CONVENTIONS.md).
+                drop(own);
+                drop(weighted);
+                let mut term = limits.alloc("the shading term", lattice.len(), 0.0f32)?;
+                let lit = caster
+                    .render_light_into(
+                        rotation,
+                        lattice,
+                        &options.sampling,
+                        &ray_shading(volume, cue, &light),
+                        &mut term,
+                        &control.part(1, parts),
+                    )
+                    .map_err(cancel_ray)?;
+                for (o, t) in out.iter_mut().zip(&term) {
+                    *o += *t;
+                }
+                stats = RayStats {
+                    samples: stats.samples + lit.samples,
+                    samples_skipped: stats.samples_skipped + lit.samples_skipped,
+                    ..stats
+                };
+            }
             ViewDetails::Rays {
                 stats,
                 band_limit: None,

@@ -213,11 +213,12 @@ pub struct MethodRequest {
     /// ffp and sum: the linear depth cue `C` in `[0, 1]` (nearest points weigh 1, the farthest
     /// `1 - C`; see `ffp_fourier::cue`).
     pub depth_cue: Option<f64>,
-    /// ffp: shading by a directional light travelling along `(l1, l2, l3)` in view coordinates
-    /// (default `(1, 1, 1)`, from the upper left and the viewer's side, when `shade` is given).
+    /// ffp and sum: shading by a directional light travelling along `(l1, l2, l3)` in view
+    /// coordinates (default `(1, 1, 1)`, from the upper left and the viewer's side, when `shade`
+    /// is given).
     pub light: Option<[f64; 3]>,
-    /// ffp: the shading's strength, mm (default the smallest voxel spacing when `light` is
-    /// given).
+    /// ffp and sum: the shading's strength, mm (default the smallest voxel spacing when `light`
+    /// is given).
     pub shade: Option<f64>,
 }
 
@@ -298,7 +299,7 @@ impl MethodRequest {
     /// # Errors
     /// [`EngineError::Request`] naming the option: a depth cue outside `[0, 1]`, a light of zero
     /// length or not finite, a negative strength, or any of them for a method they do not apply
-    /// to (the depth cue to ffp and sum, the light to ffp).
+    /// to (both apply to ffp and sum, not to the band-limited sum).
     pub fn cue(&self, voxel_mm: f64, spelling: Spelling) -> Result<Cue> {
         let o = |n: &str| spelling.option(n);
         if self.depth_cue.is_some() && !matches!(self.method, MethodName::Ffp | MethodName::Sum) {
@@ -307,18 +308,24 @@ impl MethodRequest {
                 o("depth_cue")
             )));
         }
-        if self.depth_cue.is_some() && self.band_limit {
+        let shading = self.light.is_some() || self.shade.is_some();
+        if shading && !matches!(self.method, MethodName::Ffp | MethodName::Sum) {
             return Err(request(format!(
-                "{} and {} do not go together (the band limit is ffp's own; use the method ffp)",
-                o("depth_cue"),
-                o("band_limit")
+                "{} apply to the transparent projections ffp and sum",
+                spelling.list(&["light", "shade"])
             )));
         }
-        let shading = self.light.is_some() || self.shade.is_some();
-        if shading && self.method != MethodName::Ffp {
+        if (self.depth_cue.is_some() || shading) && self.band_limit {
+            let given = [
+                ("depth_cue", self.depth_cue.is_some()),
+                ("light", self.light.is_some()),
+                ("shade", self.shade.is_some()),
+                ("band_limit", true),
+            ];
+            let names: Vec<&str> = given.iter().filter(|g| g.1).map(|g| g.0).collect();
             return Err(request(format!(
-                "{} apply to the method ffp (the ray caster does not shade yet)",
-                spelling.list(&["light", "shade"])
+                "{} do not go together (the band limit is ffp's own; use the method ffp)",
+                spelling.list(&names)
             )));
         }
         let light = shading.then(|| Light {
@@ -611,9 +618,20 @@ mod tests {
                 .light
                 .is_none()
         );
+        let c = cued(MethodName::Sum, Some(0.5), None, Some(1.5))
+            .cue(0.8, Spelling::Cli)
+            .unwrap();
+        assert_eq!(c.light.unwrap().strength, 1.5);
         for (bad, word) in [
             (cued(MethodName::Mip, Some(0.5), None, None), "--depth-cue"),
-            (cued(MethodName::Sum, None, None, Some(1.0)), "--light"),
+            (cued(MethodName::Mip, None, None, Some(1.0)), "--light"),
+            (
+                MethodRequest {
+                    band_limit: true,
+                    ..cued(MethodName::Sum, None, Some([1.0, 0.0, 0.0]), None)
+                },
+                "--light and --band-limit",
+            ),
             (cued(MethodName::Ffp, Some(1.5), None, None), "--depth-cue"),
             (cued(MethodName::Ffp, None, Some([0.0; 3]), None), "--light"),
             (cued(MethodName::Ffp, None, None, Some(-1.0)), "--shade"),

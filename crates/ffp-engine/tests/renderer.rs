@@ -292,22 +292,134 @@ fn turning_avx2_off_gives_the_same_bits() {
     }
 }
 
-#[test]
-fn depth_cued_ffp_and_sum_agree_as_their_plain_views_do() {
-    use ffp_fourier::{Cue, PrepareOptions};
-    // Smooth, so that point-sampled rays and the band-limited answer agree closely: two
-    // Gaussians at different depths.
+/// Two Gaussians at different depths (widths 3 and 2.5 voxels): smooth, so that point-sampled
+/// rays and the band-limited answer agree closely; values below `floor` set to 0.
+fn two_gaussians(floor: f32) -> Arc<Volume<f32>> {
     let dims = ffp_core::Dims::new([32, 28, 24]).unwrap();
-    let v = Arc::new(
+    Arc::new(
         Volume::from_fn(dims, ffp_core::Spacing::isotropic_mm(1.0), |i| {
             let g = |c: [f64; 3], sd: f64| {
                 let r2: f64 = (0..3).map(|a| (i[a] as f64 - c[a]).powi(2)).sum();
                 (-r2 / (2.0 * sd * sd)).exp()
             };
-            (g([12.0, 14.0, 6.0], 3.0) + 0.7 * g([19.0, 13.0, 17.0], 2.5)) as f32
+            let v = (g([12.0, 14.0, 6.0], 3.0) + 0.7 * g([19.0, 13.0, 17.0], 2.5)) as f32;
+            if v < floor { 0.0 } else { v }
         })
         .unwrap(),
+    )
+}
+
+/// The shaded image is the depth-cued one `V` plus the light's `S G`. Against ffp's exact answer
+/// the ray caster's `V` errs as the cued sum does (measured here, `e_V`), and its `S G` as the
+/// gradient of its trilinear interpolant does: for a Gaussian of width `sigma` voxels the
+/// central difference's `sqrt(15/4) / (6 sigma^2)` of the in-plane light's image, times
+/// `|l| / |(l1, l2)|` for the light's component along the rays, which errs as much though its exact
+/// sum is small (`ffp-raycast`'s `tests/shading.rs` derives and tests this against the closed
+/// form). So `||shaded sum - shaded ffp|| <= e_V ||V|| + e_G ||S G||`, with `sigma` the narrower
+/// blob's, `V` and `S G` from ffp (`S G` = shaded - cued), and ffp's own error (1e-3 of each
+/// part) on top.
+#[test]
+fn shaded_ffp_and_sum_agree_as_their_plain_views_do() {
+    use ffp_core::metrics::rel_l2;
+    use ffp_fourier::{Cue, Light, PrepareOptions};
+    let v = two_gaussians(0.0);
+    let view = oblique(&v);
+    let l = [0.5, -0.6, 0.62];
+    let cue = |depth_cue, strength| Cue {
+        depth_cue,
+        light: Some(Light {
+            direction: l,
+            strength,
+        }),
+    };
+    let cued = view.with_cue(Cue::depth(0.8));
+    let shaded = view.with_cue(cue(0.8, 2.0));
+    let ffp = |view: &View| {
+        let method = Method::Ffp(PrepareOptions {
+            depth_cue: true,
+            ..PrepareOptions::default()
+        });
+        render(&v, method, view)
+    };
+    let sum = |view: &View| render(&v, Method::ray(RayMethod::Sum), view);
+    let as64 = |x: &[f32]| x.iter().map(|&y| f64::from(y)).collect::<Vec<_>>();
+    let norm = |x: &[f32]| x.iter().map(|&y| f64::from(y).powi(2)).sum::<f64>().sqrt();
+    let (ffp_cued, ffp_shaded) = (ffp(&cued), ffp(&shaded));
+    let (sum_cued, sum_shaded) = (sum(&cued), sum(&shaded));
+    let e_v = rel_l2(&ffp_cued, &as64(&sum_cued));
+    let light: Vec<f32> = ffp_shaded
+        .iter()
+        .zip(&ffp_cued)
+        .map(|(a, b)| a - b)
+        .collect();
+    let l12 = l[0_usize].hypot(l[1]);
+    let len = (l12 * l12 + l[2] * l[2]).sqrt();
+    let sigma: f64 = 2.5;
+    let e_g = (15.0f64 / 4.0).sqrt() / (6.0 * sigma * sigma) * len / l12;
+    let bound = ((e_v + 1e-3) * norm(&ffp_cued) + (e_g + 1e-3) * norm(&light)) / norm(&ffp_shaded);
+    let err = rel_l2(&ffp_shaded, &as64(&sum_shaded));
+    let plain = rel_l2(&ffp(&view), &as64(&sum(&view)));
+    eprintln!(
+        "plain {plain:.3e}, cued {e_v:.3e}, shaded {err:.3e} (bound {bound:.3e}); light part {:.3e} of the image",
+        norm(&light) / norm(&ffp_shaded)
     );
+    assert!(err < bound, "shaded {err:.3e}, bound {bound:.3e}");
+    // The light changed the picture by far more than that, in the ray caster as in ffp.
+    let change = rel_l2(&sum_shaded, &as64(&sum_cued));
+    assert!(change > 4.0 * err, "change {change:.3e}, shaded {err:.3e}");
+    // A light of strength 0 is the cued sum, bit for bit; skipping changes nothing (on a volume
+    // with empty bricks, which these Gaussians have not: the same cut off at 1e-3), and the
+    // light's samples are counted.
+    assert!(same_bits(&sum(&view.with_cue(cue(0.8, 0.0))), &sum_cued));
+    let blobs = two_gaussians(1e-3);
+    let lit = oblique(&blobs).with_cue(cue(0.5, 1.0));
+    let skipping = |skipping| {
+        let method = Method::Ray(RayOptions {
+            method: RayMethod::Sum,
+            sampling: SamplingOptions {
+                skipping,
+                ..SamplingOptions::default()
+            },
+        });
+        let mut r = Renderer::prepare(
+            Arc::clone(&blobs),
+            method,
+            &Limits::system(),
+            &Control::none(),
+        )
+        .unwrap();
+        let image = r.render(&lit).unwrap();
+        let ViewDetails::Rays { stats, .. } = image.report.details else {
+            panic!("a ray-cast view reports rays");
+        };
+        (image.data, stats)
+    };
+    let (on, on_stats) = skipping(ffp_raycast::Skipping::Bricks);
+    let (off, off_stats) = skipping(ffp_raycast::Skipping::Off);
+    assert!(same_bits(&on, &off));
+    assert!(on_stats.samples_skipped > 0);
+    assert_eq!(on_stats.samples_due(), off_stats.samples_due());
+    let cued_blobs = render(
+        &blobs,
+        Method::ray(RayMethod::Sum),
+        &oblique(&blobs).with_cue(Cue::depth(0.5)),
+    );
+    assert!(!same_bits(&on, &cued_blobs));
+    // The other ray methods refuse a light.
+    let mut mip = Renderer::prepare(
+        Arc::clone(&blobs),
+        Method::ray(RayMethod::Mip),
+        &Limits::system(),
+        &Control::none(),
+    )
+    .unwrap();
+    assert!(matches!(mip.render(&lit), Err(EngineError::Request(_))));
+}
+
+#[test]
+fn depth_cued_ffp_and_sum_agree_as_their_plain_views_do() {
+    use ffp_fourier::{Cue, PrepareOptions};
+    let v = two_gaussians(0.0);
     let view = oblique(&v);
     let cued_view = view.with_cue(Cue::depth(0.8));
     let ffp = |view: &View, depth_cue| {
@@ -331,26 +443,11 @@ fn depth_cued_ffp_and_sum_agree_as_their_plain_views_do() {
     // And the cue changed the picture by far more than that.
     let change = ffp_core::metrics::rel_l2(&cued_sum, &as64(&sum(&view)));
     assert!(change > 2.0 * cued, "change {change:.3e}, cued {cued:.3e}");
-    // A zero cue is the plain sum, bit for bit; shading is refused by the ray caster.
+    // A zero cue is the plain sum, bit for bit; the other ray methods refuse a cue.
     assert!(same_bits(
         &sum(&view.with_cue(Cue::depth(0.0))),
         &sum(&view)
     ));
-    let lit = view.with_cue(Cue {
-        depth_cue: 0.5,
-        light: Some(ffp_fourier::Light {
-            direction: [1.0, 0.0, 0.0],
-            strength: 1.0,
-        }),
-    });
-    let mut r = Renderer::prepare(
-        Arc::clone(&v),
-        Method::ray(RayMethod::Sum),
-        &Limits::system(),
-        &Control::none(),
-    )
-    .unwrap();
-    assert!(matches!(r.render(&lit), Err(EngineError::Request(_))));
     let mut mip = Renderer::prepare(
         Arc::clone(&v),
         Method::ray(RayMethod::Mip),
