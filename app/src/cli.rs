@@ -217,12 +217,12 @@ pub struct MethodArgs {
     /// 1 - C (CONVENTIONS.md), so front and back views differ.
     #[arg(long, value_name = "C", allow_hyphen_values = true, value_parser = parse::finite_f64)]
     pub depth_cue: Option<f64>,
-    /// ffp: shade by a directional light travelling along L1,L2,L3 in view coordinates (u to the
-    /// right, v down the image, rays away from the viewer; default 1,1,1 with --shade).
+    /// ffp, sum: shade by a directional light travelling along L1,L2,L3 in view coordinates (u to
+    /// the right, v down the image, rays away from the viewer; default 1,1,1 with --shade).
     #[arg(long, value_name = "L1,L2,L3", allow_hyphen_values = true)]
     pub light: Option<String>,
-    /// ffp: shading strength in mm, how far along the gradient the light reaches (default the
-    /// smallest voxel spacing with --light).
+    /// ffp, sum: shading strength in mm, how far along the gradient the light reaches (default
+    /// the smallest voxel spacing with --light).
     #[arg(long, value_name = "MM", allow_hyphen_values = true, value_parser = parse::non_negative_f64)]
     pub shade: Option<f64>,
 }

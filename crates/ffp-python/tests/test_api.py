@@ -130,6 +130,12 @@ CASES = [
     ),
     ("phantom:vessels:40", "ffp", {"light": (0.0, 1.0, 0.0)}, ["--light", "0,1,0"]),
     ("phantom:vessels:40", "sum", {"depth_cue": 1.0}, ["--depth-cue", "1"]),
+    (
+        "phantom:vessels:40",
+        "sum",
+        {"depth_cue": 0.5, "light": (1.0, -1.0, 0.5), "shade": 2.0},
+        ["--depth-cue", "0.5", "--light", "1,-1,0.5", "--shade", "2"],
+    ),
 ]
 
 
@@ -306,7 +312,9 @@ def test_bad_arguments_are_value_errors_that_name_the_option(shepp):
     with pytest.raises(ValueError, match="light"):
         ffp.Renderer(shepp, "ffp", light=(0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="light"):
-        ffp.Renderer(shepp, "sum", shade=1.0)
+        ffp.Renderer(shepp, "mip", shade=1.0)
+    with pytest.raises(ValueError, match="band_limit"):
+        ffp.Renderer(shepp, "sum", band_limit=True, light=(1.0, 0.0, 0.0))
 
 
 def test_the_memory_budget_is_a_memory_error_naming_the_bytes(shepp):

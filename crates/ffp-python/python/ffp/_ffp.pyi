@@ -64,7 +64,7 @@ class Renderer:
     renders on a pool of that many threads; ``memory_limit`` caps every allocation.
     ``depth_cue`` (``ffp``, ``sum``; 0 to 1) weighs points nearest the viewer 1 and the farthest
     ``1 - depth_cue``; ``light`` (a direction in view coordinates, the way the light travels) and
-    ``shade`` (mm) shade an ``ffp`` view (see CONVENTIONS.md).
+    ``shade`` (mm) shade an ``ffp`` or ``sum`` view (see CONVENTIONS.md).
     """
 
     def __init__(
