@@ -3,7 +3,9 @@
 //! --toggle-collect='*render_impl*'`).
 //!
 //! `cargo run --release -p ffp-raycast --example raycast_timing -- PHANTOM N METHOD SKIP IMAGE REPS
-//! [ANGLES]` with METHOD `sum|mip|minip|mean|slab20`, SKIP `skip|noskip`, IMAGE `default|NxN|512`,
+//! [ANGLES]` with METHOD `sum|mip|minip|mean|slab20|light` (`light`: the light term of a shaded
+//! sum alone, `RayCaster::render_light_into` with the light 1,1,1 at 1 mm and no depth cue),
+//! SKIP `skip|noskip`, IMAGE `default|NxN|512`,
 //! ANGLES `alpha,beta,gamma` in degrees (default `30,20,10`, whose rays run mostly along the third
 //! array axis; `0,70,0` along the first, `70,0,0` along the second). REPS = 0 stops before
 //! rendering, so that the instructions of one render are the difference of two runs.
@@ -13,7 +15,9 @@ use std::time::Instant;
 
 use ffp_core::{Angles, Control, Dims, ImageLattice, Rotation, Spacing};
 use ffp_phantom::Phantom;
-use ffp_raycast::{RayCaster, RayMethod, RayOptions, SamplingOptions, Skipping, SlabOptions};
+use ffp_raycast::{
+    RayCaster, RayMethod, RayOptions, SamplingOptions, Shading, Skipping, SlabOptions,
+};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -68,6 +72,16 @@ fn main() {
                 &lattice,
                 &slab,
                 &sampling,
+                &mut out,
+                &Control::none(),
+            )
+        } else if method == "light" {
+            let light = Shading::new([1.0 / 3f64.sqrt(); 3]);
+            caster.render_light_into(
+                &rotation,
+                &lattice,
+                &sampling,
+                &light,
                 &mut out,
                 &Control::none(),
             )

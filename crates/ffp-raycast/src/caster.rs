@@ -478,7 +478,7 @@ impl<'v> RayCaster<'v> {
         }
         if let Some(light) = light {
             let slices = match node_lattice {
-                NodeLattice::Slices { axes } => Some(axes[0]),
+                NodeLattice::Slices { axes } => Some(axes),
                 NodeLattice::Step { .. } => None,
             };
             let stats = if cubic {
@@ -532,7 +532,7 @@ impl<'v> RayCaster<'v> {
         kernel: K,
         light: &Shading,
         rotation: &Rotation,
-        slices: Option<usize>,
+        slices: Option<[usize; 3]>,
         ctx: &Ctx<'_>,
         geometry: &RayGeometry,
         out: &mut [f32],

@@ -38,6 +38,17 @@
 //!
 //! Sums accumulate in f64 (samples are f32), so rays of millions of samples do not drift.
 //!
+//! # Shading
+//!
+//! [`RayCaster::render_light_into`] renders the light term of a shaded `sum` (CONVENTIONS.md,
+//! "Depth cue and shading"): `S sum_k omega_k w(t_k) L . grad f~(x_k)` on the nodes and weights of
+//! the whole-ray `sum`, with `grad f~` the exact gradient (mm^-1) of the same zero-padded
+//! interpolant; on a face of the cells, where a trilinear derivative jumps, the mean of its two
+//! one-sided values, the central difference. Every Joseph node lies on such a face of its
+//! dominant axis, and Joseph's light term also takes the planes `-1` and `n` of that axis, where
+//! `f~` is 0 but its gradient is not. A shaded view is the (depth-cued) `sum` plus this term. Its
+//! nodes take 12 taps in f64, and bricks of zeros are skipped with a halo of one brick.
+//!
 //! # Skipping
 //!
 //! With [`Skipping::Bricks`] (the default), 8^3-cell bricks with their value bounds let MIP skip

@@ -622,15 +622,20 @@ pub(crate) struct LightNodes<K> {
     /// The depth weight as an affine function of the continuous index: `w = w0 + beta . g`.
     pub w0: f64,
     pub beta: [f64; 3],
-    /// The axis whose voxel planes carry the nodes (Joseph's lattice), if they lie on planes.
-    pub slices: Option<usize>,
+    /// The axes `[ax, b, c]` of Joseph's lattice, whose voxel planes of `ax` carry the nodes, if
+    /// they lie on planes.
+    pub slices: Option<[usize; 3]>,
 }
 
 impl<K: GradientKernel> LightNodes<K> {
     #[inline]
+    fn weight(&self, g: [f64; 3]) -> f64 {
+        self.w0 + self.beta[0] * g[0] + self.beta[1] * g[1] + self.beta[2] * g[2]
+    }
+
+    #[inline]
     fn at(&self, vol: &VolView<'_>, g: [f64; 3]) -> f32 {
-        let w = self.w0 + self.beta[0] * g[0] + self.beta[1] * g[1] + self.beta[2] * g[2];
-        (w * vol.slope(self.kernel, g, self.e)) as f32
+        (self.weight(g) * vol.slope(self.kernel, g, self.e)) as f32
     }
 }
 
@@ -645,13 +650,19 @@ impl<K: GradientKernel> NodeSampler for LightNodes<K> {
     fn ray(&self, _: &VolView<'_>, _: &Prog, _: i64, _: i64) {}
     #[inline]
     fn node(&self, vol: &VolView<'_>, p: &Prog, k: i64) -> f32 {
-        self.at(vol, p.pos(k))
+        let g = p.pos(k);
+        if let Some(axes) = self.slices
+            && let Some(slope) = self.kernel.on_plane(vol, axes, k, g, self.e)
+        {
+            return (self.weight(g) * slope) as f32;
+        }
+        self.at(vol, g)
     }
     fn careful(&self, vol: &VolView<'_>, g: [f64; 3], _: TapRule) -> f32 {
         self.at(vol, g)
     }
     fn slice_axis(&self) -> Option<usize> {
-        self.slices
+        self.slices.map(|axes| axes[0])
     }
 }
 

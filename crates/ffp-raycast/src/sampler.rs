@@ -191,6 +191,30 @@ pub(crate) trait GradientKernel: Kernel {
     const SLOPE_SUM: f64;
     /// The stencil at coordinate `x` (finite), in f64.
     fn jet(&self, x: f64) -> AxisJet;
+
+    /// [`VolView::slope`] at `g` on the voxel plane `g[axes[0]] = k`, by a shortcut where one
+    /// applies (the same taps and weights, summed in another order, so the same value up to
+    /// rounding); `None` where it does not.
+    #[inline]
+    fn on_plane(
+        &self,
+        vol: &VolView<'_>,
+        axes: [usize; 3],
+        k: i64,
+        g: [f64; 3],
+        e: [f64; 3],
+    ) -> Option<f64> {
+        let _ = (vol, axes, k, g, e);
+        None
+    }
+}
+
+/// `x.floor()` for `|x| < 2^52` by a cast (without SSE4.1 `floor` is a call into libm, which took
+/// 7% of a light term).
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    let i = x as i64 as f64;
+    if i > x { i - 1.0 } else { i }
 }
 
 impl GradientKernel for Linear {
@@ -198,7 +222,7 @@ impl GradientKernel for Linear {
     const SLOPE_SUM: f64 = 2.0;
     #[inline]
     fn jet(&self, x: f64) -> AxisJet {
-        let i = x.floor();
+        let i = floor(x);
         let f = x - i;
         if f == 0.0 {
             // On a face between cells i - 1 and i, where the slope jumps from f_i - f_(i-1) to
@@ -217,6 +241,47 @@ impl GradientKernel for Linear {
                 slope: [-1.0, 1.0, 0.0, 0.0],
             }
         }
+    }
+
+    /// A Joseph node off the cell faces of its plane's two axes, with its slice and the slices on
+    /// either side inside the array and free of NaN: the central difference across the plane of
+    /// the two neighbouring slices' bilinear values, and the bilinear slopes within its own
+    /// slice, from the 12 taps directly (a third of the generic stencil's work).
+    #[inline]
+    fn on_plane(
+        &self,
+        vol: &VolView<'_>,
+        [ax, b, c]: [usize; 3],
+        k: i64,
+        g: [f64; 3],
+        e: [f64; 3],
+    ) -> Option<f64> {
+        let (qb, qc) = (g[b], g[c]);
+        let (ib, ic) = (floor(qb), floor(qc));
+        let (fb, fc) = (qb - ib, qc - ic);
+        let (ib, ic) = (ib as i64, ic as i64);
+        let n = vol.n.map(|m| m as i64);
+        let inside =
+            k >= 1 && k + 1 < n[ax] && ib >= 0 && ib + 1 < n[b] && ic >= 0 && ic + 1 < n[c];
+        if !(inside && fb > 0.0 && fc > 0.0) {
+            return None;
+        }
+        let [sa, sb, sc] = [ax, b, c].map(|a| vol.index_stride[a]);
+        let base = k as usize * sa + ib as usize * sb + ic as usize * sc;
+        let taps = |at: usize| {
+            let d = &vol.data[at..];
+            [d[0], d[sb], d[sc], d[sb + sc]].map(f64::from)
+        };
+        let (lo, mid, hi) = (taps(base - sa), taps(base), taps(base + sa));
+        if lo.iter().chain(&mid).chain(&hi).any(|v| v.is_nan()) {
+            return None;
+        }
+        let (gb, gc) = (1.0 - fb, 1.0 - fc);
+        let bilinear = |t: [f64; 4]| gc * (gb * t[0] + fb * t[1]) + fc * (gb * t[2] + fb * t[3]);
+        let across = 0.5 * (bilinear(hi) - bilinear(lo));
+        let along_b = gc * (mid[1] - mid[0]) + fc * (mid[3] - mid[2]);
+        let along_c = gb * (mid[2] - mid[0]) + fb * (mid[3] - mid[1]);
+        Some(e[ax] * across + e[b] * along_b + e[c] * along_c)
     }
 }
 
@@ -552,6 +617,42 @@ mod tests {
         }
         check(Linear);
         check(Cubic);
+    }
+
+    /// The Joseph shortcut is the generic stencil on the plane, up to rounding, wherever it
+    /// applies, and it applies to nodes off the faces inside the array (and not beyond it, on a
+    /// face of a cell, or next to a NaN voxel, where the generic stencil's rules take over).
+    #[test]
+    fn the_plane_shortcut_is_the_slope() {
+        let n = [6, 5, 7];
+        let mut data = random_volume(n, 51);
+        data[3 + 6 * (2 + 5 * 4)] = f32::NAN;
+        let vol = VolView::new(&data, n);
+        let mut rng = StdRng::seed_from_u64(53);
+        let mut applied = 0;
+        for i in 0..3000 {
+            let ax = i % 3;
+            let axes = [ax, (ax + 1) % 3, (ax + 2) % 3];
+            let k = rng.random_range(-1..=n[ax] as i64);
+            let mut g = [0, 1, 2].map(|a| rng.random_range(-1.2..n[a] as f64 + 0.2));
+            g[ax] = k as f64;
+            if i % 7 == 0 {
+                g[axes[1]] = g[axes[1]].round();
+            }
+            let e = [0, 1, 2].map(|_| rng.random_range(-2.0..2.0));
+            let slope = vol.slope(Linear, g, e);
+            let Some(short) = Linear.on_plane(&vol, axes, k, g, e) else {
+                continue;
+            };
+            applied += 1;
+            let inside = (0..3).all(|a| g[a] > 0.0 && g[a] < (n[a] - 1) as f64);
+            assert!(inside && g[axes[1]].fract() != 0.0, "{g:?} on {ax}");
+            assert!(
+                (short - slope).abs() < 1e-12,
+                "{g:?} on {ax}: {short} vs {slope}"
+            );
+        }
+        assert!(applied > 300, "{applied}");
     }
 
     #[test]
