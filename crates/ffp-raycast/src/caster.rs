@@ -561,7 +561,7 @@ impl<'v> RayCaster<'v> {
             * K::VALUE_SUM
             * (w_centre.abs() + w_mm.abs() * 0.5 * diagonal)
             * diagonal;
-        if !(bound < f64::from(f32::MAX)) {
+        if bound.is_nan() || bound >= f64::from(f32::MAX) {
             return Err(RaycastError::Overflow { max_abs, bound });
         }
         let s = LightNodes {

@@ -66,7 +66,7 @@ fn a_linear_ramp_has_the_closed_form() {
     let c = 0.6;
     let weight = cue_weight(c, big_r);
     let strength = 1.3;
-    let l = DVec3::new(0.4, -0.7, 0.6).normalize();
+    let l = DVec3::new(0.4, -0.7, 0.6).normalize_or_zero();
     let shading = Shading {
         light_mm: (l * strength).to_array(),
         depth_weight: weight,
@@ -169,7 +169,7 @@ fn a_gaussian_blob_has_the_closed_form() {
         let c = 0.7;
         let weight = cue_weight(c, big_r);
         let strength = 1.5;
-        let l = DVec3::new(0.5, -0.6, 0.62).normalize();
+        let l = DVec3::new(0.5, -0.6, 0.62).normalize_or_zero();
         let centre = r.view_from_world(blob.centre);
         let w3 = weight[0] + weight[1] * centre.z;
         let want = reference(&lattice, |s| {
