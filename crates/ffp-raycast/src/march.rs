@@ -688,6 +688,30 @@ pub(crate) trait Acc: Copy {
     fn parts(&self) -> (f64, f64);
 }
 
+/// [`Acc::skip_box`] of the box `lo..=hi` widened by `halo` bricks (a sampler's
+/// [`NodeSampler::HALO`]), in loops of its own: the brick tests call it only where the halo is not
+/// 0, so that `skip_box` keeps the callers it had before the light term, into which it is
+/// inlined (a third caller left its closures as calls: 0.5% more instructions in a plain sum).
+fn skip_widened<A: Acc>(
+    acc: &A,
+    bricks: &Bricks,
+    lo: [usize; 3],
+    hi: [usize; 3],
+    halo: usize,
+) -> bool {
+    let (lo, hi) = bricks.widened(lo, hi, halo);
+    for b2 in lo[2]..=hi[2] {
+        for b1 in lo[1]..=hi[1] {
+            for b0 in lo[0]..=hi[0] {
+                if !acc.skip(bricks, bricks.index_of([b0, b1, b2])) {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
 #[derive(Clone, Copy)]
 pub(crate) struct SumAcc(f64);
 impl Acc for SumAcc {
@@ -970,8 +994,7 @@ impl Ctx<'_> {
                         acc.skip(bricks, b)
                     } else {
                         let c = bricks.coords(b);
-                        let (lo, hi) = bricks.widened(c, c, S::HALO);
-                        acc.skip_box(bricks, lo, hi)
+                        skip_widened(acc, bricks, c, c, S::HALO)
                     };
                     if skip {
                         st.samples_skipped += (next - k) as u64;
@@ -1040,12 +1063,13 @@ impl Ctx<'_> {
             flush(&mut pending, k - 1, acc, st);
             let first = s.ray_cells(&self.vol, p, &ray, k);
             let last = s.ray_cells(&self.vol, p, &ray, end);
-            let mut lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
-            let mut hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
-            if S::HALO > 0 {
-                (lo, hi) = bricks.widened(lo, hi, S::HALO);
-            }
-            let skip = acc.skip_box(bricks, lo, hi);
+            let lo = [0, 1, 2].map(|a| first[a].min(last[a]) >> BRICK_SHIFT);
+            let hi = [0, 1, 2].map(|a| first[a].max(last[a]) >> BRICK_SHIFT);
+            let skip = if S::HALO == 0 {
+                acc.skip_box(bricks, lo, hi)
+            } else {
+                skip_widened(acc, bricks, lo, hi, S::HALO)
+            };
             tests.record(skip);
             if skip {
                 st.samples_skipped += (end - k + 1) as u64;

@@ -635,7 +635,15 @@ mod avx2 {
     /// up to rounding, where truncation to 32 bits is the truncation of the scalar cast.
     pub(super) fn trilinear8(_: Avx2, vol: &VolView<'_>, g: &[[f64; TILE]; 3]) -> [f32; TILE] {
         assert!(vol.tap_stride[0] == 1 && i32::try_from(vol.data.len()).is_ok());
-        let x = g.map(|row| LANE.map(|j| row[j]));
+        // Written out: `g.map(|row| LANE.map(|j| row[j]))` was left as calls (`array::try_map`)
+        // when code elsewhere in the crate changed how it was split for compilation (5% more
+        // instructions in a slab MIP).
+        let mut x = [[0.0; TILE]; 3];
+        for (xa, ga) in x.iter_mut().zip(g) {
+            for (pos, &j) in LANE.iter().enumerate() {
+                xa[pos] = ga[j];
+            }
+        }
         // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
         let v = unsafe { trilinear8_avx2(vol, &x) };
         let mut out = [0f32; TILE];
