@@ -175,11 +175,7 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
                 i.report.kernel,
                 i.report.width,
                 i.report.sigma,
-                if s.spectrum_current() {
-                    ""
-                } else {
-                    " (re-preparing)"
-                }
+                s.spectrum_freshness()
             ))
             .small()
             .color(theme::DIM),

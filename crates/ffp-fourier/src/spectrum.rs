@@ -31,10 +31,12 @@ pub struct PrepareOptions {
     pub preprocess: Preprocess,
     /// Transform only the bounding box of the contributing voxels (default true).
     pub crop_to_support: bool,
-    /// The views will be depth-cued ([`crate::Cue`]): a tolerance picks the setting whose
-    /// depth-cued error meets it ([`Accuracy::resolve_for`]; default false). Plain views of such
-    /// a spectrum are as accurate or more; cued views of a plain one may miss the tolerance by up
-    /// to [`crate::accuracy::derivative_factor`].
+    /// The views will be depth-cued or shaded ([`crate::Cue`]): a tolerance picks the setting
+    /// whose depth-cued error meets it ([`Accuracy::resolve_for`]; default false). Plain views of
+    /// such a spectrum are as accurate or more; cued views of a plain one may miss the tolerance
+    /// by up to [`crate::accuracy::derivative_factor`], and a shaded view's light term weighs
+    /// the high frequencies (where the gridding error is largest) by up to `2 pi S / p`. The
+    /// engine, the command line and the window set it for any cue that is not plain.
     pub depth_cue: bool,
     /// Bytes the stored spectrum may use (default: [`DEFAULT_SPECTRUM_BUDGET`] or the memory
     /// budget of `limits`, whichever is smaller). The accuracy rule picks the oversampling that fits.

@@ -295,7 +295,8 @@ fn cost(ctx: &Context, n: usize, views: usize) -> Result<Vec<CostRow>> {
     Ok(rows)
 }
 
-/// Plain, depth-cued, shaded and ray-cast pictures of `volume` from `angles`, into `dir`.
+/// Plain, depth-cued and shaded pictures of `volume` from `angles`, Fourier and ray-cast, into
+/// `dir`.
 fn pictures_of(
     label: &str,
     volume: std::sync::Arc<Volume<f32>>,
@@ -320,7 +321,7 @@ fn pictures_of(
         &control,
     )?;
     let mut sum = Renderer::prepare(volume, Method::ray(RayMethod::Sum), &limits, &control)?;
-    let cases: [(&str, &str, Cue, bool); 4] = [
+    let cases: [(&str, &str, Cue, bool); 5] = [
         ("plain", "ffp", Cue::none(), false),
         ("depth", "ffp --depth-cue 0.7", cue(None), false),
         (
@@ -333,6 +334,12 @@ fn pictures_of(
             "sum-depth",
             "sum --depth-cue 0.7 (ray cast)",
             cue(None),
+            true,
+        ),
+        (
+            "sum-shaded",
+            "sum --depth-cue 0.7 --light 1,1,1 (ray cast)",
+            cue(Some(strength)),
             true,
         ),
     ];
@@ -541,7 +548,8 @@ pub fn section(r: &Cued, rel: &dyn Fn(&Path) -> String) -> (String, Option<Strin
         md,
         "**Pictures** (`--tol 1e-3`; each picture windowed to its own 0.5-99.5 percentiles; the ray-cast \
          `sum --depth-cue` casts rays through the depth-weighted voxels, the reference of the depth-cued \
-         Fourier view):\n"
+         Fourier view, and with `--light` adds the light along the gradient of its own interpolant, \
+         the reference of the shaded one):\n"
     );
     let mut volumes: Vec<&str> = r.pictures.iter().map(|p| p.volume.as_str()).collect();
     volumes.dedup();

@@ -38,7 +38,7 @@ fn quick_report_writes_markdown_plots_and_data() {
     assert!(dir.join("report/scaling-time.svg").exists());
     assert!(dir.join("report/tradeoff-shepp-logan-24.svg").exists());
     assert!(!summary.headlines.is_empty());
-    for tag in ["plain", "depth", "shaded", "sum-depth"] {
+    for tag in ["plain", "depth", "shaded", "sum-depth", "sum-shaded"] {
         let png = dir.join(format!("report/cued-vessels-{tag}.png"));
         assert!(png.exists(), "{}", png.display());
     }

@@ -634,9 +634,9 @@ fn live_stereo_and_cine_views_carry_the_cue() {
         panic!("{fx:?}")
     };
     assert_eq!((*c, views.len()), (cue, 8));
-    // A live ray-cast sum takes the depth cue, MIP none.
+    // A live ray-cast sum takes the depth cue and the light, MIP neither.
     let fx = apply(&mut s, Command::SetMethod(LiveMethod::Ray(RayMethod::Sum)));
-    assert_eq!(live_cue(&fx).map(|c| c.0), Some(Cue::depth(0.7)));
+    assert_eq!(live_cue(&fx).map(|c| c.0), Some(cue));
     let fx = apply(&mut s, Command::SetMethod(LiveMethod::Ray(RayMethod::Mip)));
     assert_eq!(live_cue(&fx).map(|c| c.0), Some(Cue::none()));
     let status = crate::cue::status(&s).unwrap();
@@ -708,7 +708,9 @@ fn turning_the_cue_on_prepares_a_cued_spectrum_once_and_off_prepares_none() {
 fn a_cancelled_cued_preparation_starts_again_when_the_cue_comes_on_again() {
     let (mut s, _) = ready_state();
     assert_eq!(prepares(&apply(&mut s, Command::SetLight(true))), 1);
+    assert_eq!(s.spectrum_freshness(), " (re-preparing)");
     apply(&mut s, Command::Cancel(JobKind::Prepare));
+    assert_eq!(s.spectrum_freshness(), " (earlier settings)");
     let status = crate::cue::status(&s).unwrap();
     assert!(
         status.contains("cued views may miss the tolerance"),
@@ -755,15 +757,14 @@ fn the_refinement_renders_what_its_method_takes_and_says_what_it_left_out() {
     // The cue does not change a MIP: the refinement stays.
     apply(&mut s, Command::SetDepthCue(0.6));
     assert_eq!(s.images.refined.len(), 1);
-    // The sum takes the depth cue, not the light.
+    // The sum takes all of it, and says nothing is left out.
     apply(&mut s, Command::SetRefineMethod(RayMethod::Sum));
-    assert_eq!(refine(&mut s), Cue::depth(0.6));
+    assert_eq!(refine(&mut s), s.view_cue());
+    assert!(s.view_cue().light.is_some());
     let status = crate::cue::status(&s).unwrap();
-    assert!(status.contains("refined sum: depth cue only"), "{status}");
-    // Moving the light leaves the sum as it is; a new depth cue makes it stale.
+    assert!(!status.contains("refined sum"), "{status}");
+    // Moving the light makes the shaded sum stale.
     apply(&mut s, Command::SetLightDirection([0.0, 1.0, 1.0]));
-    assert_eq!(s.images.refined.len(), 1);
-    apply(&mut s, Command::SetDepthCue(0.5));
     assert!(s.images.refined.is_empty());
 }
 

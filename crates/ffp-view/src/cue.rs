@@ -94,17 +94,12 @@ impl CueSettings {
 
 /// The part of `cue` that `method` renders, and, when something is left out, what and why (for
 /// the status line). The one place that knows what each renderer takes (the engine refuses the
-/// rest: `ffp_engine::Renderer::render`): Fourier projection renders all of it, the ray-cast sum
-/// the depth cue (it does not shade yet), other ray methods neither.
+/// rest: `ffp_engine::Renderer::render`): Fourier projection and the ray-cast sum render all of
+/// it (the sum is the reference of a cued Fourier view), other ray methods neither.
 #[must_use]
 pub fn renders(method: LiveMethod, cue: &Cue) -> (Cue, Option<String>) {
     match method {
-        LiveMethod::Ffp => (*cue, None),
-        LiveMethod::Ray(RayMethod::Sum) => {
-            let shaded = cue.light.is_some_and(|l| l.strength > 0.0);
-            let note = shaded.then(|| "sum: depth cue only, the ray caster does not shade".into());
-            (Cue::depth(cue.depth_cue), note)
-        }
+        LiveMethod::Ffp | LiveMethod::Ray(RayMethod::Sum) => (*cue, None),
         LiveMethod::Ray(_) if cue.is_plain() => (Cue::none(), None),
         LiveMethod::Ray(m) => (
             Cue::none(),
@@ -199,8 +194,8 @@ mod tests {
     }
 
     /// [`renders`] keeps exactly what the engine takes: what it keeps renders, and what it leaves
-    /// out the engine refuses. When the ray caster learns to shade, this fails until `renders`
-    /// passes the light to the sum.
+    /// out the engine refuses (a ray method that learns a cue fails this until `renders` passes
+    /// it on).
     #[test]
     fn renders_keeps_what_the_engine_takes_and_no_less() {
         let volume = Arc::new(

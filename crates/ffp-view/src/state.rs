@@ -657,6 +657,20 @@ impl State {
                 .is_some_and(|i| i.settings == self.ffp)
     }
 
+    /// What the side panel adds to the spectrum's settings: nothing when they are the ones asked
+    /// for, " (re-preparing)" while a preparation of those runs, " (earlier settings)" after one
+    /// was cancelled or failed.
+    #[must_use]
+    pub fn spectrum_freshness(&self) -> &'static str {
+        if self.spectrum_current() {
+            ""
+        } else if self.jobs.get(JobKind::Prepare).running {
+            " (re-preparing)"
+        } else {
+            " (earlier settings)"
+        }
+    }
+
     /// Adds a message, dropping the oldest beyond [`State::MAX_MESSAGES`].
     pub fn say(&mut self, level: Level, text: impl Into<String>) {
         self.messages.push(Message {
