@@ -10,8 +10,8 @@
 //!
 //! With `FFP_CUED=1` it measures depth-cued and shaded views as well (`--depth-cue 0.7 --light
 //! 1,1,1`, the value and its derivative from the same taps), alternating with the plain ones, and
-//! prints their table relative to the same plain reference: what a cost table for spectra
-//! prepared for cued views would hold (the tolerance rule still prices them by the plain table).
+//! prints their table relative to the same plain reference, for
+//! [`ffp_fourier::accuracy::VIEW_COST_CUED`] (the cost of spectra prepared for cued views).
 #![allow(clippy::unwrap_used, clippy::needless_range_loop)] // a developer tool; tables indexed [cue][sigma][width]
 
 use ffp_core::{Angles, ImageLattice, Rotation};

@@ -6,8 +6,9 @@
 //! oversampling as much as with the width, while the taps cost one 8-lane vector chunk per 4 of a
 //! line. Neither alone predicts the cost, so the rule takes, of the settings whose predicted error
 //! meets the tolerance at an oversampling that fits the memory budget, the one of least measured
-//! view cost, [`VIEW_COST`]; within [`COST_TIE`] of it, the smaller `sigma` (preparation time and
-//! memory grow as `sigma^3`).
+//! view cost, [`VIEW_COST`] ([`VIEW_COST_CUED`] for a spectrum prepared for depth-cued and shaded
+//! views); within [`COST_TIE`] of it, the smaller `sigma` (preparation time and memory grow as
+//! `sigma^3`).
 //!
 //! The predictions, [`PREDICTED_ERROR`], are measured, not estimated: the worst relative L2 error
 //! against the direct DFT over hard-edged, textured test objects (all frequencies present) at oblique
@@ -59,6 +60,21 @@ pub const VIEW_COST: [[f64; 9]; 3] = [
     [0.60, 0.76, 0.82, 1.10, 1.20, 1.37, 1.55, 2.28, 2.67],
     [0.61, 0.82, 0.85, 1.19, 1.33, 1.50, 1.76, 2.32, 2.64],
     [0.70, 0.86, 1.00, 1.41, 1.71, 1.89, 2.24, 4.08, 4.39],
+];
+
+/// Measured per-view cost of depth-cued and shaded views (`--depth-cue 0.7 --light 1,1,1`: the
+/// value and its derivative along the view from the same taps) at each setting of
+/// [`PREDICTED_ERROR`], relative to the same plain `w = 4, sigma = 2` view as [`VIEW_COST`]:
+/// `FFP_CUED=1 cargo run --release -p ffp-fourier --example view_cost`, each entry the median of
+/// three runs. A jet's tap costs more than a plain one, so the width weighs more than in
+/// [`VIEW_COST`]: from `w = 4` to `w = 5` a cued view costs 1.6 to 2 times more (the second
+/// 8-lane chunk per line, carried through value and derivative accumulators), so at `--tol 1e-3`
+/// the cheapest cued setting is `w = 5, sigma = 1.5`, not the `w = 6, sigma = 1.25` the plain
+/// table would pick.
+pub const VIEW_COST_CUED: [[f64; 9]; 3] = [
+    [0.69, 0.77, 0.89, 1.66, 2.00, 2.61, 2.71, 4.16, 4.39],
+    [0.70, 0.96, 1.11, 1.81, 2.43, 2.84, 2.96, 4.50, 4.76],
+    [0.83, 1.05, 1.17, 2.28, 2.66, 3.29, 3.44, 4.92, 5.58],
 ];
 
 /// Settings whose [`VIEW_COST`] is within this factor of the cheapest count as tied (the table's
@@ -144,8 +160,14 @@ pub fn derivative_factor(sigma: f64) -> f64 {
 
 /// Of the settings whose predicted error is at most `tol` at an oversampling that `fits`, the one of
 /// least [`VIEW_COST`], preferring the smaller `sigma` within [`COST_TIE`]: `(w, sigma, predicted)`.
-/// With `derivative` the predictions are those of depth-cued views ([`derivative_factor`]).
+/// With `derivative` the predictions are those of depth-cued views ([`derivative_factor`]) and
+/// the costs theirs ([`VIEW_COST_CUED`]).
 fn cheapest(tol: f64, fits: &dyn Fn(f64) -> bool, derivative: bool) -> Option<(usize, f64, f64)> {
+    let costs = if derivative {
+        &VIEW_COST_CUED
+    } else {
+        &VIEW_COST
+    };
     let mut candidates: Vec<(usize, f64, f64, f64)> = Vec::new();
     for (row, &sigma) in SIGMAS.iter().enumerate() {
         if !fits(sigma) {
@@ -159,7 +181,7 @@ fn cheapest(tol: f64, fits: &dyn Fn(f64) -> bool, derivative: bool) -> Option<(u
         for (col, &e) in PREDICTED_ERROR[row].iter().enumerate() {
             let e = e * factor;
             if e <= tol {
-                candidates.push((col + MIN_WIDTH, sigma, e, VIEW_COST[row][col]));
+                candidates.push((col + MIN_WIDTH, sigma, e, costs[row][col]));
             }
         }
     }
@@ -182,7 +204,8 @@ impl Accuracy {
     }
 
     /// [`Accuracy::resolve`] for views that may be depth-cued (`derivative`): a tolerance then
-    /// picks a setting whose depth-cued prediction ([`derivative_factor`]) meets it.
+    /// picks, of the settings whose depth-cued prediction ([`derivative_factor`]) meets it, the
+    /// one of least cued view cost ([`VIEW_COST_CUED`]).
     ///
     /// # Errors
     /// As [`Accuracy::resolve`]; with `derivative`, also a tolerance that no setting's depth-cued
@@ -306,6 +329,43 @@ mod tests {
             .resolve(&|_| true)
             .unwrap();
         assert!(at_floor.predicted_error.unwrap() <= FLOAT32_FLOOR);
+    }
+
+    #[test]
+    fn picks_the_cheapest_cued_setting_whose_cued_prediction_meets_the_tolerance() {
+        for tol in [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 2e-6] {
+            let s = Accuracy::Tolerance(tol)
+                .resolve_for(&|_| true, true)
+                .unwrap();
+            let (w, sigma) = (s.kernel.width(), s.sigma);
+            let row = SIGMAS.iter().position(|&x| x == sigma).unwrap();
+            let cost = VIEW_COST_CUED[row][w - MIN_WIDTH];
+            let predicted = s.predicted_error.unwrap();
+            assert!(predicted <= tol, "tol {tol}: w{w} s{sigma} {predicted}");
+            assert_eq!(
+                predicted,
+                PREDICTED_ERROR[row][w - MIN_WIDTH] * derivative_factor(sigma)
+            );
+            for (r, errors) in PREDICTED_ERROR.iter().enumerate() {
+                for (c, &e) in errors.iter().enumerate() {
+                    if e * derivative_factor(SIGMAS[r]) <= tol {
+                        assert!(
+                            cost <= VIEW_COST_CUED[r][c] * COST_TIE,
+                            "tol {tol}: w{w} s{sigma}"
+                        );
+                    }
+                }
+            }
+        }
+        let s = Accuracy::Tolerance(1e-3)
+            .resolve_for(&|_| true, true)
+            .unwrap();
+        assert_eq!((s.kernel.width(), s.sigma), (5, 1.5));
+        // With room for sigma = 1.25 only, the wider kernel.
+        let s = Accuracy::Tolerance(1e-3)
+            .resolve_for(&|sg| sg <= 1.25, true)
+            .unwrap();
+        assert_eq!((s.kernel.width(), s.sigma), (6, 1.25));
     }
 
     #[test]

@@ -427,9 +427,10 @@ pub fn section(r: &Cued, rel: &dyn Fn(&Path) -> String) -> (String, Option<Strin
          `S L . grad f`, as CONVENTIONS.md defines them. Both come from the same plane of the spectrum as the \
          plain view: the value and its derivative along the view direction, read from the same taps \
          (the gridding kernel's derivative), then a per-sample factor. A spectrum prepared for cued views \
-         (`--depth-cue` given) takes the setting whose cued error meets `--tol`: the derivative weighs each \
+         (a depth cue or light given) takes the setting whose cued error meets `--tol`: the derivative weighs each \
          alias replica by its depth, up to `2 sigma - 1` times more (`accuracy::derivative_factor`); the \
-         settings are priced by the plain views' cost table.\n"
+         settings are priced by the cued views' own cost table (`accuracy::VIEW_COST_CUED`: a jet's tap \
+         costs more than a plain one, so a narrower kernel at a larger oversampling wins).\n"
     );
     let _ = writeln!(
         md,
