@@ -559,7 +559,9 @@ mod wide {
         ) -> (T, T) {
             use super::{CHUNK, MAX_LINE_LANES, jet_axis0, line_chunks};
             use std::arch::x86_64::{
-                _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
+                __m128, __m256, _mm_add_ps, _mm_mul_ps, _mm_set1_ps, _mm256_add_ps,
+                _mm256_broadcast_ps, _mm256_castps256_ps128, _mm256_extractf128_ps,
+                _mm256_loadu_ps, _mm256_mul_ps, _mm256_set_m128, _mm256_set1_ps, _mm256_setzero_ps,
             };
             let [n0, n1, _] = grid.dims;
             let (row, slab_stride) = (T::LANES * n0, T::LANES * n0 * n1);
@@ -569,7 +571,15 @@ mod wide {
             assert!(end <= data.len(), "interior stencil past the grid");
             let mut col = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
             let mut dcol = [[0.0f32; CHUNK]; MAX_LINE_LANES / CHUNK];
-            for c in 0..chunks {
+            // A last chunk of at most half a register's lanes (w = 5 and 6 of complex taps, whose
+            // lines end 2 and 4 lanes into their second chunk) takes one pass: see below.
+            let tail = T::LANES * W - (chunks - 1) * CHUNK;
+            let full = if tail <= CHUNK / 2 {
+                chunks - 1
+            } else {
+                chunks
+            };
+            for c in 0..full {
                 // Two passes over the chunk's lines: the value with axis 2's derivative, then axis
                 // 1's derivative, each accumulator updated in the portable twin's order (so the same
                 // bits). One pass holding both needs more registers than there are, and the
@@ -629,6 +639,59 @@ mod wide {
                         _mm256_mul_ps(acc2, _mm256_set1_ps(dir[2])),
                     )
                 });
+            }
+            if full < chunks {
+                // The short last chunk: its 4 lanes loaded into both halves of a register, the
+                // low half summed with axis 1's weights (the first pass's `slab`), the high half
+                // with its derivative weights (the second pass's `dslab`), so one pass over the
+                // lines does both; then the low half of `acc` is the value's partial sums, its
+                // high half `acc1`'s, and the low half of `acc2` `acc2`'s. Lane by lane the
+                // operations and their order are the two passes', so the same bits.
+                let start = T::LANES * base + full * CHUNK;
+                // Axis 1's weights and derivative weights side by side, made once per point (made
+                // per line they cost more instructions than the line's arithmetic).
+                // SAFETY (the intrinsics below): AVX2 as above.
+                let wyd: [__m256; W] = std::array::from_fn(|j| unsafe {
+                    _mm256_set_m128(_mm_set1_ps(dw[1][j]), _mm_set1_ps(w[1][j]))
+                });
+                let (mut acc, mut acc2) = unsafe { (_mm256_setzero_ps(), _mm256_setzero_ps()) };
+                let mut at_slab = start;
+                for (&wz, &dz) in w[2].iter().zip(&dw[2]) {
+                    let mut slab = unsafe { _mm256_setzero_ps() };
+                    let mut at = at_slab;
+                    for wv in &wyd {
+                        // SAFETY: AVX2 as above; `at + 4 <= at + CHUNK <= end <= data.len()`
+                        // (asserted), so the unaligned 4-lane read stays in `data`; the value
+                        // read is a local, so the broadcast's reference is aligned.
+                        unsafe {
+                            let half: __m128 =
+                                std::ptr::read_unaligned(data.as_ptr().add(at).cast::<__m128>());
+                            let v = _mm256_broadcast_ps(&half);
+                            slab = _mm256_add_ps(slab, _mm256_mul_ps(v, *wv));
+                        }
+                        at += row;
+                    }
+                    unsafe {
+                        acc = _mm256_add_ps(acc, _mm256_mul_ps(slab, _mm256_set1_ps(wz)));
+                        acc2 = _mm256_add_ps(acc2, _mm256_mul_ps(slab, _mm256_set1_ps(dz)));
+                    }
+                    at_slab += slab_stride;
+                }
+                let (value, d) = unsafe {
+                    let d1 = _mm256_extractf128_ps::<1>(acc);
+                    let d2 = _mm256_castps256_ps128(acc2);
+                    (
+                        _mm256_castps256_ps128(acc),
+                        _mm_add_ps(
+                            _mm_mul_ps(d1, _mm_set1_ps(dir[1])),
+                            _mm_mul_ps(d2, _mm_set1_ps(dir[2])),
+                        ),
+                    )
+                };
+                let value: [f32; 4] = bytemuck::cast(value);
+                let d: [f32; 4] = bytemuck::cast(d);
+                col[full][..4].copy_from_slice(&value);
+                dcol[full][..4].copy_from_slice(&d);
             }
             jet_axis0::<T, W>(&col, &dcol, &w[0], &dw[0], dir[0])
         }
@@ -1698,7 +1761,12 @@ mod tests {
             .map(|_| Complex::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
             .collect();
         let real: Vec<f32> = data.iter().map(|c| c.re).collect();
-        for k in kernels() {
+        // Besides the usual kernels, the widths whose complex lines end in a short last chunk
+        // (the jet's one-pass tail): w = 5 and 6, and w = 2 whose one chunk is short.
+        let short_tails = [(5, 1.5), (6, 1.25)].map(|(w, s)| {
+            KernelSpec::ExpSemicircle(ExpSemicircle::for_oversampling(w, s).unwrap())
+        });
+        for k in kernels().into_iter().chain(short_tails) {
             let plane = oblique_plane(
                 dims,
                 [Edge::Clamp, Edge::Wrap, Edge::Zero],
@@ -1770,6 +1838,8 @@ mod tests {
                         1 => exact::<T, K, 1>(self.0, &kernel, self.1, out, self.2),
                         2 => exact::<T, K, 2>(self.0, &kernel, self.1, out, self.2),
                         4 => exact::<T, K, 4>(self.0, &kernel, self.1, out, self.2),
+                        5 => exact::<T, K, 5>(self.0, &kernel, self.1, out, self.2),
+                        6 => exact::<T, K, 6>(self.0, &kernel, self.1, out, self.2),
                         7 => exact::<T, K, 7>(self.0, &kernel, self.1, out, self.2),
                         8 => exact::<T, K, 8>(self.0, &kernel, self.1, out, self.2),
                         w => panic!("add width {w} to this test"),
