@@ -218,7 +218,7 @@ impl<'v> RayCaster<'v> {
         out: &mut [f32],
         control: &Control,
     ) -> Result<RayStats> {
-        self.render_impl(
+        self.render_with(
             rotation,
             lattice,
             options.method,
@@ -227,6 +227,7 @@ impl<'v> RayCaster<'v> {
             out,
             control,
             Order::Fastest,
+            None,
         )
     }
 
@@ -282,7 +283,7 @@ impl<'v> RayCaster<'v> {
             lo: depth_mm - 0.5 * thickness_mm,
             hi: depth_mm + 0.5 * thickness_mm,
         };
-        self.render_impl(
+        self.render_with(
             rotation,
             lattice,
             slab.mode,
@@ -291,6 +292,7 @@ impl<'v> RayCaster<'v> {
             out,
             control,
             Order::Fastest,
+            None,
         )
     }
 
@@ -339,23 +341,6 @@ impl<'v> RayCaster<'v> {
             control,
             Order::Fastest,
             Some(shading),
-        )
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn render_impl(
-        &self,
-        rotation: &Rotation,
-        lattice: &ImageLattice,
-        method: RayMethod,
-        extent: Extent,
-        sampling: &SamplingOptions,
-        out: &mut [f32],
-        control: &Control,
-        order: Order,
-    ) -> Result<RayStats> {
-        self.render_with(
-            rotation, lattice, method, extent, sampling, out, control, order, None,
         )
     }
 
@@ -964,7 +949,7 @@ mod tests {
                     let render = |order| {
                         let mut out = vec![0.0f32; lattice.len()];
                         let st = caster
-                            .render_impl(
+                            .render_with(
                                 &rotation,
                                 &lattice,
                                 method,
@@ -973,6 +958,7 @@ mod tests {
                                 &mut out,
                                 &Control::none(),
                                 order,
+                                None,
                             )
                             .unwrap();
                         (out, st)
