@@ -293,13 +293,13 @@ impl MethodRequest {
         })
     }
 
-    /// Whether the views are cued: a depth cue above 0 or a light of any strength but 0 (the
-    /// default strength, the smallest spacing, is never 0). A Fourier spectrum is then prepared
-    /// for cued views, as the window does, so that a shaded view meets the tolerance with the
-    /// depth cue on or off.
+    /// Whether the views are cued ([`Cue::is_plain`] of [`MethodRequest::cue`] is false; any
+    /// spacing stands in for the default strength, which is never 0). A Fourier spectrum is then
+    /// prepared for cued views, as the window does, so that a shaded view meets the tolerance
+    /// with the depth cue on or off. A cue that `cue` refuses counts as plain here: that call
+    /// reports it.
     fn cued(&self) -> bool {
-        self.depth_cue.is_some_and(|c| c > 0.0)
-            || ((self.light.is_some() || self.shade.is_some()) && self.shade != Some(0.0))
+        self.cue(1.0, Spelling::Cli).is_ok_and(|c| !c.is_plain())
     }
 
     /// The depth cue and light of this request's views, with the shading's default strength

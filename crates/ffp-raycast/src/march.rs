@@ -39,8 +39,10 @@ pub(crate) fn each3<T>(f: impl Fn(usize) -> T) -> [T; 3] {
     [f(0), f(1), f(2)]
 }
 
+/// `x.floor()` as an integer for `|x| < 2^63`, by a cast (without SSE4.1 `f64::floor` is a call
+/// into libm).
 #[inline]
-fn floor_i64(x: f64) -> i64 {
+pub(crate) fn floor_i64(x: f64) -> i64 {
     let i = x as i64;
     if (i as f64) > x { i - 1 } else { i }
 }

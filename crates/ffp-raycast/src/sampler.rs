@@ -5,6 +5,8 @@
 use ffp_core::kernel::{Cubic, Kernel, Linear, MAX_WIDTH, first_tap};
 use ffp_core::memory::prefetch;
 
+use crate::march::floor_i64;
+
 /// How the careful sampler treats taps beyond the array and NaN voxels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum TapRule {
@@ -209,20 +211,14 @@ pub(crate) trait GradientKernel: Kernel {
     }
 }
 
-/// `x.floor()` for `|x| < 2^52` by a cast (without SSE4.1 `floor` is a call into libm, which took
-/// 7% of a light term).
-#[inline(always)]
-fn floor(x: f64) -> f64 {
-    let i = x as i64 as f64;
-    if i > x { i - 1.0 } else { i }
-}
-
 impl GradientKernel for Linear {
     const VALUE_SUM: f64 = 1.0;
     const SLOPE_SUM: f64 = 2.0;
     #[inline]
     fn jet(&self, x: f64) -> AxisJet {
-        let i = floor(x);
+        // `floor_i64`, a cast: without SSE4.1 `x.floor()` is a call into libm, which took 7% of
+        // a light term.
+        let i = floor_i64(x) as f64;
         let f = x - i;
         if f == 0.0 {
             // On a face between cells i - 1 and i, where the slope jumps from f_i - f_(i-1) to
@@ -257,9 +253,8 @@ impl GradientKernel for Linear {
         e: [f64; 3],
     ) -> Option<f64> {
         let (qb, qc) = (g[b], g[c]);
-        let (ib, ic) = (floor(qb), floor(qc));
-        let (fb, fc) = (qb - ib, qc - ic);
-        let (ib, ic) = (ib as i64, ic as i64);
+        let (ib, ic) = (floor_i64(qb), floor_i64(qc));
+        let (fb, fc) = (qb - ib as f64, qc - ic as f64);
         let n = vol.n.map(|m| m as i64);
         let inside =
             k >= 1 && k + 1 < n[ax] && ib >= 0 && ib + 1 < n[b] && ic >= 0 && ic + 1 < n[c];
