@@ -105,8 +105,9 @@ pub enum LutArg {
 /// Options shared by every command that reads a volume.
 #[derive(Debug, Clone, Args)]
 pub struct InputArgs {
-    /// A volume file (.nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .raw), a DICOM folder, or a built-in
-    /// phantom `phantom:NAME[:N1xN2xN3[:D1xD2xD3]]` (shepp-logan, blobs, vessels, ct-head).
+    /// A volume file (.nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .tif/.tiff stacks incl. ImageJ and
+    /// OME-TIFF, .raw), a DICOM folder, a folder of TIFF slices, or a built-in phantom
+    /// `phantom:NAME[:N1xN2xN3[:D1xD2xD3]]` (shepp-logan, blobs, vessels, ct-head).
     pub input: String,
     /// Raw input: dimensions N1xN2xN3 (first index fastest).
     #[arg(long, value_name = "N1xN2xN3")]
@@ -120,9 +121,18 @@ pub struct InputArgs {
     /// Raw input: byte order (little or big; default little).
     #[arg(long, value_name = "little|big")]
     pub raw_endian: Option<String>,
-    /// DICOM folder with several series: the SeriesInstanceUID to open (default: the largest).
+    /// DICOM folder with several series: the SeriesInstanceUID to open (default: the largest);
+    /// OME-TIFF with several images: the image's index, ID or Name (default: the first).
     #[arg(long, value_name = "UID")]
     pub series: Option<String>,
+    /// Multi-channel input (RGB or multi-sample TIFF, ImageJ or OME hyperstack): the channel to
+    /// read, from 0 (default 0; `ffp info` lists how many there are).
+    #[arg(long, value_name = "N")]
+    pub channel: Option<usize>,
+    /// Hyperstack with several time points (ImageJ frames, OME SizeT): the time point, from 0
+    /// (default 0).
+    #[arg(long, value_name = "T")]
+    pub time: Option<usize>,
     /// Let a NRRD `data file` or MetaImage `ElementDataFile` lie outside the header's folder
     /// (refused by default: a header from elsewhere could name any file on the machine).
     #[arg(long)]

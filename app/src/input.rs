@@ -49,6 +49,8 @@ pub fn load(args: &InputArgs) -> Result<Loaded> {
     let opts = ReadOptions {
         raw: raw_options(args)?,
         series: args.series.clone(),
+        channel: args.channel,
+        time: args.time,
         allow_outside_data: args.allow_outside_data,
         limits: limits()?,
     };
@@ -120,6 +122,8 @@ mod tests {
             raw_spacing: None,
             raw_endian: None,
             series: None,
+            channel: None,
+            time: None,
             allow_outside_data: false,
         }
     }
@@ -155,6 +159,26 @@ mod tests {
         a.raw_spacing = Some("0".to_owned());
         let msg = message(&a);
         assert!(msg.starts_with("--raw-spacing: "), "{msg}");
+    }
+
+    #[test]
+    fn channel_and_time_reach_the_reader() {
+        // tifffile's hyperstack: value = ramp + 1000 channel + 2000 time point.
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tests/data/fixtures/tiff_imagej_hyperstack.tif"
+        );
+        let mut a = args(file);
+        assert_eq!(load(&a).unwrap().volume.at([0, 0, 0]), 0.0);
+        a.channel = Some(1);
+        a.time = Some(1);
+        assert_eq!(load(&a).unwrap().volume.at([1, 2, 1]), 3121.0);
+        a.channel = Some(2);
+        let msg = message(&a);
+        assert!(
+            msg.contains("channel 2 does not exist: the file has 2 channels (0 to 1)"),
+            "{msg}"
+        );
     }
 
     #[test]

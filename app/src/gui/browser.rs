@@ -67,6 +67,7 @@ pub fn window(app: &mut WorkstationApp, ctx: &egui::Context) {
                         let shown = match entry.kind {
                             EntryKind::Folder => format!("{}/", entry.name),
                             EntryKind::DicomFolder => format!("{}/  (DICOM)", entry.name),
+                            EntryKind::StackFolder => format!("{}/  (TIFF stack)", entry.name),
                             EntryKind::Volume => entry.name.clone(),
                         };
                         let selected = browser.selected.as_ref() == Some(&entry.path);

@@ -8,8 +8,10 @@
 //!   the scaled identity with voxel `floor(n/2)` at 0 mm), or `.npy` of shape `(n3, n2, n1)`.
 //!
 //! Reader: [`read_volume`] opens NIfTI-1/2 (`.nii`, `.nii.gz`, `.hdr` + `.img`), NRRD (`.nrrd`,
-//! `.nhdr`; raw, gzip, text), MetaImage (`.mha`, `.mhd`; raw or zlib), a DICOM series folder
-//! (feature `dicom`, on by default), or raw samples with [`RawOptions`], into a [`LoadedVolume`]:
+//! `.nhdr`; raw, gzip, text), MetaImage (`.mha`, `.mhd`; raw or zlib), TIFF stacks (multi-page
+//! TIFF and BigTIFF, ImageJ hyperstacks, OME-TIFF, a folder of numbered single-page TIFFs; see
+//! [`tiff_read`]), a DICOM series folder (feature `dicom`, on by default), or raw samples with
+//! [`RawOptions`], into a [`LoadedVolume`]:
 //! the `Volume<f32>` with spacing in mm, the stored [`DataType`], the file's orientation as a RAS+
 //! `world_from_voxel` affine, and notes (skipped volumes, assumed units, gaps in a series).
 //! The memory a header asks for is checked before anything is allocated
@@ -79,6 +81,7 @@ pub mod raw;
 pub mod read;
 pub mod sample;
 pub mod tiff;
+pub mod tiff_read;
 pub mod window;
 
 use std::path::Path;

@@ -48,8 +48,15 @@ pub struct RawOptions {
 pub struct ReadOptions {
     /// Read the file as raw samples with this layout (required for `.raw`, overrides detection).
     pub raw: Option<RawOptions>,
-    /// For a DICOM folder: the `SeriesInstanceUID` to open (default: the series with most slices).
+    /// For a DICOM folder: the `SeriesInstanceUID` to open (default: the series with most
+    /// slices). For an OME-TIFF describing several images: the image, by index, `ID` or `Name`
+    /// (default: the first).
     pub series: Option<String>,
+    /// The channel of a multi-channel file (TIFF samples per pixel, hyperstack channels),
+    /// 0-based; default 0. Asking for one the file does not have is an error.
+    pub channel: Option<usize>,
+    /// The time point of a hyperstack (ImageJ frames, OME `SizeT`), 0-based; default 0.
+    pub time: Option<usize>,
     /// Let a header's data file (NRRD `data file`, MetaImage `ElementDataFile`) lie outside the
     /// header's folder. Off by default: a header from elsewhere could otherwise name
     /// `/etc/shadow` or `../../private.raw` and show that file's bytes as an image.
@@ -60,8 +67,9 @@ pub struct ReadOptions {
 }
 
 /// Extensions and inputs [`read_volume`] accepts.
-pub const VOLUME_IN_EXTENSIONS: &str =
-    ".nii, .nii.gz, .hdr/.img, .nrrd, .nhdr, .mha, .mhd, .raw (with raw options), a DICOM folder";
+pub const VOLUME_IN_EXTENSIONS: &str = ".nii, .nii.gz, .hdr/.img, .nrrd, .nhdr, .mha, .mhd, \
+     .tif/.tiff (stacks, BigTIFF, ImageJ, OME-TIFF), .raw (with raw options), a DICOM folder, \
+     a folder of TIFF slices";
 
 /// Reads a volume, choosing the reader by extension, then by the file's first bytes.
 /// `progress` is called with the fraction of the voxel data read so far (0 to 1).
@@ -75,6 +83,9 @@ pub fn read_volume(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         return raw::read_raw(path, raw_opts, &opts.limits, control);
     }
     if path.is_dir() {
+        if crate::tiff_read::is_stack_folder(path) {
+            return crate::tiff_read::read_folder(path, opts, control);
+        }
         #[cfg(feature = "dicom")]
         return crate::dicom::read_dicom_series(
             path,
@@ -101,6 +112,9 @@ pub fn read_volume(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         (".mhd", Kind::Meta),
         (".dcm", Kind::DicomFile),
     ];
+    if crate::tiff_read::is_tiff_name(&name) {
+        return crate::tiff_read::read(path, opts, control);
+    }
     let kind = match by_ext.iter().find(|(e, _)| name.ends_with(e)) {
         Some((_, k)) => *k,
         None if name.ends_with(".raw") => {
@@ -115,6 +129,7 @@ pub fn read_volume(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         Kind::Nifti => nifti::read(path, opts, control),
         Kind::Nrrd => nrrd::read(path, opts, control),
         Kind::Meta => metaimage::read(path, opts, control),
+        Kind::Tiff => crate::tiff_read::read(path, opts, control),
         #[cfg(feature = "dicom")]
         Kind::DicomFile => crate::dicom::read_dicom_file_series(path, &opts.limits, control),
         #[cfg(not(feature = "dicom"))]
@@ -131,6 +146,7 @@ enum Kind {
     Nifti,
     Nrrd,
     Meta,
+    Tiff,
 }
 
 fn sniff(path: &Path) -> Result<Kind> {
@@ -152,6 +168,11 @@ fn sniff(path: &Path) -> Result<Kind> {
         Ok(Kind::Nifti)
     } else if head.starts_with(b"ObjectType") || head.starts_with(b"NDims") {
         Ok(Kind::Meta)
+    } else if [b"II*\0", b"MM\0*", b"II+\0", b"MM\0+"]
+        .iter()
+        .any(|m| head.starts_with(*m))
+    {
+        Ok(Kind::Tiff)
     } else if head.get(128..132) == Some(b"DICM") {
         Ok(Kind::DicomFile)
     } else {

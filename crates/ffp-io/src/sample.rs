@@ -27,6 +27,8 @@ pub enum DataType {
     U64,
     /// Signed 64-bit.
     I64,
+    /// IEEE 16-bit float (half; TIFF's `SampleFormat` 3 with 16 bits).
+    F16,
     /// IEEE 32-bit float.
     F32,
     /// IEEE 64-bit float.
@@ -39,7 +41,7 @@ impl DataType {
     pub fn size(self) -> usize {
         match self {
             Self::U8 | Self::I8 => 1,
-            Self::U16 | Self::I16 => 2,
+            Self::U16 | Self::I16 | Self::F16 => 2,
             Self::U32 | Self::I32 | Self::F32 => 4,
             Self::U64 | Self::I64 | Self::F64 => 8,
         }
@@ -57,6 +59,7 @@ impl DataType {
             Self::I32 => "i32",
             Self::U64 => "u64",
             Self::I64 => "i64",
+            Self::F16 => "f16",
             Self::F32 => "f32",
             Self::F64 => "f64",
         }
@@ -75,6 +78,7 @@ impl DataType {
             "i32" | "int32" | "int" => Self::I32,
             "u64" | "uint64" => Self::U64,
             "i64" | "int64" => Self::I64,
+            "f16" | "float16" | "half" => Self::F16,
             "f32" | "float32" | "float" => Self::F32,
             "f64" | "float64" | "double" => Self::F64,
             _ => return None,
@@ -141,6 +145,7 @@ fn value(c: &[u8], dtype: DataType, endian: Endian) -> f64 {
         DataType::I32 => f64::from(i32::from_le_bytes(bytes(c, endian))),
         DataType::U64 => u64::from_le_bytes(bytes(c, endian)) as f64,
         DataType::I64 => i64::from_le_bytes(bytes(c, endian)) as f64,
+        DataType::F16 => f64::from(half::f16::from_le_bytes(bytes(c, endian))),
         DataType::F32 => f64::from(f32::from_le_bytes(bytes(c, endian))),
         DataType::F64 => f64::from_le_bytes(bytes(c, endian)),
     }
@@ -365,8 +370,41 @@ mod tests {
     }
 
     #[test]
+    fn half_floats_decode_in_both_byte_orders() {
+        // 1.0 = 0x3c00, -2.0 = 0xc000, 65504 (the largest half) = 0x7bff, 2^-24 (the smallest
+        // subnormal) = 0x0001: exact in f32.
+        let want = [1.0f32, -2.0, 65504.0, 2f32.powi(-24)];
+        let le = [0x00u8, 0x3c, 0x00, 0xc0, 0xff, 0x7b, 0x01, 0x00];
+        let be = [0x3cu8, 0x00, 0xc0, 0x00, 0x7b, 0xff, 0x00, 0x01];
+        for (bytes, endian) in [(le, Endian::Little), (be, Endian::Big)] {
+            let d = Decode {
+                dtype: DataType::F16,
+                endian,
+                scale: None,
+                compressed: false,
+            };
+            let got = read_samples(
+                Path::new("f.raw"),
+                bytes.as_slice(),
+                d,
+                4,
+                &Limits::system(),
+                &Control::none(),
+            )
+            .unwrap();
+            assert_eq!(got, want, "{endian:?}");
+        }
+    }
+
+    #[test]
     fn names_round_trip() {
-        for t in [DataType::U8, DataType::I16, DataType::F64, DataType::U64] {
+        for t in [
+            DataType::U8,
+            DataType::I16,
+            DataType::F16,
+            DataType::F64,
+            DataType::U64,
+        ] {
             assert_eq!(DataType::parse(t.name()), Some(t));
         }
         assert_eq!(DataType::parse("float32"), Some(DataType::F32));

@@ -1,6 +1,9 @@
-//! Files written by independent tools (nibabel, pynrrd, SimpleITK; see
-//! `scripts/make_io_fixtures.py`) read back with what those tools say about them in
-//! `tests/data/fixtures/manifest.json`: dimensions, spacing, sample type, every value, orientation.
+//! Files written by independent tools (nibabel, pynrrd, SimpleITK, pydicom; see
+//! `scripts/make_io_fixtures.py`; tifffile, see `scripts/make_tiff_fixtures.py`) read back with
+//! what those tools say about them in the manifests of `tests/data/fixtures/` (`manifest.json`,
+//! `tiff_manifest.json`): dimensions, spacing, sample type, every value, orientation. An entry may
+//! name its `file` (several entries read one file with different `options`: channel, time point,
+//! series).
 
 // Test helpers outside #[test] functions panic on failure by design, like the tests themselves.
 #![allow(clippy::unwrap_used)]
@@ -23,14 +26,34 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= GEOMETRY_TOL * (1.0 + a.abs().max(b.abs()))
 }
 
+fn options(want: &Value) -> ReadOptions {
+    let o = &want["options"];
+    let index = |k: &str| o.get(k).and_then(Value::as_u64).map(|v| v as usize);
+    ReadOptions {
+        channel: index("channel"),
+        time: index("time"),
+        series: o.get("series").and_then(Value::as_str).map(str::to_owned),
+        ..ReadOptions::default()
+    }
+}
+
 #[test]
 fn every_fixture_matches_its_writer() {
-    let text = std::fs::read_to_string(fixtures().join("manifest.json")).unwrap();
+    check_manifest("manifest.json", 20);
+}
+
+#[test]
+fn every_tiff_fixture_matches_tifffile() {
+    check_manifest("tiff_manifest.json", 20);
+}
+
+fn check_manifest(file: &str, at_least: usize) {
+    let text = std::fs::read_to_string(fixtures().join(file)).unwrap();
     let manifest: Value = serde_json::from_str(&text).unwrap();
     let entries = manifest.as_object().unwrap();
     assert!(
-        entries.len() >= 20,
-        "manifest has {} entries",
+        entries.len() >= at_least,
+        "{file} has {} entries",
         entries.len()
     );
     let mut failures = Vec::new();
@@ -38,8 +61,8 @@ fn every_fixture_matches_its_writer() {
         if name.starts_with("dicom") && !cfg!(feature = "dicom") {
             continue;
         }
-        let path = fixtures().join(name);
-        let got = match read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()) {
+        let path = fixtures().join(want["file"].as_str().unwrap_or(name));
+        let got = match read_volume(&path, &options(want), &ffp_core::Control::none()) {
             Ok(v) => v,
             Err(e) => {
                 failures.push(format!("{name}: {e}"));

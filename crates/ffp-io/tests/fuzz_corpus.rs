@@ -12,12 +12,13 @@ use ffp_core::Limits;
 use ffp_io::{ReadOptions, read_volume};
 
 /// The targets: corpus folder and the extension `fuzz/fuzz_targets/<target>.rs` writes.
-const TARGETS: [(&str, &str); 5] = [
+const TARGETS: [(&str, &str); 6] = [
     ("read_nifti", "nii"),
     ("read_nrrd", "nrrd"),
     ("read_metaimage", "mha"),
     ("read_npy", "npy"),
     ("read_dicom", "dcm"),
+    ("read_tiff", "tif"),
 ];
 
 fn corpus(target: &str) -> PathBuf {

@@ -360,11 +360,14 @@ fn bytes_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
         .ok_or_else(|| value_error(format!("{name} '{text}' is not a byte count")))
 }
 
-/// Reads a volume file, DICOM folder or built-in phantom (`phantom:NAME[:SIZE[:SPACING]]`).
+/// Reads a volume file (NIfTI, NRRD, MetaImage, TIFF stacks), a DICOM or TIFF-slice folder, or a
+/// built-in phantom (`phantom:NAME[:SIZE[:SPACING]]`); `channel` and `time` pick one of a
+/// multi-channel or time-lapse file.
 #[pyfunction]
 #[pyo3(signature = (
     path, *, raw_dims = None, raw_type = None, raw_spacing = None, raw_endian = "little",
-    raw_header_bytes = 0, series = None, allow_outside_data = false, memory_limit = None
+    raw_header_bytes = 0, series = None, channel = None, time = None, allow_outside_data = false,
+    memory_limit = None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn read(
@@ -376,6 +379,8 @@ fn read(
     raw_endian: &str,
     raw_header_bytes: u64,
     series: Option<String>,
+    channel: Option<usize>,
+    time: Option<usize>,
     allow_outside_data: bool,
     memory_limit: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyVolume> {
@@ -411,6 +416,8 @@ fn read(
     let options = ReadOptions {
         raw,
         series,
+        channel,
+        time,
         allow_outside_data,
         limits: limits_of(memory_limit, None)?,
     };

@@ -3,6 +3,7 @@ invariants, and its errors."""
 
 from __future__ import annotations
 
+import json
 import pathlib
 import pickle
 import signal
@@ -77,6 +78,23 @@ def test_read_gives_the_files_values_spacing_and_info(manifest):
         )
         assert v.info["dtype"] == want["dtype"], name
         assert not v.array.flags["WRITEABLE"]
+
+
+def test_read_tiff_stacks_with_channel_and_time():
+    manifest = json.loads((FIXTURES / "tiff_manifest.json").read_text())
+    assert len(manifest) >= 20
+    for key, want in manifest.items():
+        v = ffp.read(FIXTURES / want["file"], **want["options"])
+        assert list(v.shape) == want["dims"], key
+        np.testing.assert_allclose(v.spacing, want["spacing"], rtol=1e-6, err_msg=key)
+        np.testing.assert_allclose(
+            v.array.ravel(order="F"), np.asarray(want["values"], np.float32), rtol=1e-6, err_msg=key
+        )
+        assert v.info["dtype"] == want["dtype"], key
+    with pytest.raises(ValueError, match="time point 2 does not exist"):
+        ffp.read(FIXTURES / "tiff_imagej_hyperstack.tif", time=2)
+    with pytest.raises(OSError, match="pages must agree"):
+        ffp.read(REPO / "tests" / "data" / "bad" / "tiff_mixed_sizes.tif")
 
 
 def test_read_errors():

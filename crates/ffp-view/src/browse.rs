@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 /// File name endings the readers open (matched without regard to case).
-pub const VOLUME_SUFFIXES: [&str; 6] = [".nii", ".nii.gz", ".nrrd", ".nhdr", ".mha", ".mhd"];
+pub const VOLUME_SUFFIXES: [&str; 8] = [
+    ".nii", ".nii.gz", ".nrrd", ".nhdr", ".mha", ".mhd", ".tif", ".tiff",
+];
 
 /// How many entries of a folder are looked at to call it a DICOM folder (a series folder can hold
 /// thousands of files; the first few tell).
@@ -17,6 +19,8 @@ pub enum EntryKind {
     Folder,
     /// A folder that looks like a DICOM series (holds `.dcm` files or a `DICOMDIR`): opened whole.
     DicomFolder,
+    /// A folder of TIFF slices (its files mostly TIFFs): opened whole, as one stack.
+    StackFolder,
     /// A volume file of a known format.
     Volume,
 }
@@ -88,6 +92,8 @@ pub fn list_dir(dir: &Path) -> Result<Vec<Entry>, String> {
         let kind = if path.is_dir() {
             if is_dicom_folder(&path) {
                 EntryKind::DicomFolder
+            } else if ffp_io::tiff_read::is_stack_folder(&path) {
+                EntryKind::StackFolder
             } else {
                 EntryKind::Folder
             }
@@ -198,7 +204,16 @@ mod tests {
 
     #[test]
     fn volume_names_are_matched_without_case() {
-        for n in ["a.nii", "a.NII.GZ", "b.nrrd", "b.nhdr", "c.mha", "c.MHD"] {
+        for n in [
+            "a.nii",
+            "a.NII.GZ",
+            "b.nrrd",
+            "b.nhdr",
+            "c.mha",
+            "c.MHD",
+            "d.tif",
+            "e.ome.TIFF",
+        ] {
             assert!(is_volume_name(n), "{n}");
         }
         for n in ["a.gz", "a.png", "nii", "a.nii.bak", "readme"] {
@@ -212,10 +227,13 @@ mod tests {
         for f in ["b.nii.gz", "A.mha", "notes.txt", ".hidden.nii", "c.png"] {
             std::fs::write(d.join(f), b"x").unwrap();
         }
-        for sub in ["zeta", "Alpha", ".git", "series"] {
+        for sub in ["zeta", "Alpha", ".git", "series", "sheet"] {
             std::fs::create_dir(d.join(sub)).unwrap();
         }
         std::fs::write(d.join("series").join("IM0001.dcm"), b"x").unwrap();
+        for f in ["z_1.tif", "z_2.tif", "notes.txt"] {
+            std::fs::write(d.join("sheet").join(f), b"x").unwrap();
+        }
         let got: Vec<(String, EntryKind)> = list_dir(&d)
             .unwrap()
             .into_iter()
@@ -224,6 +242,7 @@ mod tests {
         let want = [
             ("Alpha", EntryKind::Folder),
             ("series", EntryKind::DicomFolder),
+            ("sheet", EntryKind::StackFolder),
             ("zeta", EntryKind::Folder),
             ("A.mha", EntryKind::Volume),
             ("b.nii.gz", EntryKind::Volume),

@@ -45,10 +45,18 @@ def read(
     raw_endian: str = "little",
     raw_header_bytes: int = 0,
     series: Optional[str] = None,
+    channel: Optional[int] = None,
+    time: Optional[int] = None,
     allow_outside_data: bool = False,
     memory_limit: Optional[_Bytes] = None,
 ) -> Volume:
-    """Reads NIfTI, NRRD, MetaImage, raw, a DICOM folder, or ``phantom:NAME[:SIZE[:SPACING]]``.
+    """Reads NIfTI, NRRD, MetaImage, TIFF stacks (multi-page, BigTIFF, ImageJ hyperstacks,
+    OME-TIFF, a folder of numbered TIFF slices), raw, a DICOM folder, or
+    ``phantom:NAME[:SIZE[:SPACING]]``.
+
+    ``series`` picks a DICOM series (SeriesInstanceUID) or an OME-TIFF image (index, ID or
+    Name); ``channel`` and ``time`` pick one channel and time point of a multi-channel or
+    time-lapse file (default 0; ``info["notes"]`` says how many there are).
 
     The returned volume's array is read-only. Raises ``OSError`` for unreadable or malformed
     files, ``MemoryError`` when the volume exceeds ``memory_limit`` (default: what the system
