@@ -197,9 +197,14 @@ pub struct MethodArgs {
     /// ffp: subtract this background level (negative results become 0) before the transform.
     #[arg(long, value_name = "V", allow_hyphen_values = true, value_parser = parse::finite_f32)]
     pub background: Option<f32>,
-    /// ffp: map Hounsfield units to attenuation (air and scanner padding to 0, water to 1).
+    /// ffp, sum, mean: map Hounsfield units to attenuation (air and scanner padding to 0, water
+    /// to 1). On by default for a CT (DICOM Modality CT, or values that look like HU; `ffp info`
+    /// says which).
     #[arg(long)]
     pub hu: bool,
+    /// ffp, sum, mean: keep a CT's Hounsfield units (turns the CT default off).
+    #[arg(long, conflicts_with = "hu")]
+    pub no_hu: bool,
     /// ffp: memory the spectrum may use (bytes, or with K/M/G suffix; default 3G or less if less is free).
     #[arg(long, value_name = "BYTES")]
     pub memory: Option<String>,

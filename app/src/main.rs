@@ -10,8 +10,6 @@ mod render;
 
 use std::process::ExitCode;
 
-use std::sync::Arc;
-
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use serde_json::{Value, json};
@@ -74,17 +72,19 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
     let picture = output::picture_options(&a.picture, 100)?;
     output::check_image(&a.output, lattice.size(), &picture)?;
     let cue = render::cue(&a.method, volume)?;
-    let mut renderer = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
+    let (mut renderer, hu) = render::prepare(input.volume, &a.method, &a.view, &input.ct)?;
     let image = renderer.render(&render::view_of(rotation, lattice, &a.view, cue))?;
     let report = a.json.then(|| {
-        ffp_engine::json::render(
+        let mut obj = ffp_engine::json::render(
             &renderer,
             a.method.method.name(),
             &a.input.input,
             Some(angles),
             a.view.depth,
             &image,
-        )
+        );
+        obj.insert("hu".into(), json!({"on": hu.on, "why": hu.why}));
+        obj
     });
     // The writers' errors name the file and what failed.
     let summary = output::write_image(&a.output, lattice.size(), image.data, &picture)?;
@@ -122,7 +122,7 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
     let picture = output::picture_options(&a.picture, a.delay)?;
     output::check_cine(&a.output, lattice.size(), a.frames, &picture)?;
     let cue = render::cue(&a.method, volume)?;
-    let mut renderer = render::prepare(Arc::clone(volume), &a.method, &a.view)?;
+    let (mut renderer, hu) = render::prepare(input.volume, &a.method, &a.view, &input.ct)?;
     let views: Vec<_> = rotations
         .iter()
         .map(|&r| render::view_of(r, lattice, &a.view, cue))
@@ -149,6 +149,7 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
             &cue,
         );
         obj.insert("output".into(), json!(a.output.display().to_string()));
+        obj.insert("hu".into(), json!({"on": hu.on, "why": hu.why}));
         obj.insert("axis".into(), json!(a.axis));
         obj.insert("step_deg".into(), json!(step));
         println!("{}", Value::Object(obj));
@@ -177,6 +178,7 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         "max": if st.max.is_finite() { json!(st.max) } else { Value::Null },
         "nan_count": st.nan_count,
         "orientation": input.orientation,
+        "ct": {"is_ct": input.ct.is_ct, "why": input.ct.why},
         "notes": input.notes,
         "memory_bytes": {
             "volume": volume_bytes,
@@ -202,6 +204,16 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         if let Some(o) = input.orientation {
             println!("affine     {o:?}");
         }
+        println!(
+            "ct         {}: {}{}",
+            if input.ct.is_ct { "yes" } else { "no" },
+            input.ct.why,
+            if input.ct.is_ct {
+                " (ffp, sum, mean map HU to attenuation; --no-hu keeps HU)"
+            } else {
+                ""
+            }
+        );
         for n in &input.notes {
             println!("note       {n}");
         }

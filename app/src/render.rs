@@ -6,8 +6,9 @@
 use anyhow::{Context, Result};
 
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
+use ffp_engine::ct::CtGuess;
 use ffp_engine::request::{FfpKernel, Interp, MethodName, SlabMode};
-use ffp_engine::{Control, Method, MethodRequest, Renderer, Spelling, View};
+use ffp_engine::{Control, HuDecision, Method, MethodRequest, Renderer, Spelling, View};
 use ffp_fourier::Cue;
 
 use crate::cli::{self, MethodArgs, ViewArgs};
@@ -47,6 +48,7 @@ pub fn request(args: &MethodArgs) -> Result<MethodRequest> {
         threshold: args.threshold,
         background: args.background,
         hu: args.hu,
+        no_hu: args.no_hu,
         memory,
         interp: match args.interp {
             cli::Interp::Nearest => Interp::Nearest,
@@ -78,19 +80,23 @@ pub fn cue(args: &MethodArgs, volume: &Volume<f32>) -> Result<Cue> {
     Ok(request(args)?.cue(volume.spacing().min_mm(), Spelling::Cli)?)
 }
 
-/// The library method of the command line's options, after refusing options that do not
-/// apply to the method chosen.
-pub fn method(args: &MethodArgs, view: &ViewArgs) -> Result<Method> {
-    Ok(request(args)?.method(view.depth, Spelling::Cli)?)
-}
-
-/// Prepares the renderer of the command line's method for `volume`, with a progress bar.
+/// Prepares the renderer of the command line's method for `volume`, with a progress bar: the
+/// Hounsfield mapping on for a CT (`ct`) and a transparent method unless `--no-hu`, said on
+/// standard error when the default turned it on.
 pub fn prepare(
     volume: std::sync::Arc<Volume<f32>>,
     args: &MethodArgs,
     view: &ViewArgs,
-) -> Result<Renderer> {
-    let method = method(args, view)?;
+    ct: &CtGuess,
+) -> Result<(Renderer, HuDecision)> {
+    let (request, hu) = request(args)?.for_volume(ct);
+    let method: Method = request.method(view.depth, Spelling::Cli)?;
+    if hu.on && !args.hu {
+        eprintln!(
+            "ffp: {}: Hounsfield units mapped to attenuation (--no-hu keeps them)",
+            hu.why
+        );
+    }
     let limits = crate::input::limits()?;
     let bar = progress_bar(if matches!(method, Method::Ffp(_)) {
         "spectrum"
@@ -101,9 +107,16 @@ pub fn prepare(
         let bar = bar.clone();
         move |f| bar.set_position((f * 1000.0) as u64)
     });
-    let renderer = Renderer::prepare(volume, method, &limits, &control);
+    let renderer = Renderer::prepare_request(
+        volume,
+        &request,
+        view.depth,
+        Spelling::Cli,
+        &limits,
+        &control,
+    );
     bar.finish_and_clear();
-    Ok(renderer?)
+    Ok((renderer?, hu))
 }
 
 /// The start angles of the command line.

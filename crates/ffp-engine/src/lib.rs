@@ -32,6 +32,7 @@
 //! # Ok::<(), ffp_engine::EngineError>(())
 //! ```
 
+pub mod ct;
 mod error;
 pub mod json;
 mod method;
@@ -45,7 +46,7 @@ pub use renderer::{
     Image, PrepareDetails, PrepareReport, Renderer, View, ViewDetails, ViewReport, covering_all,
     lattice_for, turntable,
 };
-pub use request::{MethodName, MethodRequest, Spelling};
+pub use request::{HuDecision, MethodName, MethodRequest, Spelling};
 pub use source::{Loaded, Source};
 
 pub use ffp_core::{Angles, Control, ImageLattice, KernelSpec, Limits, Rotation, Volume};

@@ -448,6 +448,30 @@ impl Renderer {
         })
     }
 
+    /// Prepares the method of `request` for views at `depth_mm` (the command line's and
+    /// Python's way in): [`crate::MethodRequest::method`], then [`Renderer::prepare`] on the
+    /// volume, or for a ray-cast `sum` or `mean` with the Hounsfield mapping
+    /// ([`crate::MethodRequest::maps_volume`]) on [`crate::ct::to_attenuation`] of it.
+    ///
+    /// # Errors
+    /// [`EngineError::Request`] for options that do not apply; those of [`Renderer::prepare`].
+    pub fn prepare_request(
+        volume: Arc<Volume<f32>>,
+        request: &crate::MethodRequest,
+        depth_mm: f64,
+        spelling: crate::Spelling,
+        limits: &Limits,
+        control: &Control,
+    ) -> Result<Self> {
+        let method = request.method(depth_mm, spelling)?;
+        let volume = if request.maps_volume() {
+            crate::ct::to_attenuation(volume, limits)?
+        } else {
+            volume
+        };
+        Self::prepare(volume, method, limits, control)
+    }
+
     /// The volume.
     #[must_use]
     pub fn volume(&self) -> &Arc<Volume<f32>> {

@@ -8,6 +8,7 @@ use ffp_core::KernelSpec;
 use ffp_fourier::{Accuracy, Cue, KernelFamily, Light, PrepareOptions, Preprocess};
 use ffp_raycast::{Interpolation, RayMethod, RayOptions, Sampling, SamplingOptions, Skipping};
 
+use crate::ct::CtGuess;
 use crate::{EngineError, Method, Result};
 
 /// How option names are spelled in messages: `--no-crop` on the command line, `no_crop` in
@@ -169,6 +170,16 @@ impl Interp {
     }
 }
 
+/// Whether a request maps Hounsfield units to attenuation, and why
+/// ([`MethodRequest::for_volume`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct HuDecision {
+    /// The mapping is on.
+    pub on: bool,
+    /// Why: "asked for", "turned off", "a CT (DICOM Modality CT)", "not a CT (...)", ...
+    pub why: String,
+}
+
 /// A method by name with every option the command line and the Python package take. The
 /// defaults are the command line's: `ffp` at the tolerance 1e-3, linear interpolation, Joseph
 /// slices with brick skipping, slabs by maximum.
@@ -194,8 +205,11 @@ pub struct MethodRequest {
     pub threshold: Option<f32>,
     /// ffp: subtract this background level (negative results become 0) before the transform.
     pub background: Option<f32>,
-    /// ffp: map Hounsfield units to attenuation.
+    /// ffp, sum, mean: map Hounsfield units to attenuation (`max(HU + 1000, 0) / 1000`). A CT
+    /// gets it by default ([`MethodRequest::for_volume`]).
     pub hu: bool,
+    /// Keep a CT's Hounsfield units for a transparent projection (turns the default off).
+    pub no_hu: bool,
     /// ffp: bytes the spectrum may use.
     pub memory: Option<u64>,
     /// mpr and the ray caster: image-space interpolation.
@@ -230,6 +244,45 @@ impl MethodRequest {
             method,
             ..Self::default()
         }
+    }
+
+    /// Whether the method is a transparent projection (ffp, sum, mean): the methods for which a
+    /// CT's Hounsfield units are mapped to attenuation.
+    #[must_use]
+    pub fn is_transparent(&self) -> bool {
+        matches!(
+            self.method,
+            MethodName::Ffp | MethodName::Sum | MethodName::Mean
+        )
+    }
+
+    /// This request for a volume judged by `ct` ([`crate::ct::detect`]): the Hounsfield mapping
+    /// turned on when the volume is a CT, the method a transparent projection and neither `hu`
+    /// nor `no_hu` was given; with the decision and its reason, for `--json` and the status line.
+    #[must_use]
+    pub fn for_volume(mut self, ct: &CtGuess) -> (Self, HuDecision) {
+        let why = if self.hu {
+            "asked for".to_owned()
+        } else if self.no_hu {
+            "turned off".to_owned()
+        } else if !ct.is_ct {
+            format!("not a CT ({})", ct.why)
+        } else if !self.is_transparent() {
+            format!("a CT, kept in Hounsfield units for {}", self.method.name())
+        } else {
+            self.hu = true;
+            format!("a CT ({})", ct.why)
+        };
+        let decision = HuDecision { on: self.hu, why };
+        (self, decision)
+    }
+
+    /// Whether this request's method reads a mapped copy of the volume: the ray-cast `sum` and
+    /// `mean` with the Hounsfield mapping (the Fourier projector maps each voxel as it
+    /// transforms, without a copy). [`crate::prepare_request`] makes the copy.
+    #[must_use]
+    pub fn maps_volume(&self) -> bool {
+        self.hu && matches!(self.method, MethodName::Sum | MethodName::Mean)
     }
 
     /// The Fourier projector's accuracy: the tolerance alone picks everything; a kernel (with
@@ -369,7 +422,6 @@ impl MethodRequest {
             || self.oversample.is_some()
             || self.threshold.is_some()
             || self.background.is_some()
-            || self.hu
             || self.no_crop
             || self.memory.is_some();
         if ffp_only && self.method != MethodName::Ffp {
@@ -381,10 +433,24 @@ impl MethodRequest {
                     "oversample",
                     "threshold",
                     "background",
-                    "hu",
                     "no_crop",
                     "memory"
                 ])
+            )));
+        }
+        if self.hu && self.no_hu {
+            return Err(request(format!(
+                "{} and {} contradict each other",
+                o("hu"),
+                o("no_hu")
+            )));
+        }
+        if self.hu && !self.is_transparent() {
+            return Err(request(format!(
+                "{} applies to the transparent projections ffp, sum and mean (a {} keeps \
+                 Hounsfield units)",
+                o("hu"),
+                self.method.name()
             )));
         }
         let ray_method = matches!(
@@ -532,6 +598,55 @@ fn request(message: String) -> EngineError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ct_gets_the_hounsfield_mapping_for_transparent_methods_only() {
+        let ct = CtGuess {
+            is_ct: true,
+            why: "DICOM Modality CT".to_owned(),
+        };
+        let mr = CtGuess {
+            is_ct: false,
+            why: "DICOM Modality MR".to_owned(),
+        };
+        for (method, on) in [
+            (MethodName::Ffp, true),
+            (MethodName::Sum, true),
+            (MethodName::Mean, true),
+            (MethodName::Mip, false),
+            (MethodName::Minip, false),
+            (MethodName::Mpr, false),
+        ] {
+            let (r, d) = MethodRequest::new(method).for_volume(&ct);
+            assert_eq!((r.hu, d.on), (on, on), "{method:?}: {}", d.why);
+            assert!(r.method(0.0, Spelling::Cli).is_ok(), "{method:?}");
+            assert_eq!(r.maps_volume(), on && method != MethodName::Ffp);
+            let (r, d) = MethodRequest::new(method).for_volume(&mr);
+            assert!(!r.hu && !d.on && d.why == "not a CT (DICOM Modality MR)");
+        }
+        let off = MethodRequest {
+            no_hu: true,
+            ..MethodRequest::new(MethodName::Sum)
+        };
+        let (r, d) = off.for_volume(&ct);
+        assert!(!r.hu && d.why == "turned off");
+        let both = MethodRequest {
+            hu: true,
+            no_hu: true,
+            ..MethodRequest::new(MethodName::Ffp)
+        };
+        let e = both.method(0.0, Spelling::Python).unwrap_err().to_string();
+        assert!(e.contains("hu and no_hu contradict"), "{e}");
+        let mip = MethodRequest {
+            hu: true,
+            ..MethodRequest::new(MethodName::Mip)
+        };
+        let e = mip.method(0.0, Spelling::Cli).unwrap_err().to_string();
+        assert!(
+            e.contains("--hu applies to the transparent projections"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn names_round_trip_and_unknown_names_list_the_choices() {

@@ -52,7 +52,7 @@ impl Source {
     /// for files that cannot be read (naming the file), [`crate::EngineError::Cancelled`].
     pub fn load(&self, options: &ReadOptions, control: &Control) -> Result<Loaded> {
         let start = Instant::now();
-        let (volume, format, dtype, orientation, notes) = match self {
+        let (volume, format, dtype, orientation, notes, modality) = match self {
             Self::Phantom(spec) => {
                 let spec = PhantomSpec::parse(spec)?;
                 let volume = spec.generate_within(&options.limits)?;
@@ -63,6 +63,7 @@ impl Source {
                     "f32".to_owned(),
                     None,
                     Vec::new(),
+                    None,
                 )
             }
             Self::File(path) => {
@@ -73,6 +74,7 @@ impl Source {
                     loaded.source_dtype.name().to_owned(),
                     loaded.orientation,
                     loaded.notes,
+                    None::<String>,
                 )
             }
         };
@@ -80,7 +82,15 @@ impl Source {
             return Err(crate::EngineError::Cancelled);
         }
         let stats = volume.stats();
+        let ct = match self {
+            Self::Phantom(_) => crate::ct::CtGuess {
+                is_ct: false,
+                why: "a built-in phantom: its values are taken as they are".to_owned(),
+            },
+            Self::File(_) => crate::ct::detect(&volume, modality.as_deref()),
+        };
         Ok(Loaded {
+            ct,
             range: (stats.min <= stats.max).then_some((stats.min, stats.max)),
             nan_count: stats.nan_count as u64,
             volume: Arc::new(volume),
@@ -109,6 +119,9 @@ pub struct Loaded {
     pub orientation: Option<[[f64; 4]; 4]>,
     /// Notes from the reader (skipped volumes, assumed units, ...).
     pub notes: Vec<String>,
+    /// Whether the volume is a CT in Hounsfield units, and why ([`crate::ct::detect`]; never for
+    /// a phantom).
+    pub ct: crate::ct::CtGuess,
     /// Min and max of the finite voxels (`None` when every voxel is NaN).
     pub range: Option<(f32, f32)>,
     /// NaN (missing) voxels.

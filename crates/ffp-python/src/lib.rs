@@ -24,8 +24,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use ffp_core::{Angles, CoreError, Dims, ImageLattice, Limits, Rotation, Spacing, Volume};
+use ffp_engine::ct::CtGuess;
 use ffp_engine::request::{FfpKernel, Interp, MethodName, SlabMode};
-use ffp_engine::{Control, EngineError, MethodRequest, Renderer, Source, Spelling, View};
+use ffp_engine::{
+    Control, EngineError, HuDecision, MethodRequest, Renderer, Source, Spelling, View,
+};
 use ffp_fourier::Cue;
 use ffp_io::{DataType, Endian, RawOptions, ReadOptions};
 
@@ -428,6 +431,7 @@ fn read(
         "source": loaded.source.label(),
         "dtype": loaded.dtype,
         "orientation": loaded.orientation,
+        "ct": {"is_ct": loaded.ct.is_ct, "why": loaded.ct.why},
         "notes": loaded.notes,
         "range": loaded.range,
         "nan_count": loaded.nan_count,
@@ -529,6 +533,8 @@ struct PyRenderer {
     input: String,
     /// The depth cue and light of every view.
     cue: Cue,
+    /// Whether Hounsfield units are mapped to attenuation, and why.
+    hu: HuDecision,
 }
 
 impl PyRenderer {
@@ -596,7 +602,7 @@ impl PyRenderer {
     #[new]
     #[pyo3(signature = (
         volume, method = "ffp", *, tol = None, kernel = None, width = None, oversample = None,
-        no_deapodize = false, no_crop = false, threshold = None, background = None, hu = false,
+        no_deapodize = false, no_crop = false, threshold = None, background = None, hu = None,
         memory = None, interp = "linear", slab = None, slab_mode = "mip", ray_step = None,
         band_limit = false, no_skip = false, depth_cue = None, light = None, shade = None,
         threads = None, memory_limit = None
@@ -614,7 +620,7 @@ impl PyRenderer {
         no_crop: bool,
         threshold: Option<f32>,
         background: Option<f32>,
-        hu: bool,
+        hu: Option<bool>,
         memory: Option<&Bound<'_, PyAny>>,
         interp: &str,
         slab: Option<f64>,
@@ -641,7 +647,8 @@ impl PyRenderer {
             no_crop,
             threshold,
             background,
-            hu,
+            hu: hu == Some(true),
+            no_hu: hu == Some(false),
             memory: memory.map(|m| bytes_of(m, "memory")).transpose()?,
             interp: interp.parse::<Interp>().map_err(py_err)?,
             slab,
@@ -654,12 +661,22 @@ impl PyRenderer {
             shade,
         };
         let limits = limits_of(memory_limit, threads)?;
-        let method = request.method(0.0, Spelling::Python).map_err(py_err)?;
+        let info: serde_json::Value = serde_json::from_str(&volume.get().info).unwrap_or_default();
+        // A volume read from a CT file maps HU to attenuation for transparent methods unless
+        // `hu=False`; an array made in Python is taken as it is.
+        let ct = CtGuess {
+            is_ct: info["ct"]["is_ct"].as_bool().unwrap_or(false),
+            why: info["ct"]["why"]
+                .as_str()
+                .unwrap_or("an array: its values are taken as they are")
+                .to_owned(),
+        };
+        let (request, hu) = request.for_volume(&ct);
+        request.method(0.0, Spelling::Python).map_err(py_err)?;
         let cue = request
             .cue(volume.get().volume.spacing().min_mm(), Spelling::Python)
             .map_err(py_err)?;
         let name = request.method.name().to_owned();
-        let info: serde_json::Value = serde_json::from_str(&volume.get().info).unwrap_or_default();
         let input = info
             .get("source")
             .and_then(|s| s.as_str())
@@ -667,7 +684,7 @@ impl PyRenderer {
             .to_owned();
         let shared = Arc::clone(&volume.get().volume);
         let renderer = run_detached(py, move |control| {
-            Renderer::prepare(shared, method, &limits, control)
+            Renderer::prepare_request(shared, &request, 0.0, Spelling::Python, &limits, control)
         })?;
         Ok(Self {
             renderer: Arc::new(Mutex::new(renderer)),
@@ -676,6 +693,7 @@ impl PyRenderer {
             last: Mutex::new(None),
             input,
             cue,
+            hu,
         })
     }
 
@@ -832,6 +850,11 @@ impl PyRenderer {
             ),
         };
         drop(renderer);
+        let mut report = report;
+        report.insert(
+            "hu".into(),
+            serde_json::json!({"on": self.hu.on, "why": self.hu.why}),
+        );
         json_to_py(py, &serde_json::Value::Object(report).to_string())
     }
 

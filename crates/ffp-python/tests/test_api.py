@@ -97,6 +97,38 @@ def test_read_tiff_stacks_with_channel_and_time():
         ffp.read(REPO / "tests" / "data" / "bad" / "tiff_mixed_sizes.tif")
 
 
+def test_a_ct_read_from_a_file_maps_hounsfield_units_by_default(tmp_path):
+    hu = np.full((12, 10, 8), -1000.0, np.float32, order="F")
+    hu[3:9, 2:8, 2:6] = 40.0
+    hu[4:8, 3:7, 3:5] = 1000.0
+    hu[:2] = -3024.0
+    path = tmp_path / "ct.raw"
+    hu.ravel(order="F").tofile(path)
+    v = ffp.read(path, raw_dims=(12, 10, 8), raw_type="f32")
+    assert v.info["ct"]["is_ct"], v.info["ct"]
+    # The same voxels mapped beforehand, with the same float32 operations.
+    mu = ffp.Volume(np.maximum((hu + np.float32(1000)) / np.float32(1000), np.float32(0)))
+    for method in ("sum", "mean"):
+        r = ffp.Renderer(v, method)
+        img = r.render((20, 10, 0))
+        assert r.last_report["hu"]["on"] and r.last_report["hu"]["why"].startswith("a CT")
+        np.testing.assert_array_equal(img, ffp.Renderer(mu, method).render((20, 10, 0)))
+        kept = ffp.Renderer(v, method, hu=False)
+        assert not np.array_equal(kept.render((20, 10, 0)), img)
+        assert kept.last_report["hu"]["why"] == "turned off"
+    # ffp: the default is hu=True; a MIP keeps HU; an array is never guessed at.
+    np.testing.assert_array_equal(
+        ffp.Renderer(v, "ffp").render((20, 10, 0)), ffp.Renderer(v, "ffp", hu=True).render((20, 10, 0))
+    )
+    mip = ffp.Renderer(v, "mip")
+    assert mip.render((20, 10, 0)).max() > 100 and not mip.last_report["hu"]["on"]
+    arr = ffp.Renderer(ffp.Volume(hu), "sum")
+    arr.render()
+    assert not arr.last_report["hu"]["on"]
+    with pytest.raises(ValueError, match="hu applies to the transparent projections"):
+        ffp.Renderer(v, "mip", hu=True)
+
+
 def test_read_errors():
     with pytest.raises(OSError, match="nonexistent"):
         ffp.read("/nonexistent/scan.nii")

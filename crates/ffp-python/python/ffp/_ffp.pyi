@@ -72,7 +72,10 @@ class Renderer:
     renders on a pool of that many threads; ``memory_limit`` caps every allocation.
     ``depth_cue`` (``ffp``, ``sum``; 0 to 1) weighs points nearest the viewer 1 and the farthest
     ``1 - depth_cue``; ``light`` (a direction in view coordinates, the way the light travels) and
-    ``shade`` (mm) shade an ``ffp`` or ``sum`` view (see CONVENTIONS.md).
+    ``shade`` (mm) shade an ``ffp`` or ``sum`` view (see CONVENTIONS.md). ``hu`` maps
+    Hounsfield units to attenuation for ``ffp``, ``sum`` and ``mean``: ``None`` (default) does
+    it for a volume ``read`` judged a CT (``info["ct"]``), ``True`` always, ``False`` never;
+    ``last_report["hu"]`` says what was done and why.
     """
 
     def __init__(
@@ -88,7 +91,7 @@ class Renderer:
         no_crop: bool = False,
         threshold: Optional[float] = None,
         background: Optional[float] = None,
-        hu: bool = False,
+        hu: Optional[bool] = None,
         memory: Optional[_Bytes] = None,
         interp: str = "linear",
         slab: Optional[float] = None,
