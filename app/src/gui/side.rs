@@ -331,7 +331,14 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
         cmds.push(Command::SetBackground(Some(v as f32)));
     }
     let mut hu = s.ffp.hounsfield;
-    if ui.checkbox(&mut hu, "Hounsfield to attenuation").changed() {
+    if ui
+        .checkbox(&mut hu, "Hounsfield to attenuation")
+        .on_hover_text(
+            "ffp, sum and mean project max(HU + 1000, 0) / 1000 (air and padding 0, water 1); \
+             on from the start for a CT, MIP, MinIP and MPR keep HU",
+        )
+        .changed()
+    {
         cmds.push(Command::SetHounsfield(hu));
     }
 

@@ -458,7 +458,8 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
         Command::Refine => {
             cancel_into(state, JobKind::Refine, &mut fx);
             state.images.refined.clear();
-            match (state.volume().cloned(), state.full_lattice()) {
+            let method = state.refine_method;
+            match (state.ray_volume(method), state.full_lattice()) {
                 (Some(volume), Some(lattice)) => {
                     let generation = state.jobs.start(JobKind::Refine);
                     fx.push(Effect::Refine {
@@ -503,14 +504,26 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
             },
             &mut fx,
         ),
-        Command::SetHounsfield(h) => set_ffp(
-            state,
-            FfpSettings {
-                hounsfield: h,
-                ..state.ffp
-            },
-            &mut fx,
-        ),
+        Command::SetHounsfield(h) => {
+            set_ffp(
+                state,
+                FfpSettings {
+                    hounsfield: h,
+                    ..state.ffp
+                },
+                &mut fx,
+            );
+            // A ray-cast sum or mean reads the mapped volume or the raw one: new content.
+            let mapped = |m: RayMethod| matches!(m, RayMethod::Sum | RayMethod::Mean);
+            if matches!(state.method, LiveMethod::Ray(m) if mapped(m)) {
+                state.jobs.invalidate(JobKind::Live);
+                state.images.live.clear();
+                request_live(state, &mut fx);
+            }
+            if mapped(state.refine_method) {
+                invalidate_refine(state, &mut fx);
+            }
+        }
         Command::SetMode(m) => {
             if state.mode != m {
                 state.mode = m;
@@ -752,8 +765,8 @@ fn request_live(state: &mut State, fx: &mut Vec<Effect>) {
             // Preparing: the image comes when the spectrum does.
             _ => return,
         },
-        LiveMethod::Ray(m) => match state.volume() {
-            Some(v) => Renderer::Ray(Arc::clone(v), m),
+        LiveMethod::Ray(m) => match state.ray_volume(m) {
+            Some(v) => Renderer::Ray(v, m),
             None => return,
         },
     };
@@ -898,9 +911,13 @@ fn export_cine(state: &mut State, path: PathBuf, frames: usize, fx: &mut Vec<Eff
         state.say(Level::Error, "a cine has 1 to 3600 frames");
         return;
     }
-    let renderer = match (state.method, &state.spectrum, state.volume()) {
-        (LiveMethod::Ffp, Some(s), Some(v)) => Renderer::Ffp(Arc::clone(v), Arc::clone(s)),
-        (LiveMethod::Ray(m), _, Some(v)) => Renderer::Ray(Arc::clone(v), m),
+    let ray = match state.method {
+        LiveMethod::Ray(m) => state.ray_volume(m).map(|v| Renderer::Ray(v, m)),
+        LiveMethod::Ffp => None,
+    };
+    let renderer = match (state.method, &state.spectrum, state.volume(), ray) {
+        (LiveMethod::Ffp, Some(s), Some(v), _) => Renderer::Ffp(Arc::clone(v), Arc::clone(s)),
+        (LiveMethod::Ray(_), _, _, Some(r)) => r,
         _ => {
             state.say(
                 Level::Error,
@@ -1006,6 +1023,20 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
                     for n in &loaded.notes {
                         state.say(Level::Info, n.clone());
                     }
+                    // A CT's transparent projections map HU to attenuation from the start;
+                    // anything else starts without (the setting is the volume's, not sticky).
+                    state.ffp.hounsfield = loaded.ct.is_ct;
+                    if loaded.ct.is_ct {
+                        state.say(
+                            Level::Info,
+                            format!(
+                                "a CT ({}): Hounsfield units mapped to attenuation for ffp, sum \
+                                 and mean (untick \"Hounsfield to attenuation\" to keep them)",
+                                loaded.ct.why
+                            ),
+                        );
+                    }
+                    state.attenuation = None;
                     state.loaded = Some(*loaded);
                     state.spectrum = None;
                     state.spectrum_info = None;

@@ -800,3 +800,92 @@ fn a_drag_with_the_light_key_moves_the_light_not_the_volume() {
     );
     assert!(fx.is_empty() && s.cue.direction == d);
 }
+
+#[test]
+fn a_ct_opens_with_hounsfield_mapping_and_its_sum_reads_the_mapped_voxels() {
+    // The ct-head phantom is in HU; loaded as a file judged CT it would be, so judge it so.
+    let mut s = State::default();
+    let fx = apply(&mut s, Command::Open(Source::parse("phantom:ct-head:24")));
+    let Effect::Load { generation, source } = &fx[0] else {
+        panic!("{fx:?}")
+    };
+    let mut loaded = source
+        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
+        .unwrap();
+    loaded.ct = ffp_engine::ct::CtGuess {
+        is_ct: true,
+        why: "DICOM Modality CT".to_owned(),
+    };
+    let fx = apply(
+        &mut s,
+        Command::Job(JobEvent::Loaded {
+            generation: *generation,
+            result: Ok(Box::new(loaded)),
+        }),
+    );
+    assert!(s.ffp.hounsfield, "a CT starts with the mapping on");
+    assert!(
+        s.messages
+            .iter()
+            .any(|m| m.text.contains("a CT (DICOM Modality CT)")),
+        "{:?}",
+        s.messages
+    );
+    // The spectrum is prepared with the mapping.
+    assert!(fx.iter().any(|e| matches!(
+        e,
+        Effect::Prepare { options, .. } if options.preprocess.hounsfield
+    )));
+    let raw = Arc::clone(s.volume().unwrap());
+    let mip = s.ray_volume(RayMethod::Mip).unwrap();
+    assert!(Arc::ptr_eq(&mip, &raw), "a MIP keeps HU");
+    let sum = s.ray_volume(RayMethod::Sum).unwrap();
+    let pre = ffp_fourier::Preprocess {
+        hounsfield: true,
+        ..ffp_fourier::Preprocess::default()
+    };
+    assert!(
+        sum.data()
+            .iter()
+            .zip(raw.data())
+            .all(|(m, r)| m.to_bits() == pre.apply(*r).to_bits()),
+        "the sum reads the voxels the Fourier projector transforms"
+    );
+    assert!(
+        Arc::ptr_eq(&sum, &s.ray_volume(RayMethod::Mean).unwrap()),
+        "made once"
+    );
+    // Refining a sum ray-casts the mapped volume; unticking the mapping goes back to HU.
+    s.refine_method = RayMethod::Sum;
+    let fx = apply(&mut s, Command::Refine);
+    assert!(fx.iter().any(|e| matches!(
+        e,
+        Effect::Refine { volume, .. } if Arc::ptr_eq(volume, &sum)
+    )));
+    apply(&mut s, Command::SetHounsfield(false));
+    let fx = apply(&mut s, Command::Refine);
+    assert!(fx.iter().any(|e| matches!(
+        e,
+        Effect::Refine { volume, .. } if Arc::ptr_eq(volume, &raw)
+    )));
+    // The next volume, not a CT, starts without the mapping and without the mapped copy.
+    apply(&mut s, Command::SetHounsfield(true));
+    let fx = apply(
+        &mut s,
+        Command::Open(Source::parse("phantom:shepp-logan:16")),
+    );
+    let Effect::Load { generation, source } = &fx[0] else {
+        panic!("{fx:?}")
+    };
+    let loaded = source
+        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
+        .unwrap();
+    apply(
+        &mut s,
+        Command::Job(JobEvent::Loaded {
+            generation: *generation,
+            result: Ok(Box::new(loaded)),
+        }),
+    );
+    assert!(!s.ffp.hounsfield && s.attenuation.is_none());
+}

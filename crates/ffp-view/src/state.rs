@@ -512,6 +512,9 @@ pub struct State {
     pub images: Images,
     /// Messages for the user, oldest first (at most [`State::MAX_MESSAGES`]).
     pub messages: Vec<Message>,
+    /// The loaded volume mapped from Hounsfield units to attenuation, for ray-cast `sum` and
+    /// `mean` with the mapping on (made on first use, dropped at the next load).
+    pub attenuation: Option<Arc<Volume<f32>>>,
 }
 
 impl Default for State {
@@ -537,6 +540,7 @@ impl Default for State {
             jobs: Jobs::default(),
             images: Images::default(),
             messages: Vec::new(),
+            attenuation: None,
         }
     }
 }
@@ -549,6 +553,34 @@ impl State {
     #[must_use]
     pub fn volume(&self) -> Option<&Arc<Volume<f32>>> {
         self.loaded.as_ref().map(|l| &l.volume)
+    }
+
+    /// The volume ray method `m` reads: for `sum` and `mean` with "Hounsfield to attenuation"
+    /// on, the loaded volume mapped ([`ffp_engine::ct::to_attenuation`], the map the Fourier
+    /// projector applies, so the refined sum and the Fourier view project the same voxels;
+    /// made once and kept), else the loaded volume. When the copy does not fit in memory the
+    /// loaded volume is used, and the user is told.
+    pub fn ray_volume(&mut self, m: RayMethod) -> Option<Arc<Volume<f32>>> {
+        let volume = Arc::clone(self.volume()?);
+        if !(self.ffp.hounsfield && matches!(m, RayMethod::Sum | RayMethod::Mean)) {
+            return Some(volume);
+        }
+        if let Some(mapped) = &self.attenuation {
+            return Some(Arc::clone(mapped));
+        }
+        match ffp_engine::ct::to_attenuation(Arc::clone(&volume), &ffp_core::Limits::system()) {
+            Ok(mapped) => {
+                self.attenuation = Some(Arc::clone(&mapped));
+                Some(mapped)
+            }
+            Err(e) => {
+                self.say(
+                    Level::Error,
+                    format!("the ray-cast {} keeps Hounsfield units: {e}", m.name()),
+                );
+                Some(volume)
+            }
+        }
     }
 
     /// The window setting of `target`.
