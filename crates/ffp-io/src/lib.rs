@@ -64,6 +64,10 @@
 pub mod dicom;
 #[cfg(feature = "dicom")]
 mod dicom_check;
+#[cfg(feature = "dicom")]
+mod dicom_frames;
+#[cfg(feature = "dicom")]
+mod dicom_spacing;
 pub mod error;
 mod file;
 pub mod image;

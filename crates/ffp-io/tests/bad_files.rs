@@ -36,7 +36,9 @@ fn every_bad_file_gives_one_clear_error() {
     {
         let (name, want) = line.split_once(' ').unwrap();
         seen += 1;
-        if name.starts_with("dicom") && !cfg!(feature = "dicom") {
+        if name.starts_with("dicom") && !cfg!(feature = "dicom")
+            || name.contains("jpegls") && !cfg!(feature = "dicom-jpegls")
+        {
             continue;
         }
         let path = bad_dir().join(name);

@@ -48,8 +48,10 @@ fn a_file_with_a_corrupt_header_is_skipped_with_a_note() {
     assert!(note.contains("IM9999.dcm"), "{note}");
 }
 
+/// The gap a skipped slice leaves is resampled: `dicom_ct`'s values are linear along the slices
+/// (200 HU a slice), so the slice interpolated from its two neighbours is the one skipped.
 #[test]
-fn a_slice_whose_pixel_data_do_not_decode_is_skipped_and_leaves_a_gap() {
+fn a_slice_whose_pixel_data_do_not_decode_is_skipped_and_its_gap_resampled() {
     let good = read(&fixture("dicom_ct")).unwrap();
     let [n1, n2, n3] = good.volume.dims().get();
     assert_eq!(n3, 4);
@@ -58,11 +60,9 @@ fn a_slice_whose_pixel_data_do_not_decode_is_skipped_and_leaves_a_gap() {
     let slice = std::fs::read(dir.join("IM0000")).unwrap();
     std::fs::write(dir.join("IM0000"), &slice[..slice.len() - 10]).unwrap();
     let v = read(&dir).unwrap();
-    assert_eq!(v.volume.dims().get(), [n1, n2, 3]);
-    let per = n1 * n2;
-    let d = good.volume.data();
-    let kept: Vec<f32> = [&d[..2 * per], &d[3 * per..]].concat();
-    assert_eq!(v.volume.data(), &kept[..]);
+    assert_eq!(v.volume.dims().get(), [n1, n2, n3]);
+    assert_eq!(v.volume.spacing(), good.volume.spacing());
+    assert_eq!(v.volume.data(), good.volume.data());
     assert!(
         v.notes
             .iter()
@@ -71,7 +71,16 @@ fn a_slice_whose_pixel_data_do_not_decode_is_skipped_and_leaves_a_gap() {
         v.notes
     );
     assert!(
-        v.notes.iter().any(|n| n.contains("missing")),
+        v.notes
+            .iter()
+            .any(|n| n.contains("about 1 slice missing") && n.contains("resampled onto 4 slices")),
+        "{:?}",
+        v.notes
+    );
+    assert!(
+        v.notes
+            .iter()
+            .any(|n| n.starts_with("1 of the 4 slices are interpolated")),
         "{:?}",
         v.notes
     );
@@ -130,12 +139,13 @@ fn a_slice_with_impossible_bits_stored_is_skipped() {
         slice[at..at + 2].copy_from_slice(&stored.to_le_bytes());
         std::fs::write(dir.join("IM0000"), &slice).unwrap();
         let v = read(&dir).unwrap();
-        let [n1, n2, n3] = good.volume.dims().get();
+        // The slice skipped is interior: its gap is resampled, exactly (values linear in k).
         assert_eq!(
             v.volume.dims().get(),
-            [n1, n2, n3 - 1],
+            good.volume.dims().get(),
             "BitsStored {stored}"
         );
+        assert_eq!(v.volume.data(), good.volume.data());
         assert!(
             v.notes
                 .iter()

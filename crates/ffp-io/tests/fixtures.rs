@@ -1,6 +1,8 @@
-//! Files written by independent tools (nibabel, pynrrd, SimpleITK; see
-//! `scripts/make_io_fixtures.py`) read back with what those tools say about them in
-//! `tests/data/fixtures/manifest.json`: dimensions, spacing, sample type, every value, orientation.
+//! Files written by independent tools (nibabel, pynrrd, SimpleITK, pydicom; see
+//! `scripts/make_io_fixtures.py`; DCMTK and GDCM for the compressed DICOM series, see
+//! `scripts/make_dicom_fixtures.py`) read back with what those tools say about them in
+//! `tests/data/fixtures/manifest.json` and `dicom_manifest.json`: dimensions, spacing, sample
+//! type, every value, orientation, notes.
 
 // Test helpers outside #[test] functions panic on failure by design, like the tests themselves.
 #![allow(clippy::unwrap_used)]
@@ -23,23 +25,51 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= GEOMETRY_TOL * (1.0 + a.abs().max(b.abs()))
 }
 
+/// The entries of `manifest.json`, then those of `dicom_manifest.json`, which replace entries of
+/// the same name (`dicom_gap`: the series with a missing slice, which the reader now resamples).
+fn manifest() -> serde_json::Map<String, Value> {
+    let read = |name: &str| -> serde_json::Map<String, Value> {
+        let text = std::fs::read_to_string(fixtures().join(name)).unwrap();
+        let v: Value = serde_json::from_str(&text).unwrap();
+        v.as_object().unwrap().clone()
+    };
+    let mut entries = read("manifest.json");
+    entries.extend(read("dicom_manifest.json"));
+    entries
+}
+
 #[test]
 fn every_fixture_matches_its_writer() {
-    let text = std::fs::read_to_string(fixtures().join("manifest.json")).unwrap();
-    let manifest: Value = serde_json::from_str(&text).unwrap();
-    let entries = manifest.as_object().unwrap();
+    let entries = manifest();
     assert!(
-        entries.len() >= 20,
-        "manifest has {} entries",
+        entries.len() >= 30,
+        "manifests have {} entries",
         entries.len()
     );
+    let entries = &entries;
     let mut failures = Vec::new();
     for (name, want) in entries {
-        if name.starts_with("dicom") && !cfg!(feature = "dicom") {
+        if name.starts_with("dicom") && !cfg!(feature = "dicom")
+            || name.contains("jpegls") && !cfg!(feature = "dicom-jpegls")
+        {
             continue;
         }
         let path = fixtures().join(name);
-        let got = match read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none()) {
+        let read = read_volume(&path, &ReadOptions::default(), &ffp_core::Control::none());
+        // A valid file the reader cannot decode (dicom_jpeg_extended: 12-bit JPEG) must say why.
+        if let Some(expect) = want.get("expect_error").filter(|e| !e.is_null()) {
+            let (kind, contains) = (
+                expect["kind"].as_str(),
+                expect["contains"].as_str().unwrap(),
+            );
+            match read {
+                Err(e @ ffp_io::IoError::Unsupported { .. })
+                    if kind == Some("unsupported") && e.to_string().contains(contains) => {}
+                other => failures.push(format!("{name}: {other:?}, want {expect}")),
+            }
+            continue;
+        }
+        let got = match read {
             Ok(v) => v,
             Err(e) => {
                 failures.push(format!("{name}: {e}"));
@@ -86,16 +116,35 @@ fn every_fixture_matches_its_writer() {
             .iter()
             .map(|d| d.as_f64().unwrap())
             .collect();
-        // The fixtures' values are small integers and halves: exact in f32.
-        if let Some((k, (a, b))) = got
+        // The fixtures' values are small integers and halves, exact in f32, except where the
+        // manifest gives a tolerance: for lossy codecs, what two conforming decoders may differ
+        // by, against the values the writer's own decoder gave (`values_reference`); for
+        // resampled series, the f32 rounding of the interpolation.
+        let tol = want
+            .get("values_tol")
+            .and_then(Value::as_f64)
+            .unwrap_or(0.0);
+        if values.len() != got.volume.data().len() {
+            failures.push(format!(
+                "{name}: {} values, want {}",
+                got.volume.data().len(),
+                values.len()
+            ));
+        }
+        let worst = got
             .volume
             .data()
             .iter()
             .zip(&values)
             .enumerate()
-            .find(|(_, (a, b))| f64::from(**a) != **b)
+            .map(|(k, (a, b))| (k, f64::from(*a), *b, (f64::from(*a) - b).abs()))
+            .max_by(|x, y| x.3.total_cmp(&y.3));
+        if let Some((k, a, b, err)) = worst
+            && err > tol
         {
-            failures.push(format!("{name}: value {k} is {a}, want {b}"));
+            failures.push(format!(
+                "{name}: value {k} is {a}, want {b} (worst of all; tolerance {tol})"
+            ));
         }
         match (&want["orientation"], got.orientation) {
             (Value::Null, None) => {}
