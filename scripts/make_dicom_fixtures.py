@@ -235,6 +235,13 @@ def compressed_series(tmp):
         for src, k in sources:
             dst = folder / src.name
             run(*[c.format(src=src, dst=dst) for c in cmd])
+            if cmd[0] == "gdcmconv" and lossy:
+                # GDCM gives lossy output a random SOP instance UID; a hashed one keeps reruns
+                # byte for byte the same (the codestream is GDCM's as written).
+                ds = pydicom.dcmread(str(dst))
+                uid = uid_for(UID_ROOT / dst.relative_to(ROOT).as_posix())
+                ds.SOPInstanceUID = ds.file_meta.MediaStorageSOPInstanceUID = uid
+                ds.save_as(str(dst), enforce_file_format=True)
             arr, ds = decoded(dst)
             assert ds.file_meta.TransferSyntaxUID == ts, (name, ds.file_meta.TransferSyntaxUID)
             got[:, :, k] = arr.T
@@ -463,6 +470,37 @@ def bad_cases(enhanced_src):
         ct_slice(d / f"S{k}", uid, ramp(4, 3, 1)[:, :, 0], np.array([0.0, 0.0, zk]), k + 1)
 
 
+# fuzz/fuzz_targets/dicom_wrap.rs: the transfer syntaxes its first input byte picks from.
+FUZZ_SYNTAXES = ["1.2.840.10008.1.2.4.50", "1.2.840.10008.1.2.4.51", "1.2.840.10008.1.2.4.57",
+                 "1.2.840.10008.1.2.4.70", "1.2.840.10008.1.2.4.80", "1.2.840.10008.1.2.4.81",
+                 "1.2.840.10008.1.2.4.90", "1.2.840.10008.1.2.4.91", "1.2.840.10008.1.2.5",
+                 "1.2.840.10008.1.2.1.98", "1.2.840.10008.1.2.1"]
+
+
+def fuzz_seeds():
+    """Seeds of the `read_dicom_codecs` fuzz target: each fixture's frames in the layout of
+    `fuzz/fuzz_targets/dicom_wrap.rs` (transfer syntax, flags, columns - 1, rows - 1, then the
+    frames' streams separated by `FRAME|`)."""
+    folder = ROOT / "fuzz" / "corpus" / "read_dicom_codecs"
+    folder.mkdir(parents=True, exist_ok=True)
+    cases = [(name, "IM0000") for name, *_ in COMPRESSED if name != "dicom_deflate"]
+    cases += [("dicom_jpeg_baseline", "IM0000"), ("dicom_enhanced_jpegls", "enhanced.dcm"),
+              ("dicom_enhanced_ct", "enhanced.dcm"), ("dicom_ct", "IM0000")]
+    for name, file in cases:
+        ds = pydicom.dcmread(str(OUT / name / file))
+        frames = int(ds.get("NumberOfFrames", 1))
+        ts = ds.file_meta.TransferSyntaxUID
+        if ts.is_encapsulated:
+            streams = list(pydicom.encaps.generate_frames(ds.PixelData, number_of_frames=frames))
+        else:
+            ts = "1.2.840.10008.1.2.1"
+            streams = [ds.PixelData]
+        flags = ((ds.BitsAllocated == 16) | (ds.PixelRepresentation << 1) | ((frames - 1) << 2)
+                 | (16 if frames > 1 else 0))
+        head = bytes([FUZZ_SYNTAXES.index(ts), flags, ds.Columns - 1, ds.Rows - 1])
+        (folder / f"seed_{name}").write_bytes(head + b"FRAME|".join(streams))
+
+
 def write_expected():
     path = BAD / "expected.txt"
     lines = path.read_text().splitlines()
@@ -485,6 +523,7 @@ def main():
     src = multiframe()
     bad_cases(src)
     write_expected()
+    fuzz_seeds()
     (OUT / "dicom_manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     print(f"{len(manifest)} fixtures, {len(bad_expect)} broken files")
 

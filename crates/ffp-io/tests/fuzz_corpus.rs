@@ -11,14 +11,30 @@ use std::path::{Path, PathBuf};
 use ffp_core::Limits;
 use ffp_io::{ReadOptions, read_volume};
 
+/// The `read_dicom_codecs` target's wrapping of its inputs into DICOM files.
+#[cfg(feature = "dicom")]
+#[path = "../../../fuzz/fuzz_targets/dicom_wrap.rs"]
+mod dicom_wrap;
+
 /// The targets: corpus folder and the extension `fuzz/fuzz_targets/<target>.rs` writes.
-const TARGETS: [(&str, &str); 5] = [
+const TARGETS: [(&str, &str); 6] = [
     ("read_nifti", "nii"),
     ("read_nrrd", "nrrd"),
     ("read_metaimage", "mha"),
     ("read_npy", "npy"),
     ("read_dicom", "dcm"),
+    ("read_dicom_codecs", "dcm"),
 ];
+
+/// The file the target writes for corpus input `bytes`.
+fn input_bytes(target: &str, bytes: Vec<u8>) -> Vec<u8> {
+    #[cfg(feature = "dicom")]
+    if target == "read_dicom_codecs" {
+        return dicom_wrap::wrap(&bytes);
+    }
+    let _ = target;
+    bytes
+}
 
 fn corpus(target: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -50,7 +66,7 @@ fn committed_fuzz_corpora_replay_without_panics() {
     let scratch = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("ffp-io-fuzz-replay");
     let mut failures = Vec::new();
     for (target, ext) in TARGETS {
-        if target == "read_dicom" && !cfg!(feature = "dicom") {
+        if target.starts_with("read_dicom") && !cfg!(feature = "dicom") {
             continue;
         }
         let dir = scratch.join(target);
@@ -65,7 +81,7 @@ fn committed_fuzz_corpora_replay_without_panics() {
         assert!(!files.is_empty(), "fuzz/corpus/{target} is empty");
         let (mut ok, mut err) = (0, 0);
         for file in &files {
-            std::fs::write(&input, std::fs::read(file).unwrap()).unwrap();
+            std::fs::write(&input, input_bytes(target, std::fs::read(file).unwrap())).unwrap();
             let name = file.file_name().unwrap().to_string_lossy();
             match std::panic::catch_unwind(|| read(target, &input)) {
                 Ok(Ok(())) => ok += 1,
