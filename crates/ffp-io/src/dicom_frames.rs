@@ -302,12 +302,6 @@ fn jpeg2000(b: &[u8], shape: &FrameShape) -> Result<(), String> {
              {x0}, {y0}; tiles {tx} x {ty} from {tx0}, {ty0})"
         ));
     }
-    let tiles = (x - tx0).div_ceil(tx) * (y - ty0).div_ceil(ty);
-    if tiles > 65535 {
-        return Err(format!(
-            "the JPEG 2000 codestream declares {tiles} tiles (at most 65535)"
-        ));
-    }
     let mut precision = 0;
     for c in 0..components.min(usize::from(u16::MAX)) {
         let at = 38 + 3 * c;
@@ -328,7 +322,17 @@ fn jpeg2000(b: &[u8], shape: &FrameShape) -> Result<(), String> {
         u16::try_from(components).unwrap_or(u16::MAX),
         precision,
         shape,
-    )
+    )?;
+    // Sizes are below 2^32 each, so the product cannot overflow when saturating.
+    let tiles = (x - tx0)
+        .div_ceil(tx)
+        .saturating_mul((y - ty0).div_ceil(ty));
+    if tiles > 65535 {
+        return Err(format!(
+            "the JPEG 2000 codestream declares {tiles} tiles (at most 65535)"
+        ));
+    }
+    Ok(())
 }
 
 /// The image a stream declares against the header's.
@@ -461,7 +465,12 @@ mod tests {
         assert!(e.contains("1073741824 x 12"), "{e}");
         // 1 x 1 tiles: 192 of them are legal, 2^24 are not.
         assert_eq!(jpeg2000(&siz(16, 12, 1, 15), &SHAPE), Ok(()));
-        let e = jpeg2000(&siz(4096, 4096, 1, 15), &SHAPE).unwrap_err();
+        let big = FrameShape {
+            rows: 4096,
+            columns: 4096,
+            ..SHAPE
+        };
+        let e = jpeg2000(&siz(4096, 4096, 1, 15), &big).unwrap_err();
         assert!(e.contains("16777216 tiles"), "{e}");
         assert!(jpeg2000(&siz(16, 12, 16, 0x8F), &SHAPE).is_ok());
         assert!(jpeg2000(&siz(16, 12, 16, 0x10), &SHAPE).is_err());
