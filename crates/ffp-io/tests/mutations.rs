@@ -134,3 +134,66 @@ fn damaged_dicom_slices_never_panic() {
         std::fs::remove_file(&target).unwrap();
     }
 }
+
+/// The compressed and multi-frame fixtures, one slice (or the one multi-frame file) damaged:
+/// never a panic, an error of one line, or a volume of finite values; and never slow (CharLS took
+/// ten seconds over a JPEG-LS stream cut short, before the reader refused such streams).
+#[cfg(feature = "dicom")]
+#[test]
+fn damaged_compressed_slices_never_panic() {
+    let mut folders = vec![
+        ("dicom_jpeg_baseline", "IM0001"),
+        ("dicom_jpeg_lossless", "IM0001"),
+        ("dicom_j2k", "IM0001"),
+        ("dicom_j2k_lossy", "IM0001"),
+        ("dicom_rle", "IM0001"),
+        ("dicom_deflate", "IM0001"),
+        ("dicom_enhanced_ct", "enhanced.dcm"),
+    ];
+    if cfg!(feature = "dicom-jpegls") {
+        folders.extend([
+            ("dicom_jpegls", "IM0001"),
+            ("dicom_jpegls_near", "IM0001"),
+            ("dicom_enhanced_jpegls", "enhanced.dcm"),
+        ]);
+    }
+    let mut rng = Rng(0x5EED_0FC0_DEC5);
+    let mut outcomes = [0usize; 2];
+    for (folder, victim) in folders {
+        let src = fixtures().join(folder);
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+            .join("ffp-io-compressed-mutants")
+            .join(folder);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for entry in std::fs::read_dir(&src).unwrap().flatten() {
+            if entry.file_name() != victim {
+                std::fs::copy(entry.path(), dir.join(entry.file_name())).unwrap();
+            }
+        }
+        let original = std::fs::read(src.join(victim)).unwrap();
+        for k in 0..60 {
+            let target = dir.join(format!("{victim}_{k}"));
+            std::fs::write(&target, mutate(&mut rng, &original)).unwrap();
+            let start = std::time::Instant::now();
+            match read_volume(&dir, &ReadOptions::default(), &ffp_core::Control::none()) {
+                Ok(v) => {
+                    assert_eq!(v.volume.data().len(), v.volume.dims().len());
+                    assert!(
+                        v.volume.data().iter().all(|x| x.is_finite()),
+                        "{folder} {k}"
+                    );
+                    outcomes[0] += 1;
+                }
+                Err(e) => {
+                    assert!(!e.to_string().contains('\n'), "{e}");
+                    outcomes[1] += 1;
+                }
+            }
+            let seconds = start.elapsed().as_secs_f64();
+            assert!(seconds < 2.0, "{folder} mutant {k} took {seconds:.1} s");
+            std::fs::remove_file(&target).unwrap();
+        }
+    }
+    assert!(outcomes[0] > 0 && outcomes[1] > 0, "{outcomes:?}");
+}
