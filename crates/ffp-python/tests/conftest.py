@@ -52,7 +52,16 @@ def shepp() -> ffp.Volume:
 
 @pytest.fixture(scope="session")
 def manifest() -> Dict[str, Any]:
-    return json.loads((FIXTURES / "manifest.json").read_text())
+    """manifest.json, with the exact entries of dicom_manifest.json (scripts/make_dicom_fixtures.py)
+    added; those replace entries of the same name (dicom_gap, which the reader now resamples).
+    Entries with a tolerance (lossy codecs, resampling) or an expected error are left to ffp-io's
+    tests/fixtures.rs."""
+    entries = json.loads((FIXTURES / "manifest.json").read_text())
+    dicom = json.loads((FIXTURES / "dicom_manifest.json").read_text())
+    for name, want in dicom.items():
+        if want["values_tol"] == 0 and want["expect_error"] is None:
+            entries[name] = want
+    return entries
 
 
 def rel_l2(a: np.ndarray, b: np.ndarray) -> float:
