@@ -436,6 +436,14 @@ def bad_cases(enhanced_src):
         for i in range(soc + 120, len(b) - 20):
             b[i] = (i * 7919) & 0xFF
         (d / p.name).write_bytes(bytes(b))
+    # RLE frames whose header points the second segment past the end of the fragment.
+    d = bad_folder("dicom_rle_bad_offsets", "file")
+    for p in sorted((OUT / "dicom_rle").iterdir()):
+        ds = pydicom.dcmread(str(p))
+        frame = bytearray(next(pydicom.encaps.generate_frames(ds.PixelData, number_of_frames=1)))
+        frame[8:12] = (len(frame) + 1000).to_bytes(4, "little")
+        ds.PixelData = pydicom.encaps.encapsulate([bytes(frame)])
+        ds.save_as(str(d / p.name), enforce_file_format=True)
     # JPEG baseline frames whose image is larger than Rows x Columns say (the decoder would write
     # past its buffer): the header is changed to say 8 x 6.
     d = bad_folder("dicom_jpeg_wrong_size", "file")
