@@ -9,9 +9,13 @@
 //!
 //! Reader: [`read_volume`] opens NIfTI-1/2 (`.nii`, `.nii.gz`, `.hdr` + `.img`), NRRD (`.nrrd`,
 //! `.nhdr`; raw, gzip, text), MetaImage (`.mha`, `.mhd`; raw or zlib), a DICOM series folder
-//! (feature `dicom`, on by default), or raw samples with [`RawOptions`], into a [`LoadedVolume`]:
+//! (feature `dicom`, on by default: native, deflated, RLE, JPEG baseline and lossless, JPEG 2000,
+//! and JPEG-LS with the feature `dicom-jpegls`, also on by default; single-frame slices and
+//! enhanced multi-frame files; uneven spacing and gaps resampled onto an even grid, see
+//! [`dicom`]), or raw samples with [`RawOptions`], into a [`LoadedVolume`]:
 //! the `Volume<f32>` with spacing in mm, the stored [`DataType`], the file's orientation as a RAS+
-//! `world_from_voxel` affine, and notes (skipped volumes, assumed units, gaps in a series).
+//! `world_from_voxel` affine, and notes (skipped volumes, assumed units, a DICOM series'
+//! transfer syntax, frames and resampling).
 //! The memory a header asks for is checked before anything is allocated
 //! ([`IoError::TooLarge`] gives the bytes), and every failure is a one-line [`IoError`] naming
 //! the file.
@@ -27,7 +31,8 @@
 //! - a NRRD `data file` or MetaImage `ElementDataFile` must lie inside the header's folder, after
 //!   `..` and symbolic links are resolved, unless [`ReadOptions::allow_outside_data`] is set;
 //! - in a DICOM folder, damaged files and slices are skipped with a note naming each; the folder
-//!   fails only when no readable slice remains.
+//!   fails only when no readable slice remains; a compressed frame's own header must declare the
+//!   image the DICOM header does before it is decoded.
 //!
 //! Every writer is atomic ([`OutputFile`]): it writes a temporary file in the target's folder,
 //! `fsync`s it and renames it over the target, so a failed or interrupted write (disk full, a
@@ -57,7 +62,8 @@
 //! Python-literal parser we do not need), NIfTI (the `nifti` crate has no NIfTI-2, reads all data
 //! before any memory check, and its writer needs `ndarray`; the header is a fixed binary layout),
 //! NRRD and MetaImage (short text headers; no crate streams large data after a memory check).
-//! DICOM uses dicom-rs (`dicom-object`, `dicom-pixeldata`), PNG/TIFF/GIF the `image`, `tiff` and
+//! DICOM uses dicom-rs (`dicom-object`, `dicom-pixeldata` with the pure-Rust `jpeg-decoder` and
+//! `openjp2`, and CharLS, C++, for JPEG-LS), PNG/TIFF/GIF the `image`, `tiff` and
 //! `gif` crates, gzip and zlib `flate2`. Fuzzing and fixtures: see the crate's `README.md`.
 
 #[cfg(feature = "dicom")]
