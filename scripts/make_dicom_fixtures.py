@@ -384,6 +384,18 @@ def multiframe():
     assert (stored[np.argsort(order)].transpose(2, 1, 0) == values).all()
     record("dicom_enhanced_ct", (N1, N2, N3), (spacing[1], spacing[0], step), "i16", hu, aff,
            ["multi-frame", "4 frames"])
+    # One per-frame functional group too many (as in files cut down from larger ones): the first
+    # NumberOfFrames groups are used, with a note.
+    folder = fresh(OUT / "dicom_enhanced_extra_group")
+    ds = pydicom.dcmread(str(src))
+    extra = pydicom.dataset.Dataset()
+    pp = pydicom.dataset.Dataset()
+    pp.ImagePositionPatient = [0.0, 0.0, -500.0]
+    extra.PlanePositionSequence = Sequence([pp])
+    ds.PerFrameFunctionalGroupsSequence.append(extra)
+    ds.save_as(str(folder / "enhanced.dcm"), enforce_file_format=True)
+    record("dicom_enhanced_extra_group", (N1, N2, N3), (spacing[1], spacing[0], step), "i16", hu,
+           aff, ["5 per-frame functional groups for 4 frames"])
     folder = fresh(OUT / "dicom_enhanced_jpegls")
     dst = folder / "enhanced.dcm"
     run("dcmcjpls", "+el", "+un", src, dst)

@@ -70,6 +70,8 @@ struct SliceInfo {
     frames: u32,
     /// The file's transfer syntax UID.
     transfer_syntax: String,
+    /// What the user should know about the file (on its first slice only).
+    note: Option<String>,
 }
 
 fn text(obj: &InMemDicomObject, tag: dicom_object::Tag) -> Option<String> {
@@ -182,6 +184,7 @@ fn image_info(path: &Path, obj: &DefaultDicomObject) -> Result<Vec<SliceInfo>> {
         transfer_syntax: uid
             .trim_end_matches(|c: char| c == '\0' || c.is_whitespace())
             .to_owned(),
+        note: None,
     };
     let per_frame = obj
         .get(tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE)
@@ -198,8 +201,10 @@ fn image_info(path: &Path, obj: &DefaultDicomObject) -> Result<Vec<SliceInfo>> {
             ),
         ));
     };
-    // Checked before one slice per frame is made: a header may declare 2^32 - 1 frames.
-    if per_frame.len() != frames as usize {
+    // Checked before one slice per frame is made: a header may declare 2^32 - 1 frames. More
+    // groups than frames happen in files cut down from larger ones (pydicom's `liver_1frame`
+    // keeps the 3 groups of its 3 frames): the first ones describe the frames kept.
+    if per_frame.len() < frames as usize {
         return Err(IoError::bad_file(
             path,
             format!(
@@ -208,9 +213,16 @@ fn image_info(path: &Path, obj: &DefaultDicomObject) -> Result<Vec<SliceInfo>> {
             ),
         ));
     }
+    let note = (per_frame.len() > frames as usize).then(|| {
+        format!(
+            "{}: {} per-frame functional groups for {frames} frames; the first {frames} used",
+            file_name(path),
+            per_frame.len()
+        )
+    });
     let shared = first_item(obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE);
-    let mut out = Vec::with_capacity(per_frame.len());
-    for (k, group) in per_frame.iter().enumerate() {
+    let mut out = Vec::with_capacity(frames as usize);
+    for (k, group) in per_frame.iter().take(frames as usize).enumerate() {
         let groups = [Some(group), shared];
         let position = group_floats(
             groups,
@@ -246,6 +258,7 @@ fn image_info(path: &Path, obj: &DefaultDicomObject) -> Result<Vec<SliceInfo>> {
             orientation,
             pixel_spacing,
             frame: k as u32,
+            note: if k == 0 { note.clone() } else { None },
             ..base.clone()
         });
     }
@@ -421,6 +434,7 @@ pub fn read_dicom_series(
             format!("colour DICOM images ({} samples per pixel)", first.samples),
         ));
     }
+    notes.extend(slices.iter().filter_map(|s| s.note.clone()));
     notes.extend(multi_frame_note(&slices));
     notes.push(transfer_syntax_note(&slices));
     let o = first.orientation.unwrap_or_else(|| {
