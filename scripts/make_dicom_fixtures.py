@@ -456,6 +456,16 @@ def bad_cases(enhanced_src):
         frame[8:12] = (len(frame) + 1000).to_bytes(4, "little")
         ds.PixelData = pydicom.encaps.encapsulate([bytes(frame)])
         ds.save_as(str(d / p.name), enforce_file_format=True)
+    # RLE frames whose last segment decodes to fewer bytes than Rows x Columns (dicom-rs 0.10
+    # indexed past it: the read_dicom_codecs fuzz target's first crash).
+    d = bad_folder("dicom_rle_short_segment", "file")
+    for p in sorted((OUT / "dicom_rle").iterdir()):
+        ds = pydicom.dcmread(str(p))
+        frame = next(pydicom.encaps.generate_frames(ds.PixelData, number_of_frames=1))
+        last = int.from_bytes(frame[8:12], "little")
+        # The second segment replaced by one run of 10 zeros.
+        ds.PixelData = pydicom.encaps.encapsulate([frame[:last] + bytes([0xF7, 0])])
+        ds.save_as(str(d / p.name), enforce_file_format=True)
     # JPEG baseline frames whose image is larger than Rows x Columns say (the decoder would write
     # past its buffer): the header is changed to say 8 x 6.
     d = bad_folder("dicom_jpeg_wrong_size", "file")

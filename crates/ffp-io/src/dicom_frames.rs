@@ -386,6 +386,7 @@ fn rle(b: &[u8], shape: &FrameShape) -> Result<(), String> {
             "the RLE frame has {segments} segments, the header needs {want}"
         ));
     }
+    let mut starts = Vec::with_capacity(segments as usize + 1);
     let mut last = 63;
     for k in 1..=segments as usize {
         let offset = word(k).unwrap_or(0);
@@ -395,9 +396,47 @@ fn rle(b: &[u8], shape: &FrameShape) -> Result<(), String> {
                 b.len()
             ));
         }
+        starts.push(offset as usize);
         last = offset;
     }
+    starts.push(b.len());
+    // dicom-rs (0.10) indexes each decoded segment up to Rows x Columns without checking its
+    // length (a panic, found by the read_dicom_codecs fuzz target), so each must decode to that.
+    let need = shape.rows as usize * shape.columns as usize;
+    for (k, w) in starts.windows(2).enumerate() {
+        let got = packbits_len(&b[w[0]..w[1]]);
+        if got < need {
+            return Err(format!(
+                "RLE segment {} decodes to {got} bytes, a {} x {} frame needs {need}",
+                k + 1,
+                shape.columns,
+                shape.rows
+            ));
+        }
+    }
     Ok(())
+}
+
+/// The bytes the PackBits segment `segment` decodes to, as dicom-rs's reader decodes it (a
+/// literal run cut short gives the bytes present; a repeat run without its byte, none).
+fn packbits_len(segment: &[u8]) -> usize {
+    let (mut at, mut out) = (0, 0_usize);
+    while let Some(&h) = segment.get(at) {
+        let h = h as i8;
+        at += 1;
+        if h >= 0 {
+            let n = (h as usize + 1).min(segment.len() - at);
+            out += n;
+            at += n;
+        } else if h != -128 {
+            if at >= segment.len() {
+                break;
+            }
+            out += (1 - isize::from(h)) as usize;
+            at += 1;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -481,12 +520,31 @@ mod tests {
     }
 
     #[test]
+    fn packbits_lengths_are_counted_as_decoded() {
+        // Literal of 3, repeat of 5, no-op, literal of 2 cut to 1.
+        assert_eq!(packbits_len(&[2, 1, 2, 3, 0xFC, 9, 0x80, 1, 7]), 9);
+        assert_eq!(packbits_len(&[0xFC]), 0);
+        assert_eq!(packbits_len(&[]), 0);
+    }
+
+    #[test]
     fn rle_header_is_checked() {
-        let mut b = vec![0u8; 80];
+        // Two segments (16-bit samples), each a repeat run of 128 then one of 64: 192 bytes, a
+        // 16 x 12 frame's.
+        let mut b = vec![0u8; 72];
         b[0] = 2;
         b[4] = 64;
-        b[8] = 70;
+        b[8] = 68;
+        b[64..72].copy_from_slice(&[0x81, 7, 0xC1, 7, 0x81, 7, 0xC1, 7]);
         assert_eq!(rle(&b, &SHAPE), Ok(()));
+        // A segment that decodes short.
+        let mut short = b.clone();
+        short[66] = 0xC2;
+        assert!(
+            rle(&short, &SHAPE)
+                .unwrap_err()
+                .contains("decodes to 191 bytes")
+        );
         b[8] = 200;
         assert!(rle(&b, &SHAPE).is_err());
         b[0] = 1;
