@@ -103,10 +103,20 @@ pub(crate) fn check_frame(
             "the pixel data element is a sequence".to_owned(),
         ));
     };
-    let data = frame_data(fragments, offsets, frame, shape.frames)?;
     let ts = obj.meta().transfer_syntax();
     let ts = ts.trim_end_matches(|c: char| c == '\0' || c.is_whitespace());
-    match stream(ts) {
+    let kind = stream(ts);
+    // RLE holds each frame in exactly one fragment (PS3.5 G.5), and dicom-rs decodes fragment
+    // `frame` alone whatever the offset table says.
+    if kind == Stream::Rle && fragments.len() != shape.frames as usize {
+        return Err(FrameError::Bad(format!(
+            "RLE pixel data in {} fragments for {} frames (one per frame)",
+            fragments.len(),
+            shape.frames
+        )));
+    }
+    let data = frame_data(fragments, offsets, frame, shape.frames)?;
+    match kind {
         Stream::Jpeg => {
             let sof = jpeg(&data, shape, false)?;
             // jpeg-decoder (0.3) decodes DCT-based frames of 8-bit samples only.
