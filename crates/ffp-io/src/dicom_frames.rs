@@ -372,6 +372,21 @@ fn image(
             shape.bits_allocated
         ));
     }
+    // The JPEG and JPEG-LS decoders give one byte a sample up to 8 bits and two above, which
+    // dicom-rs copies as they come into samples of BitsAllocated: 8-bit samples under a 16-bit
+    // header would fill half the frame with byte pairs, silently.
+    if what != "JPEG 2000" && (precision > 8) != (shape.bits_allocated > 8) {
+        return Err(format!(
+            "the {what} stream has {precision}-bit samples, which its decoder gives as {} a \
+             sample, but the header allocates {} bits",
+            if precision > 8 {
+                "two bytes"
+            } else {
+                "one byte"
+            },
+            shape.bits_allocated
+        ));
+    }
     Ok(())
 }
 
@@ -489,6 +504,8 @@ mod tests {
         assert!(e.contains("800 x 600") && e.contains("16 x 12"), "{e}");
         let e = jpeg(&jpeg_head(0xC3, 17, 12, 16), &SHAPE, false).unwrap_err();
         assert!(e.contains("17-bit"), "{e}");
+        let e = jpeg(&jpeg_head(0xC3, 8, 12, 16), &SHAPE, false).unwrap_err();
+        assert!(e.contains("one byte a sample"), "{e}");
         // A JPEG-LS stream looks for SOF55 only; a DHT (C4) is no start of frame.
         assert!(jpeg(&jpeg_head(0xC4, 8, 12, 16), &SHAPE, false).is_err());
         assert!(jpeg(&jpeg_head(0xC3, 16, 12, 16), &SHAPE, true).is_err());
