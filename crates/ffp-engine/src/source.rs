@@ -74,7 +74,7 @@ impl Source {
                     loaded.source_dtype.name().to_owned(),
                     loaded.orientation,
                     loaded.notes,
-                    None::<String>,
+                    loaded.modality,
                 )
             }
         };
@@ -133,6 +133,28 @@ pub struct Loaded {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_dicom_series_is_judged_by_its_modality() {
+        let dir = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/data/fixtures/dicom_ct"
+        );
+        let l = Source::parse(dir)
+            .load(&ReadOptions::default(), &Control::none())
+            .expect("dicom_ct");
+        assert_eq!(
+            l.ct,
+            crate::ct::CtGuess {
+                is_ct: true,
+                why: "DICOM Modality CT".to_owned()
+            }
+        );
+        let p = Source::parse("phantom:ct-head:16")
+            .load(&ReadOptions::default(), &Control::none())
+            .expect("phantom");
+        assert!(!p.ct.is_ct, "phantoms are never guessed at");
+    }
 
     #[test]
     fn parses_phantoms_and_paths() {

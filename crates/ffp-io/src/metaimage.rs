@@ -323,6 +323,7 @@ pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         format: "MetaImage",
         source_dtype: dtype,
         orientation,
+        modality: None,
         notes,
     })
 }

@@ -521,6 +521,7 @@ pub(crate) fn read(
         format: if h.version == 1 { "NIfTI-1" } else { "NIfTI-2" },
         source_dtype: dtype,
         orientation,
+        modality: None,
         notes,
     })
 }

@@ -407,6 +407,7 @@ pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         format: "NRRD",
         source_dtype: dtype,
         orientation,
+        modality: None,
         notes,
     })
 }

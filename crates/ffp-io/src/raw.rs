@@ -68,6 +68,7 @@ pub fn read_raw(
         format: "raw",
         source_dtype: opts.dtype,
         orientation: None,
+        modality: None,
         notes,
     })
 }

@@ -24,6 +24,8 @@ pub struct LoadedVolume {
     /// NIfTI's RAS+ world (NRRD and MetaImage LPS frames are converted), if the file has one. It
     /// labels anatomy; it does not move the view frame (CONVENTIONS.md, Volume).
     pub orientation: Option<[[f64; 4]; 4]>,
+    /// The modality the file names (DICOM `Modality`: `CT`, `MR`, `PT`, ...), if it names one.
+    pub modality: Option<String>,
     /// Things the user should know: extra volumes skipped, assumed units, precision lost, ...
     pub notes: Vec<String>,
 }

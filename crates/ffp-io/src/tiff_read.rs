@@ -1154,6 +1154,7 @@ fn read_pages(
         format,
         source_dtype: layout.dtype,
         orientation: None,
+        modality: None,
         notes,
     })
 }
@@ -1265,6 +1266,7 @@ pub(crate) fn read_folder(
         format: "TIFF folder",
         source_dtype: first.dtype,
         orientation: None,
+        modality: None,
         notes,
     })
 }
