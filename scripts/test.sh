@@ -8,4 +8,10 @@ export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 
 echo "== Rust tests"
 cargo test --workspace
+# JPEG-LS DICOM is opt-in (CharLS is C++, built by cmake): tested where cmake and g++ are.
+if command -v cmake >/dev/null 2>&1 && command -v g++ >/dev/null 2>&1; then
+    cargo test -p ffp-io --features dicom-jpegls
+else
+    echo "== JPEG-LS DICOM tests skipped: they need cmake and g++ (apt-get install cmake g++)"
+fi
 scripts/test_python.sh

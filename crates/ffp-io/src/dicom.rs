@@ -694,9 +694,19 @@ fn decode_slice(
         .get(&s.transfer_syntax)
         .is_none_or(|t| !t.can_decode_all())
     {
+        let jpeg_ls = matches!(
+            s.transfer_syntax.as_str(),
+            "1.2.840.10008.1.2.4.80" | "1.2.840.10008.1.2.4.81"
+        );
+        let hint = if jpeg_ls {
+            " (JPEG-LS is the opt-in feature dicom-jpegls: build ffp with --features \
+             dicom-jpegls, which needs cmake and g++ for CharLS)"
+        } else {
+            ""
+        };
         return Err(IoError::unsupported(
             &s.path,
-            format!("DICOM pixel data in {ts}: no decoder for it in this build"),
+            format!("DICOM pixel data in {ts}: no decoder for it in this build{hint}"),
         ));
     }
     check_frame(obj, s.frame, &shape).map_err(|e| match e {

@@ -11,8 +11,8 @@
 //! `.nhdr`; raw, gzip, text), MetaImage (`.mha`, `.mhd`; raw or zlib), TIFF stacks (multi-page
 //! TIFF and BigTIFF, ImageJ hyperstacks, OME-TIFF, a folder of numbered single-page TIFFs; see
 //! [`tiff_read`]), a DICOM series folder (feature `dicom`, on by default: native, deflated, RLE,
-//! JPEG baseline and lossless, JPEG 2000, and JPEG-LS with the feature `dicom-jpegls`, also on by
-//! default; single-frame slices and enhanced multi-frame files; uneven spacing and gaps resampled
+//! JPEG baseline and lossless, JPEG 2000, and JPEG-LS with the opt-in feature `dicom-jpegls`
+//! (CharLS, C++); single-frame slices and enhanced multi-frame files; uneven spacing and gaps resampled
 //! onto an even grid, see [`dicom`]), or raw samples with [`RawOptions`], into a [`LoadedVolume`]:
 //! the `Volume<f32>` with spacing in mm, the stored [`DataType`], the file's orientation as a RAS+
 //! `world_from_voxel` affine, and notes (skipped volumes, assumed units, a DICOM series'

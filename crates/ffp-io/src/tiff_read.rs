@@ -1139,20 +1139,37 @@ fn read_pages(
                     format!("page {page}: fewer samples decoded than its size declares"),
                 ));
             }
-            control.report((z + 1) as f32 / slices as f32);
-            if control.is_cancelled() {
-                return Err(IoError::Cancelled {
-                    path: path.to_owned(),
-                });
-            }
+            step(path, control, z + 1, slices)?;
         }
     }
-    precision_note(layout.dtype, &mut notes);
+    finish(path, (dims, spacing, data), layout.dtype, format, notes)
+}
+
+/// Reports `done` of `total` slices read, and stops when cancelled.
+fn step(path: &Path, control: &Control, done: usize, total: usize) -> Result<()> {
+    control.report(done as f32 / total as f32);
+    if control.is_cancelled() {
+        return Err(IoError::Cancelled {
+            path: path.to_owned(),
+        });
+    }
+    Ok(())
+}
+
+/// The loaded volume of a stack's samples (TIFFs carry no orientation and no modality).
+fn finish(
+    path: &Path,
+    (dims, spacing, data): (ffp_core::Dims, ffp_core::Spacing, Vec<f32>),
+    dtype: DataType,
+    format: &'static str,
+    mut notes: Vec<String>,
+) -> Result<LoadedVolume> {
+    precision_note(dtype, &mut notes);
     let volume = make_volume(path, dims, spacing, data)?;
     Ok(LoadedVolume {
         volume,
         format,
-        source_dtype: layout.dtype,
+        source_dtype: dtype,
         orientation: None,
         modality: None,
         notes,
@@ -1252,23 +1269,15 @@ pub(crate) fn read_folder(
                 "fewer samples decoded than its size declares",
             ));
         }
-        control.report((z + 1) as f32 / files.len() as f32);
-        if control.is_cancelled() {
-            return Err(IoError::Cancelled {
-                path: dir.to_owned(),
-            });
-        }
+        step(dir, control, z + 1, files.len())?;
     }
-    precision_note(first.dtype, &mut notes);
-    let volume = make_volume(dir, dims, spacing, data)?;
-    Ok(LoadedVolume {
-        volume,
-        format: "TIFF folder",
-        source_dtype: first.dtype,
-        orientation: None,
-        modality: None,
+    finish(
+        dir,
+        (dims, spacing, data),
+        first.dtype,
+        "TIFF folder",
         notes,
-    })
+    )
 }
 
 fn name_of(p: &Path) -> String {

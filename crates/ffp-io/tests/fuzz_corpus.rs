@@ -17,7 +17,7 @@ use ffp_io::{ReadOptions, read_volume};
 mod dicom_wrap;
 
 /// The targets: corpus folder and the extension `fuzz/fuzz_targets/<target>.rs` writes.
-const TARGETS: [(&str, &str); 6] = [
+const TARGETS: [(&str, &str); 7] = [
     ("read_nifti", "nii"),
     ("read_nrrd", "nrrd"),
     ("read_metaimage", "mha"),

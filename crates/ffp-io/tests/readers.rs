@@ -215,3 +215,19 @@ fn one_dicom_file_opens_its_series() {
     let err = read_volume(&dir, &opts, &ffp_core::Control::none()).unwrap_err();
     assert!(err.to_string().contains("no series 1.2.3"), "{err}");
 }
+
+/// JPEG-LS is opt-in (CharLS is C++): a build without it refuses such a series in one line that
+/// says how to get it, and never reads it as something else.
+#[cfg(all(feature = "dicom", not(feature = "dicom-jpegls")))]
+#[test]
+fn jpeg_ls_without_its_feature_says_how_to_get_it() {
+    let dir =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/fixtures/dicom_jpegls");
+    let err = read_volume(&dir, &ReadOptions::default(), &ffp_core::Control::none()).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, ffp_io::IoError::Unsupported { .. }), "{msg}");
+    assert!(
+        msg.contains("JPEG-LS") && msg.contains("--features dicom-jpegls") && !msg.contains('\n'),
+        "{msg}"
+    );
+}
