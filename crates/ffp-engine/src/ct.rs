@@ -73,7 +73,7 @@ pub fn detect(volume: &Volume<f32>, modality: Option<&str>) -> CtGuess {
     }
     if below > 0 {
         return no(format!(
-            "not Hounsfield units: {below} values below {LOWEST_HU}"
+            "values unlike Hounsfield units: {below} values below {LOWEST_HU}"
         ));
     }
     let percent = |n: u64| 100.0 * n as f64 / finite as f64;
@@ -81,13 +81,13 @@ pub fn detect(volume: &Volume<f32>, modality: Option<&str>) -> CtGuess {
     let air_part = air + pad;
     if (air_part as f64) < MIN_AIR_FRACTION * finite as f64 {
         return no(format!(
-            "not Hounsfield units: {:.1} % of voxels near -1000 (air) or at a padding value",
+            "values unlike Hounsfield units: {:.1} % of voxels near -1000 (air) or at a padding value",
             percent(air_part)
         ));
     }
     if (tissue as f64) < MIN_TISSUE_FRACTION * finite as f64 {
         return no(format!(
-            "not Hounsfield units: {:.1} % of voxels at or above -200",
+            "values unlike Hounsfield units: {:.1} % of voxels at or above -200",
             percent(tissue)
         ));
     }

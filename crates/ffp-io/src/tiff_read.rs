@@ -398,6 +398,8 @@ struct Ome {
     ifds: Vec<Option<usize>>,
     /// The image's label and how many images the file describes.
     label: String,
+    /// The image's index among the file's `images`.
+    index: usize,
     images: usize,
     /// Directories in the file.
     directories: usize,
@@ -540,6 +542,7 @@ fn parse_ome(path: &Path, xml: &str, image: Option<&str>, ifd_count: usize) -> R
         physical,
         ifds: vec![None; planes],
         label,
+        index: chosen,
         images: images.len(),
         directories: ifd_count,
         notes,
@@ -980,7 +983,7 @@ fn ome_plan(
     notes.push(format!(
         "OME-TIFF: image '{}' ({} of {}), DimensionOrder XY{}",
         ome.label,
-        1,
+        ome.index + 1,
         ome.images,
         String::from_utf8_lossy(&ome.order)
     ));
@@ -1360,7 +1363,7 @@ mod tests {
         let two = xml.replace("</Image></OME>", "</Image><Image ID=\"Image:1\" Name=\"b\"><Pixels DimensionOrder=\"XYZCT\" SizeX=\"2\" SizeY=\"2\" SizeZ=\"1\" SizeC=\"1\" SizeT=\"1\"/></Image></OME>");
         for pick in ["Image:1", "b", "1"] {
             let ome = parse_ome(p, &two, Some(pick), 5).unwrap();
-            assert_eq!((ome.size[2], ome.images), (1, 2), "{pick}");
+            assert_eq!((ome.size[2], ome.index, ome.images), (1, 1, 2), "{pick}");
         }
         assert!(parse_ome(p, &two, Some("2"), 5).is_err());
     }

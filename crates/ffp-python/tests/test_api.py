@@ -70,7 +70,15 @@ def test_read_gives_the_files_values_spacing_and_info(manifest):
         path = FIXTURES / name
         if not path.exists() or "values" not in want:
             continue
-        v = ffp.read(path)
+        if "jpegls" in name:
+            # JPEG-LS is opt-in (CharLS is C++): a default build refuses it, saying how to get it.
+            try:
+                v = ffp.read(path)
+            except OSError as e:
+                assert "--features dicom-jpegls" in str(e), str(e)
+                continue
+        else:
+            v = ffp.read(path)
         assert list(v.shape) == want["dims"], name
         np.testing.assert_allclose(v.spacing, want["spacing"], rtol=1e-6, err_msg=name)
         np.testing.assert_allclose(
