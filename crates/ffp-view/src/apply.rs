@@ -10,7 +10,7 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
-use ffp_fourier::{Cue, PrepareOptions, Spectrum};
+use ffp_fourier::{Cue, PrepareOptions, Preprocess, Spectrum};
 use ffp_io::Window;
 use ffp_raycast::RayMethod;
 
@@ -434,7 +434,7 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
         }
         Command::ResetZoom => {
             let old = state.full_lattice();
-            state.view.zoom = 1.0;
+            state.view.zoom = state.fit_zoom;
             state.view.pan = [0.0, 0.0];
             if state.full_lattice() != old {
                 view_changed(state, &mut fx);
@@ -1043,7 +1043,17 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
                     state.images = crate::state::Images::default();
                     state.mpr.cursor_mm = [0.0; 3];
                     state.projection_window = WindowSetting::Auto;
-                    state.view.zoom = 1.0;
+                    // Fill the pane with the object, not its box (a CT's air mapped away).
+                    state.fit_zoom = state.volume().map_or(1.0, |v| {
+                        crate::state::fit_zoom(
+                            v,
+                            &Preprocess {
+                                hounsfield: state.ffp.hounsfield,
+                                ..Preprocess::default()
+                            },
+                        )
+                    });
+                    state.view.zoom = state.fit_zoom;
                     state.view.pan = [0.0; 2];
                     state.view.dragging = false;
                     for k in [JobKind::Live, JobKind::Refine, JobKind::Mpr] {

@@ -491,6 +491,7 @@ fn zoom_renders_finer_pixels_up_to_a_limit() {
     assert!(lattice.pixel_mm()[0] < base.pixel_mm()[0]);
     // Zooming out renders the base lattice: nothing new to compute.
     apply(&mut s, Command::ResetZoom);
+    apply(&mut s, Command::Zoom(0.25));
     assert!(apply(&mut s, Command::Zoom(0.5)).is_empty());
     apply(&mut s, Command::Pan([0.1, -0.2]));
     assert_eq!(s.view.pan, [0.1, -0.2]);
@@ -888,4 +889,61 @@ fn a_ct_opens_with_hounsfield_mapping_and_its_sum_reads_the_mapped_voxels() {
         }),
     );
     assert!(!s.ffp.hounsfield && s.attenuation.is_none());
+}
+
+#[test]
+fn a_volume_opens_zoomed_to_its_object_and_reset_zoom_returns_there() {
+    let (mut s, _) = loaded_state();
+    let v = Arc::clone(s.volume().unwrap());
+    let fit = crate::state::fit_zoom(&v, &ffp_fourier::Preprocess::default());
+    assert_eq!(s.view.zoom, fit, "opened at the fit");
+    apply(&mut s, Command::Zoom(2.0));
+    apply(&mut s, Command::ResetZoom);
+    assert_eq!(s.view.zoom, fit, "reset returns to the fit");
+    // A small object in a zero background: zoomed in, and the fitted sphere still holds every
+    // voxel the projection sees (so no angle cuts it).
+    let n = 40;
+    let cube = ffp_core::Volume::from_fn(
+        ffp_core::Dims::new([n, n, n]).unwrap(),
+        ffp_core::Spacing::new([1.0, 0.5, 2.0]).unwrap(),
+        |i| {
+            let inside = i.iter().all(|&x| (14..=24).contains(&x));
+            if inside { 1.0 } else { 0.0 }
+        },
+    )
+    .unwrap();
+    let fit = crate::state::fit_zoom(&cube, &ffp_fourier::Preprocess::default());
+    assert!(fit > 1.5, "{fit}");
+    let whole = crate::state::base_lattice(&cube).unwrap();
+    let r_fit = whole.size()[0] as f64 * whole.pixel_mm()[0] / 2.0 / fit;
+    let d = cube.spacing().mm();
+    let far = (0..3)
+        .map(|a| {
+            let p = cube.position_mm([24, 24, 24])[a]
+                .abs()
+                .max(cube.position_mm([14, 14, 14])[a].abs());
+            (p + d[a]).powi(2)
+        })
+        .sum::<f64>()
+        .sqrt();
+    assert!(far <= r_fit * (1.0 + 1e-12), "{far} > {r_fit}");
+    // A CT's air, mapped to 0 by the Hounsfield mapping, is not part of the object.
+    let air = ffp_core::Volume::from_fn(
+        ffp_core::Dims::new([n, n, n]).unwrap(),
+        ffp_core::Spacing::isotropic_mm(1.0),
+        |i| {
+            let inside = i.iter().all(|&x| (14..=24).contains(&x));
+            if inside { 40.0 } else { -1000.0 }
+        },
+    )
+    .unwrap();
+    let hu = ffp_fourier::Preprocess {
+        hounsfield: true,
+        ..ffp_fourier::Preprocess::default()
+    };
+    assert_eq!(
+        crate::state::fit_zoom(&air, &ffp_fourier::Preprocess::default()),
+        1.0
+    );
+    assert!(crate::state::fit_zoom(&air, &hu) > 1.5);
 }

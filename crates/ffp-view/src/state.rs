@@ -515,6 +515,8 @@ pub struct State {
     /// The loaded volume mapped from Hounsfield units to attenuation, for ray-cast `sum` and
     /// `mean` with the mapping on (made on first use, dropped at the next load).
     pub attenuation: Option<Arc<Volume<f32>>>,
+    /// The zoom that fits the object on open and on "reset zoom" ([`fit_zoom`]).
+    pub fit_zoom: f64,
 }
 
 impl Default for State {
@@ -541,6 +543,7 @@ impl Default for State {
             images: Images::default(),
             messages: Vec::new(),
             attenuation: None,
+            fit_zoom: 1.0,
         }
     }
 }
@@ -732,6 +735,36 @@ pub fn base_lattice(volume: &Volume<f32>) -> Option<ImageLattice> {
     let p = volume.spacing().min_mm();
     let m = covering_size(-r, r, p).ok()?;
     ImageLattice::new([m, m], [p, p]).ok()
+}
+
+/// The zoom at which the object fills the pane at every angle: the base lattice covers the
+/// sphere around the volume box; this is that sphere's radius over the radius of the sphere (about
+/// the same centre, the volume's) around the box of the voxels a transparent projection sees
+/// (nonzero after `pre`: a CT's air and padding mapped to 0 are left out), widened by a voxel.
+/// At least 1 (never smaller than the box), at most 8.
+#[must_use]
+pub fn fit_zoom(volume: &Volume<f32>, pre: &Preprocess) -> f64 {
+    let boxed = ffp_fourier::preprocess::support(volume, pre);
+    let d = volume.spacing().mm();
+    let radius = |lo: [usize; 3], hi: [usize; 3]| {
+        let (a, b) = (volume.position_mm(lo), volume.position_mm(hi));
+        (0..3)
+            .map(|k| {
+                let e = (a[k] - d[k]).abs().max((b[k] + d[k]).abs());
+                e * e
+            })
+            .sum::<f64>()
+            .sqrt()
+    };
+    let n = volume.dims().get();
+    let whole = radius([0; 3], [n[0] - 1, n[1] - 1, n[2] - 1]);
+    let hi = [0, 1, 2].map(|k| boxed.lo[k] + boxed.size[k] - 1);
+    let object = radius(boxed.lo, hi);
+    if object > 0.0 && whole.is_finite() {
+        (whole / object).clamp(1.0, 8.0)
+    } else {
+        1.0
+    }
 }
 
 /// The next preview scale after a preview took `ms`: coarser when over the budget, finer when well
