@@ -202,18 +202,15 @@ fn tiff_error(path: &Path, e: TiffError) -> IoError {
 fn open(path: &Path) -> Result<(Tiff, u64)> {
     let len = file_len(path)?;
     let f = File::open(path).map_err(|e| IoError::io(path, "cannot open", e))?;
-    let mut limits = TiffLimits::default();
-    let tag_bytes = usize::try_from(len.min(MAX_TAG_BYTES)).unwrap_or(usize::MAX);
-    limits.ifd_value_size = tag_bytes.max(1 << 16);
-    limits.decoding_buffer_size = tag_bytes.max(1 << 16);
-    limits.intermediate_buffer_size = tag_bytes.max(1 << 16);
     let d = Decoder::new(BufReader::with_capacity(1 << 16, f))
         .map_err(|e| tiff_error(path, e))?
-        .with_limits(limits);
+        .with_limits(page_limits(len, 0));
     Ok((d, len))
 }
 
-/// The decoder's limits for pages of `page_bytes`, after the budget has been checked.
+/// The decoder's limits for pages of `page_bytes` (0 while only the directories are read),
+/// after the budget has been checked: no tag value longer than the file (at most
+/// [`MAX_TAG_BYTES`]), no buffer larger than that or one page.
 fn page_limits(len: u64, page_bytes: u64) -> TiffLimits {
     let mut limits = TiffLimits::default();
     let tag_bytes = usize::try_from(len.min(MAX_TAG_BYTES)).unwrap_or(usize::MAX);
@@ -755,13 +752,7 @@ pub(crate) fn read(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         }
     }
 
-    let meta = match desc.as_deref() {
-        Some(t) if t.trim_start().starts_with("<?xml") || t.contains("<OME") => {
-            Meta::Ome(parse_ome(path, t, opts.series.as_deref(), ifds)?)
-        }
-        Some(t) if t.starts_with("ImageJ=") => Meta::ImageJ(parse_imagej(path, t)?),
-        _ => Meta::Plain,
-    };
+    let meta = meta_of(path, desc.as_deref(), opts.series.as_deref(), ifds)?;
     let mut notes = Vec::new();
     if skipped > 0 && !matches!(meta, Meta::Ome(_)) {
         notes.push(format!(
@@ -812,6 +803,56 @@ fn is_bigtiff(path: &Path) -> Result<bool> {
     f.read_exact(&mut head)
         .map_err(|e| IoError::io(path, "cannot read", e))?;
     Ok(matches!(head, [b'I', b'I', 43, 0] | [b'M', b'M', 0, 43]))
+}
+
+/// What a first page's description says: OME-XML, an ImageJ description, or nothing that
+/// places the pages. `series` picks an OME image; `ifds` is the file's directory count.
+fn meta_of(path: &Path, desc: Option<&str>, series: Option<&str>, ifds: usize) -> Result<Meta> {
+    Ok(match desc {
+        Some(t) if t.trim_start().starts_with("<?xml") || t.contains("<OME") => {
+            Meta::Ome(parse_ome(path, t, series, ifds)?)
+        }
+        Some(t) if t.starts_with("ImageJ=") => Meta::ImageJ(parse_imagej(path, t)?),
+        _ => Meta::Plain,
+    })
+}
+
+/// Spacing of an ImageJ stack: the pixel size `xy` from the resolution tags (in ImageJ's unit),
+/// the slice from `spacing=`, ImageJ's default 1 unit where absent.
+fn imagej_spacing(ij: &ImageJ, xy: Option<[f64; 2]>, notes: &mut Vec<String>) -> [f64; 3] {
+    let unit = ij.unit.as_deref().unwrap_or("pixel");
+    let mm = mm_per_unit(unit).unwrap_or_else(|| {
+        notes.push(format!(
+            "ImageJ unit \"{unit}\" is not a length: sizes taken as mm"
+        ));
+        1.0
+    });
+    let [x, y] = xy.unwrap_or([1.0, 1.0]);
+    [x * mm, y * mm, ij.spacing.unwrap_or(1.0) * mm]
+}
+
+/// Spacing of an OME image of `slices` planes: `PhysicalSizeX/Y/Z` in mm, a missing side taken
+/// from the other, a missing slice spacing equal to the smaller pixel side, with notes.
+fn ome_spacing(ome: &Ome, slices: usize, notes: &mut Vec<String>) -> [f64; 3] {
+    let [px, py, pz] = ome.physical;
+    let (x, y) = match (px, py) {
+        (Some(x), Some(y)) => (x, y),
+        (Some(x), None) | (None, Some(x)) => (x, x),
+        (None, None) => {
+            notes.push("no PhysicalSizeX/Y in the OME-XML: 1 mm assumed".to_owned());
+            (1.0, 1.0)
+        }
+    };
+    let z = pz.unwrap_or_else(|| {
+        if slices > 1 {
+            notes.push(format!(
+                "no PhysicalSizeZ in the OME-XML: slice spacing taken as {:.6} mm",
+                x.min(y)
+            ));
+        }
+        x.min(y)
+    });
+    [x, y, z]
 }
 
 /// Spacing of a TIFF without ImageJ or OME metadata: from the resolution tags in inch or cm.
@@ -936,20 +977,12 @@ fn imagej_plan(
             if contiguous { k } else { main[k] }
         })
         .collect();
-    let unit = ij.unit.as_deref().unwrap_or("pixel");
-    let mm = mm_per_unit(unit).unwrap_or_else(|| {
-        notes.push(format!(
-            "ImageJ unit \"{unit}\" is not a length: sizes taken as mm"
-        ));
-        1.0
-    });
-    let [x, y] = xy.unwrap_or([1.0, 1.0]);
-    let z = ij.spacing.unwrap_or(1.0);
+    let spacing = imagej_spacing(ij, xy, &mut notes);
     Ok(Plan {
         slices: ij.slices,
         pages,
         sample,
-        spacing: [x * mm, y * mm, z * mm],
+        spacing,
         format: "ImageJ TIFF",
         notes,
         contiguous,
@@ -1013,29 +1046,12 @@ fn ome_plan(
         })?;
         pages.push(ifd);
     }
-    let [px, py, pz] = ome.physical;
-    let (x, y) = match (px, py) {
-        (Some(x), Some(y)) => (x, y),
-        (Some(x), None) | (None, Some(x)) => (x, x),
-        (None, None) => {
-            notes.push("no PhysicalSizeX/Y in the OME-XML: 1 mm assumed".to_owned());
-            (1.0, 1.0)
-        }
-    };
-    let z = pz.unwrap_or_else(|| {
-        if sz > 1 {
-            notes.push(format!(
-                "no PhysicalSizeZ in the OME-XML: slice spacing taken as {:.6} mm",
-                x.min(y)
-            ));
-        }
-        x.min(y)
-    });
+    let spacing = ome_spacing(ome, sz, &mut notes);
     Ok(Plan {
         slices: sz,
         pages,
         sample,
-        spacing: [x, y, z],
+        spacing,
         format: "OME-TIFF",
         notes,
         contiguous: false,
@@ -1211,22 +1227,10 @@ pub(crate) fn read_folder(
         name_of(&files[0]),
         name_of(&files[files.len() - 1])
     )];
-    let spacing = match desc.as_deref() {
-        Some(t) if t.starts_with("ImageJ=") => {
-            let ij = parse_imagej(&files[0], t)?;
-            let unit = ij.unit.as_deref().unwrap_or("pixel");
-            let mm = mm_per_unit(unit).unwrap_or(1.0);
-            let [x, y] = xy.unwrap_or([1.0, 1.0]);
-            [x * mm, y * mm, ij.spacing.unwrap_or(1.0) * mm]
-        }
-        Some(t) if t.trim_start().starts_with("<?xml") || t.contains("<OME") => {
-            let ome = parse_ome(&files[0], t, None, 1)?;
-            let [px, py, pz] = ome.physical;
-            let x = px.or(py).unwrap_or(1.0);
-            let y = py.unwrap_or(x);
-            [x, y, pz.unwrap_or(x.min(y))]
-        }
-        _ => plain_spacing(xy, unit, &mut notes),
+    let spacing = match meta_of(&files[0], desc.as_deref(), None, 1)? {
+        Meta::ImageJ(ij) => imagej_spacing(&ij, xy, &mut notes),
+        Meta::Ome(ome) => ome_spacing(&ome, files.len(), &mut notes),
+        Meta::Plain => plain_spacing(xy, unit, &mut notes),
     };
     let sample = select(
         dir,
