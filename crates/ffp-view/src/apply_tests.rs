@@ -21,21 +21,31 @@ fn loaded_state() -> (State, Vec<Effect>) {
 
 fn loaded_of(source: &str) -> (State, Vec<Effect>) {
     let mut s = State::default();
-    let fx = apply(&mut s, Command::Open(Source::parse(source)));
+    let fx = open_in(&mut s, source, |_| {});
+    (s, fx)
+}
+
+/// Opens `source` in `s` as the loader would, after `edit` changed what the loader found.
+fn open_in(
+    s: &mut State,
+    source: &str,
+    edit: impl FnOnce(&mut crate::source::Loaded),
+) -> Vec<Effect> {
+    let fx = apply(s, Command::Open(Source::parse(source)));
     let Effect::Load { generation, source } = &fx[0] else {
         panic!("{fx:?}")
     };
-    let loaded = source
+    let mut loaded = source
         .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
         .unwrap();
-    let fx = apply(
-        &mut s,
+    edit(&mut loaded);
+    apply(
+        s,
         Command::Job(JobEvent::Loaded {
             generation: *generation,
             result: Ok(Box::new(loaded)),
         }),
-    );
-    (s, fx)
+    )
 }
 
 /// A state with a volume and a spectrum, and the live request that the spectrum triggered.
@@ -806,24 +816,12 @@ fn a_drag_with_the_light_key_moves_the_light_not_the_volume() {
 fn a_ct_opens_with_hounsfield_mapping_and_its_sum_reads_the_mapped_voxels() {
     // The ct-head phantom is in HU; loaded as a file judged CT it would be, so judge it so.
     let mut s = State::default();
-    let fx = apply(&mut s, Command::Open(Source::parse("phantom:ct-head:24")));
-    let Effect::Load { generation, source } = &fx[0] else {
-        panic!("{fx:?}")
-    };
-    let mut loaded = source
-        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
-        .unwrap();
-    loaded.ct = ffp_engine::ct::CtGuess {
-        is_ct: true,
-        why: "DICOM Modality CT".to_owned(),
-    };
-    let fx = apply(
-        &mut s,
-        Command::Job(JobEvent::Loaded {
-            generation: *generation,
-            result: Ok(Box::new(loaded)),
-        }),
-    );
+    let fx = open_in(&mut s, "phantom:ct-head:24", |loaded| {
+        loaded.ct = ffp_engine::ct::CtGuess {
+            is_ct: true,
+            why: "DICOM Modality CT".to_owned(),
+        };
+    });
     assert!(s.ffp.hounsfield, "a CT starts with the mapping on");
     assert!(
         s.messages
@@ -871,23 +869,7 @@ fn a_ct_opens_with_hounsfield_mapping_and_its_sum_reads_the_mapped_voxels() {
     )));
     // The next volume, not a CT, starts without the mapping and without the mapped copy.
     apply(&mut s, Command::SetHounsfield(true));
-    let fx = apply(
-        &mut s,
-        Command::Open(Source::parse("phantom:shepp-logan:16")),
-    );
-    let Effect::Load { generation, source } = &fx[0] else {
-        panic!("{fx:?}")
-    };
-    let loaded = source
-        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
-        .unwrap();
-    apply(
-        &mut s,
-        Command::Job(JobEvent::Loaded {
-            generation: *generation,
-            result: Ok(Box::new(loaded)),
-        }),
-    );
+    open_in(&mut s, "phantom:shepp-logan:16", |_| {});
     assert!(!s.ffp.hounsfield && s.attenuation.is_none());
 }
 

@@ -722,19 +722,26 @@ impl State {
 /// See [`State::base_lattice`].
 #[must_use]
 pub fn base_lattice(volume: &Volume<f32>) -> Option<ImageLattice> {
-    let (lo, hi) = volume.centre_box_mm();
-    let d = volume.spacing().mm();
-    // The farthest corner of the trilinear support (centres widened by a voxel) from the origin.
-    let r = (0..3)
-        .map(|a| {
-            let e = (lo[a] - d[a]).abs().max((hi[a] + d[a]).abs());
-            e * e
-        })
-        .sum::<f64>()
-        .sqrt();
+    let n = volume.dims().get();
+    let r = support_radius(volume, [0; 3], [n[0] - 1, n[1] - 1, n[2] - 1]);
     let p = volume.spacing().min_mm();
     let m = covering_size(-r, r, p).ok()?;
     ImageLattice::new([m, m], [p, p]).ok()
+}
+
+/// The distance from the volume's centre to the farthest corner of the trilinear support of the
+/// voxels `lo..=hi` (their centres widened by a voxel), mm: the radius of the sphere that holds
+/// their projection at every angle.
+fn support_radius(volume: &Volume<f32>, lo: [usize; 3], hi: [usize; 3]) -> f64 {
+    let (a, b) = (volume.position_mm(lo), volume.position_mm(hi));
+    let d = volume.spacing().mm();
+    (0..3)
+        .map(|k| {
+            let e = (a[k] - d[k]).abs().max((b[k] + d[k]).abs());
+            e * e
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// The zoom at which the object fills the pane at every angle: the base lattice covers the
@@ -745,21 +752,10 @@ pub fn base_lattice(volume: &Volume<f32>) -> Option<ImageLattice> {
 #[must_use]
 pub fn fit_zoom(volume: &Volume<f32>, pre: &Preprocess) -> f64 {
     let boxed = ffp_fourier::preprocess::support(volume, pre);
-    let d = volume.spacing().mm();
-    let radius = |lo: [usize; 3], hi: [usize; 3]| {
-        let (a, b) = (volume.position_mm(lo), volume.position_mm(hi));
-        (0..3)
-            .map(|k| {
-                let e = (a[k] - d[k]).abs().max((b[k] + d[k]).abs());
-                e * e
-            })
-            .sum::<f64>()
-            .sqrt()
-    };
     let n = volume.dims().get();
-    let whole = radius([0; 3], [n[0] - 1, n[1] - 1, n[2] - 1]);
+    let whole = support_radius(volume, [0; 3], [n[0] - 1, n[1] - 1, n[2] - 1]);
     let hi = [0, 1, 2].map(|k| boxed.lo[k] + boxed.size[k] - 1);
-    let object = radius(boxed.lo, hi);
+    let object = support_radius(volume, boxed.lo, hi);
     if object > 0.0 && whole.is_finite() {
         (whole / object).clamp(1.0, 8.0)
     } else {
