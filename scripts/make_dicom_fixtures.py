@@ -46,6 +46,7 @@ import pydicom.dataset
 import pydicom.uid
 from pydicom.pixels import apply_modality_lut
 from pydicom.sequence import Sequence
+from fixture_expected import update_expected
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUT = ROOT / "tests" / "data" / "fixtures"
@@ -532,17 +533,7 @@ def fuzz_seeds():
 
 
 def write_expected():
-    path = BAD / "expected.txt"
-    lines = path.read_text().splitlines()
-    header = [l for l in lines if l.startswith("#")]
-    entries = {}
-    for l in lines:
-        if l.startswith("#") or not l.strip():
-            continue
-        name, kind = l.split(" ", 1)
-        entries[name] = kind
-    entries.update(bad_expect)
-    path.write_text("\n".join(header + [f"{k} {v}" for k, v in sorted(entries.items())]) + "\n")
+    update_expected(BAD / "expected.txt", bad_expect)
 
 
 def main():
