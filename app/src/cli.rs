@@ -65,6 +65,17 @@ impl Method {
     }
 }
 
+/// An anatomical view by name, for clap's `value_parser` (`--view`).
+fn anatomical_view(text: &str) -> Result<ffp_engine::AnatomicalView, String> {
+    ffp_engine::AnatomicalView::parse(text).ok_or_else(|| {
+        let names: Vec<_> = ffp_engine::AnatomicalView::ALL
+            .iter()
+            .map(|v| v.name())
+            .collect();
+        format!("not a side of the patient; one of {}", names.join(", "))
+    })
+}
+
 /// The k-space interpolation of `--method ffp`, overriding `--tol`'s choice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum FfpKernel {
@@ -106,7 +117,8 @@ pub enum LutArg {
 #[derive(Debug, Clone, Args)]
 pub struct InputArgs {
     /// A volume file (.nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .tif/.tiff stacks incl. ImageJ and
-    /// OME-TIFF, .raw), a DICOM folder, a folder of TIFF slices, or a built-in phantom
+    /// OME-TIFF, .raw), a DICOM folder, a folder of TIFF slices, an OME-Zarr store (.zarr), or a
+    /// built-in phantom
     /// `phantom:NAME[:N1xN2xN3[:D1xD2xD3]]` (shepp-logan, blobs, vessels, ct-head).
     pub input: String,
     /// Raw input: dimensions N1xN2xN3 (first index fastest).
@@ -122,17 +134,22 @@ pub struct InputArgs {
     #[arg(long, value_name = "little|big")]
     pub raw_endian: Option<String>,
     /// DICOM folder with several series: the SeriesInstanceUID to open (default: the largest);
-    /// OME-TIFF with several images: the image's index, ID or Name (default: the first).
+    /// OME-TIFF with several images: the image's index, ID or Name (default: the first); OME-Zarr
+    /// with several multiscales images: the image's index or name.
     #[arg(long, value_name = "UID")]
     pub series: Option<String>,
-    /// Multi-channel input (RGB or multi-sample TIFF, ImageJ or OME hyperstack): the channel to
-    /// read, from 0 (default 0; `ffp info` lists how many there are).
+    /// Multi-channel input (RGB or multi-sample TIFF, ImageJ or OME hyperstack, OME-Zarr): the
+    /// channel to read, from 0 (default 0; `ffp info` lists how many there are).
     #[arg(long, value_name = "N")]
     pub channel: Option<usize>,
-    /// Hyperstack with several time points (ImageJ frames, OME SizeT): the time point, from 0
-    /// (default 0).
+    /// Hyperstack with several time points (ImageJ frames, OME SizeT, OME-Zarr): the time point,
+    /// from 0 (default 0).
     #[arg(long, value_name = "T")]
     pub time: Option<usize>,
+    /// OME-Zarr pyramid: the resolution level, 0 the finest (default: the finest that fits the
+    /// memory budget; `ffp info` lists the levels).
+    #[arg(long, value_name = "N")]
+    pub level: Option<usize>,
     /// Let a NRRD `data file` or MetaImage `ElementDataFile` lie outside the header's folder
     /// (refused by default: a header from elsewhere could name any file on the machine).
     #[arg(long)]
@@ -150,6 +167,16 @@ pub struct ViewArgs {
         allow_hyphen_values = true
     )]
     pub rot: String,
+    /// An anatomical view instead of --rot, from the file's orientation: anterior, posterior,
+    /// left, right, superior or inferior, the viewer at that side of the patient (anterior: the
+    /// radiograph as hung, the patient's right on the image's left).
+    #[arg(
+        long = "view",
+        value_name = "SIDE",
+        conflicts_with = "rot",
+        value_parser = anatomical_view
+    )]
+    pub anatomical: Option<ffp_engine::AnatomicalView>,
     /// Image size M1xM2 in pixels (default: just covers the projected volume box).
     #[arg(long, value_name = "M1xM2")]
     pub size: Option<String>,
@@ -305,8 +332,14 @@ pub struct CineArgs {
     /// Number of views.
     #[arg(long, value_name = "K", default_value_t = 36)]
     pub frames: usize,
-    /// The angle that turns: 1 (alpha), 2 (beta) or 3 (gamma).
-    #[arg(long, value_name = "1|2|3", default_value_t = 2)]
+    /// The angle that turns: 1 (alpha), 2 (beta) or 3 (gamma). With --view the patient turns
+    /// about the image's vertical axis instead (from anterior toward the patient's left).
+    #[arg(
+        long,
+        value_name = "1|2|3",
+        default_value_t = 2,
+        conflicts_with = "anatomical"
+    )]
     pub axis: u8,
     /// Degrees between views (default 360/K).
     #[arg(long, value_name = "DEG", allow_hyphen_values = true, value_parser = parse::finite_f64)]

@@ -46,14 +46,7 @@ pub fn limits() -> Result<Limits> {
 /// window does), with a progress bar for files.
 pub fn load(args: &InputArgs) -> Result<Loaded> {
     let source = Source::parse(&args.input);
-    let opts = ReadOptions {
-        raw: raw_options(args)?,
-        series: args.series.clone(),
-        channel: args.channel,
-        time: args.time,
-        allow_outside_data: args.allow_outside_data,
-        limits: limits()?,
-    };
+    let opts = read_options(args)?;
     if let Source::Phantom(_) = source {
         return source
             .load(&opts, &Control::none())
@@ -67,6 +60,19 @@ pub fn load(args: &InputArgs) -> Result<Loaded> {
     let loaded = source.load(&opts, &control);
     bar.finish_and_clear();
     Ok(loaded?)
+}
+
+/// The reader's options from the command line (raw layout, selections, the memory budget).
+pub fn read_options(args: &InputArgs) -> Result<ReadOptions> {
+    Ok(ReadOptions {
+        raw: raw_options(args)?,
+        series: args.series.clone(),
+        channel: args.channel,
+        time: args.time,
+        level: args.level,
+        allow_outside_data: args.allow_outside_data,
+        limits: limits()?,
+    })
 }
 
 fn raw_options(args: &InputArgs) -> Result<Option<RawOptions>> {
@@ -124,6 +130,7 @@ mod tests {
             series: None,
             channel: None,
             time: None,
+            level: None,
             allow_outside_data: false,
         }
     }

@@ -7,6 +7,7 @@ mod input;
 mod output;
 mod parse;
 mod render;
+mod store;
 
 use std::process::ExitCode;
 
@@ -34,7 +35,14 @@ fn main() -> ExitCode {
                 .next()
                 .unwrap_or("bad command line")
                 .trim_start_matches("error: ");
-            eprintln!("ffp: error: {first} (see ffp --help)");
+            // A value outside a list: name the list on the same line.
+            let choices = text
+                .lines()
+                .map(str::trim)
+                .find(|l| l.starts_with("[possible values:"))
+                .map(|l| format!(" {l}"))
+                .unwrap_or_default();
+            eprintln!("ffp: error: {first}{choices} (see ffp --help)");
             return ExitCode::from(2);
         }
     };
@@ -64,10 +72,10 @@ fn run(cli: Cli) -> Result<()> {
 
 fn render_cmd(a: &RenderArgs) -> Result<()> {
     output::check_path(&a.output, ffp_io::OutputKind::Image)?;
-    let input = input::load(&a.input)?;
+    let mut input = input::load(&a.input)?;
+    let anatomical = render::anatomical(&mut input, &a.view)?;
+    let (rotation, angles) = render::start(&a.view, anatomical.as_ref())?;
     let volume = &input.volume;
-    let angles = render::angles(&a.view)?;
-    let rotation = ffp_core::Rotation::from_angles(angles);
     let lattice = render::lattice(volume, &[rotation], &a.view)?;
     let picture = output::picture_options(&a.picture, 100)?;
     output::check_image(&a.output, lattice.size(), &picture)?;
@@ -84,6 +92,9 @@ fn render_cmd(a: &RenderArgs) -> Result<()> {
             &image,
         );
         obj.insert("hu".into(), json!({"on": hu.on, "why": hu.why}));
+        if let Some(an) = &anatomical {
+            obj.insert("view".into(), an.anatomy.json(an.view, &an.rotation));
+        }
         obj
     });
     // The writers' errors name the file and what failed.
@@ -109,14 +120,18 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
         bail!("--axis {} must be 1, 2 or 3", a.axis);
     }
     output::check_path(&a.output, ffp_io::OutputKind::Stack)?;
-    let input = input::load(&a.input)?;
+    let mut input = input::load(&a.input)?;
+    let anatomical = render::anatomical(&mut input, &a.view)?;
+    let (start, angles0) = render::start(&a.view, anatomical.as_ref())?;
     let volume = &input.volume;
-    let angles0 = render::angles(&a.view)?;
     let step = a.step.unwrap_or(360.0 / a.frames as f64);
     if !step.is_finite() {
         bail!("--step must be finite");
     }
-    let rotations = ffp_engine::turntable(angles0, usize::from(a.axis), step, a.frames)?;
+    let rotations = match &anatomical {
+        Some(_) => ffp_engine::turntable_about_vertical(&start, step, a.frames),
+        None => ffp_engine::turntable(angles0, usize::from(a.axis), step, a.frames)?,
+    };
     // One image size for every frame: the size asked for, or one covering the box at every angle.
     let lattice = render::lattice(volume, &rotations, &a.view)?;
     let picture = output::picture_options(&a.picture, a.delay)?;
@@ -150,7 +165,15 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
         );
         obj.insert("output".into(), json!(a.output.display().to_string()));
         obj.insert("hu".into(), json!({"on": hu.on, "why": hu.why}));
-        obj.insert("axis".into(), json!(a.axis));
+        match &anatomical {
+            Some(an) => {
+                obj.insert("view".into(), an.anatomy.json(an.view, &an.rotation));
+                obj.insert("axis".into(), json!("vertical"));
+            }
+            None => {
+                obj.insert("axis".into(), json!(a.axis));
+            }
+        }
         obj.insert("step_deg".into(), json!(step));
         println!("{}", Value::Object(obj));
     }
@@ -158,6 +181,12 @@ fn cine_cmd(a: &CineArgs) -> Result<()> {
 }
 
 fn info_cmd(a: &InfoArgs) -> Result<()> {
+    // An OME-Zarr store's levels come from its metadata alone, printed before the level chosen
+    // is read (for the range and NaN count below).
+    let zarr = store::describe(&a.input)?;
+    if let (Some(z), false) = (&zarr, a.json) {
+        store::print(z);
+    }
     let input = input::load(&a.input)?;
     let v = &input.volume;
     let st = v.stats();
@@ -168,7 +197,16 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         &ffp_fourier::Accuracy::default(),
         &input::limits()?,
     );
-    let obj = json!({
+    // How the array lies in the patient: the storage code of the affine (RAS, LPS, ...).
+    let storage = match input.patient_frame() {
+        Ok((frame, false)) => Some(frame.code()),
+        Ok((_, true)) => None,
+        Err(e) => {
+            eprintln!("ffp: {e}");
+            None
+        }
+    };
+    let mut obj = json!({
         "input": a.input.input,
         "format": input.format,
         "dims": dims.get(),
@@ -178,6 +216,7 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         "max": if st.max.is_finite() { json!(st.max) } else { Value::Null },
         "nan_count": st.nan_count,
         "orientation": input.orientation,
+        "storage": storage,
         "ct": {"is_ct": input.ct.is_ct, "why": input.ct.why},
         "notes": input.notes,
         "memory_bytes": {
@@ -186,6 +225,9 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
             "mpr": 0,
         },
     });
+    if let (Some(z), Some(map)) = (&zarr, obj.as_object_mut()) {
+        map.insert("zarr".into(), store::json(z));
+    }
     if a.json {
         println!("{obj}");
     } else {
@@ -203,6 +245,15 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         println!("missing    {} NaN voxels", st.nan_count);
         if let Some(o) = input.orientation {
             println!("affine     {o:?}");
+        }
+        match &storage {
+            Some(code) => println!(
+                "storage    {code} (array axes 1, 2, 3 point {}); --view shows it in RAS+ order",
+                code.chars().map(side_name).collect::<Vec<_>>().join(", ")
+            ),
+            None => {
+                println!("storage    no patient orientation: --view takes the array axes as RAS+");
+            }
         }
         println!(
             "ct         {}: {}{}",
@@ -227,6 +278,18 @@ fn info_cmd(a: &InfoArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The patient side of an orientation letter.
+fn side_name(letter: char) -> &'static str {
+    match letter {
+        'R' => "right",
+        'L' => "left",
+        'A' => "anterior",
+        'P' => "posterior",
+        'S' => "superior",
+        _ => "inferior",
+    }
 }
 
 fn phantom_cmd(a: &PhantomArgs) -> Result<()> {

@@ -119,6 +119,55 @@ pub fn prepare(
     Ok((renderer?, hu))
 }
 
+/// An anatomical view of the command line (`--view`): the view, how the volume lies in the
+/// patient (after [`ffp_engine::Loaded::to_ras`]) and its rotation.
+pub struct Anatomical {
+    /// The side of the patient the viewer is at.
+    pub view: ffp_engine::AnatomicalView,
+    /// The volume's patient frame, now in RAS+ order.
+    pub anatomy: ffp_engine::Anatomy,
+    /// The view's rotation in the (reordered) volume's array frame.
+    pub rotation: Rotation,
+}
+
+/// The anatomical view of `--view`, if given: puts `input`'s volume in RAS+ order first (the
+/// same anatomy, however stored, gives the same picture); a source without orientation keeps its
+/// array axes as RAS+, said on standard error.
+pub fn anatomical(input: &mut ffp_engine::Loaded, view: &ViewArgs) -> Result<Option<Anatomical>> {
+    let Some(side) = view.anatomical else {
+        return Ok(None);
+    };
+    let anatomy = input
+        .to_ras(&crate::input::limits()?)
+        .with_context(|| format!("--view {}", side.name()))?;
+    if anatomy.assumed {
+        eprintln!(
+            "ffp: {} has no patient orientation: --view {} takes its array axes as RAS+",
+            input.source.label(),
+            side.name()
+        );
+    }
+    let rotation = anatomy
+        .rotation(side)
+        .with_context(|| format!("--view {}", side.name()))?;
+    Ok(Some(Anatomical {
+        view: side,
+        anatomy,
+        rotation,
+    }))
+}
+
+/// The start rotation and its angles: the anatomical view's, or `--rot`'s.
+pub fn start(view: &ViewArgs, anatomical: Option<&Anatomical>) -> Result<(Rotation, Angles)> {
+    Ok(match anatomical {
+        Some(a) => (a.rotation, ffp_core::geometry::angles_of(&a.rotation)),
+        None => {
+            let angles = angles(view)?;
+            (Rotation::from_angles(angles), angles)
+        }
+    })
+}
+
 /// The start angles of the command line.
 pub fn angles(view: &ViewArgs) -> Result<Angles> {
     let [a, b, c] = parse::triple(&view.rot, "--rot")?;

@@ -7,17 +7,13 @@
 // Test helpers panic on failure by design, like the tests themselves.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use std::path::Path;
+
+use common::{ffp, scratch};
 
 use ffp_core::{Dims, Spacing, Volume};
-
-fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ffp-ct-default-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A small head-like CT in HU: air -1000 inside the reconstruction circle, padding -3024
 /// outside it, a soft-tissue ellipsoid (40 HU) with a bone shell (1000 HU) and an air pocket.
@@ -60,19 +56,6 @@ fn write(dir: &Path, name: &str, values: Vec<f32>, n: [usize; 3]) -> String {
     path.to_string_lossy().into_owned()
 }
 
-fn ffp(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ffp"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("spawn ffp");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 fn json(text: &str) -> serde_json::Value {
     serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
@@ -87,7 +70,7 @@ fn render(dir: &Path, input: &str, out: &str, extra: &[&str]) -> serde_json::Val
 
 #[test]
 fn a_ct_is_mapped_for_transparent_methods_unless_told_not_to() {
-    let dir = scratch();
+    let dir = scratch("ct-default");
     let n = [24, 20, 16];
     let hu = ct_values(n);
     let mapped: Vec<f32> = hu

@@ -68,6 +68,7 @@ pub fn window(app: &mut WorkstationApp, ctx: &egui::Context) {
                             EntryKind::Folder => format!("{}/", entry.name),
                             EntryKind::DicomFolder => format!("{}/  (DICOM)", entry.name),
                             EntryKind::StackFolder => format!("{}/  (TIFF stack)", entry.name),
+                            EntryKind::ZarrStore => format!("{}/  (OME-Zarr)", entry.name),
                             EntryKind::Volume => entry.name.clone(),
                         };
                         let selected = browser.selected.as_ref() == Some(&entry.path);

@@ -98,6 +98,34 @@ fn caption(ui: &egui::Ui, rect: Rect, text: &str) {
     );
 }
 
+/// The orientation letters of a patient scan at the four edges of an image (inside `clip`, at
+/// the middle of each edge of the image or of the pane, whichever is nearer the centre), as
+/// clinical viewers show them.
+fn edge_letters(app: &WorkstationApp, ui: &egui::Ui, f: &Frame, img: Rect, clip: Rect) {
+    let Some(l) = app.ws.state.edge_letters(&f.rotation) else {
+        return;
+    };
+    let r = img.intersect(clip.shrink(6.0));
+    if r.width() <= 0.0 || r.height() <= 0.0 {
+        return;
+    }
+    let p = ui.painter_at(clip);
+    let font = FontId::proportional(16.0);
+    let c = r.center();
+    for (text, at, align) in [
+        (&l.left, pos2(r.left() + 4.0, c.y), Align2::LEFT_CENTER),
+        (&l.right, pos2(r.right() - 4.0, c.y), Align2::RIGHT_CENTER),
+        (&l.top, pos2(c.x, r.top() + 22.0), Align2::CENTER_TOP),
+        (
+            &l.bottom,
+            pos2(c.x, r.bottom() - 4.0),
+            Align2::CENTER_BOTTOM,
+        ),
+    ] {
+        p.text(at, align, text, font.clone(), theme::LETTERS);
+    }
+}
+
 fn centred_note(ui: &egui::Ui, rect: Rect, text: &str) {
     ui.painter_at(rect).text(
         rect.center(),
@@ -259,6 +287,7 @@ pub fn projection(app: &mut WorkstationApp, ui: &mut egui::Ui) {
         let sub = Rect::from_min_size(area.min + vec2(w * k as f32, 0.0), vec2(w, area.height()));
         let img = image_rect(sub, &f.lattice, zoom, pan);
         draw_frame(app, ui, slot, f, img, sub);
+        edge_letters(app, ui, f, img, sub);
         caption(ui, sub, &frame_caption(f, title));
         if k > 0 {
             ui.painter().vline(
@@ -309,6 +338,7 @@ pub fn mpr(app: &mut WorkstationApp, ui: &mut egui::Ui) {
         let img = image_rect(rect, &f.lattice, 1.0, [0.0, 0.0]);
         const SLOTS: [&str; 4] = ["mpr0", "mpr1", "mpr2", "mpr3"];
         draw_frame(app, ui, SLOTS[i], &f, img, rect);
+        edge_letters(app, ui, &f, img, rect);
         // The crosshair: where the shared point lies in this pane's plane.
         let c = f
             .rotation

@@ -8,8 +8,8 @@ use egui::{RichText, Ui};
 use ffp_io::Window;
 use ffp_raycast::RayMethod;
 use ffp_view::{
-    Command, Compare, LiveMethod, LutKind, Mode, PaneId, Preset, StandardView, WindowSetting,
-    WindowTarget, shown_window,
+    AnatomicalView, Command, Compare, LiveMethod, LutKind, Mode, PaneId, Preset, StandardView,
+    WindowSetting, WindowTarget, shown_window,
 };
 
 use super::app::WorkstationApp;
@@ -112,6 +112,22 @@ pub fn controls(app: &mut WorkstationApp, ui: &mut Ui) {
             }
         }
     });
+    if s.patient().is_some() {
+        // A patient scan: the six sides of the patient (the viewer stands there).
+        ui.horizontal_wrapped(|ui| {
+            for v in AnatomicalView::ALL {
+                let name = v.name();
+                let label = format!("{}{}", name[..1].to_uppercase(), &name[1..]);
+                if ui
+                    .button(label)
+                    .on_hover_text(format!("the view from the patient's {name} side"))
+                    .clicked()
+                {
+                    cmds.push(Command::AnatomicalView(v));
+                }
+            }
+        });
+    }
     let a = s.view.angles;
     let mut angles = a.to_array();
     let mut changed = false;

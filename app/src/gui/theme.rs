@@ -12,6 +12,8 @@ pub const ERROR: Color32 = Color32::from_rgb(232, 110, 100);
 pub const DIM: Color32 = Color32::from_gray(150);
 /// Behind the images.
 pub const VIEW_BG: Color32 = Color32::from_gray(12);
+/// The orientation letters at the panes' edges (R/L, A/P, S/I), as clinical viewers colour them.
+pub const LETTERS: Color32 = Color32::from_rgb(240, 200, 90);
 
 /// Applies the theme to `ctx`.
 pub fn apply(ctx: &egui::Context) {

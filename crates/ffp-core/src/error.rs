@@ -93,6 +93,10 @@ pub enum CoreError {
     /// determinant +1) to within 1e-6.
     #[error("not a rotation matrix (rows r1, r2, r3 orthonormal, determinant +1): {0:?}")]
     NotARotation([[f64; 3]; 3]),
+    /// A file's orientation (its affine) that names no patient frame, or a frame no rotation can
+    /// show (see [`crate::anatomy`]).
+    #[error("patient orientation: {0}")]
+    BadOrientation(String),
 }
 
 /// A count that may exceed every integer type, for messages: whole below `1e12`, else `1.23e15`.

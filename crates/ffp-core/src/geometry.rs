@@ -172,6 +172,19 @@ impl Rotation {
         DMat3::from_cols(self.rows[0], self.rows[1], self.rows[2]).transpose()
     }
 
+    /// This view after turning the object by `angle_deg` about the image's v axis (the screen's
+    /// vertical): rows `c r1 + s r3`, `r2`, `c r3 - s r1` (`c, s` the angle's cosine and sine), so
+    /// that at +90 degrees the rays run along `-r1`: from an anterior view, the view from the
+    /// patient's left. Exact at multiples of 90 degrees ([`cos_sin_deg`]).
+    #[must_use]
+    pub fn turned_about_v(&self, angle_deg: f64) -> Self {
+        let (c, s) = cos_sin_deg(angle_deg);
+        let [r1, r2, r3] = self.rows;
+        Self {
+            rows: [c * r1 + s * r3, r2, c * r3 - s * r1],
+        }
+    }
+
     /// Absolute position of image coordinates `(s1, s2)` mm at depth `t` mm.
     #[must_use]
     pub fn world_from_view(&self, s1: f64, s2: f64, t: f64) -> DVec3 {
@@ -187,6 +200,40 @@ impl Rotation {
             self.rows[2].dot(x),
         )
     }
+}
+
+/// The angles of a rotation: the inverse of `R = R1(alpha) R2(beta) R3(gamma)`, with `beta` in
+/// `[-90, 90]` and, at gimbal lock (`beta = +-90`), `gamma = 0`.
+///
+/// Multiplied out, `R[0][2] = -sin b`, `R[0][0] = cos b cos c`, `R[0][1] = cos b sin c`,
+/// `R[1][2] = sin a cos b` and `R[2][2] = cos a cos b`. At `sin b = 1`, `R[1][0] = sin(a - c)` and
+/// `R[1][1] = cos(a - c)`; at `sin b = -1`, `R[1][0] = -sin(a + c)` and `R[1][1] = cos(a + c)`.
+#[must_use]
+pub fn angles_of(rotation: &Rotation) -> Angles {
+    let m = rotation.paper_matrix();
+    let e = |i: usize, j: usize| m.row(i)[j];
+    let sb = (-e(0, 2)).clamp(-1.0, 1.0);
+    let (a, b, c) = if sb.abs() < 1.0 - 1e-12 {
+        (e(1, 2).atan2(e(2, 2)), sb.asin(), e(0, 1).atan2(e(0, 0)))
+    } else if sb > 0.0 {
+        (e(1, 0).atan2(e(1, 1)), std::f64::consts::FRAC_PI_2, 0.0)
+    } else {
+        ((-e(1, 0)).atan2(e(1, 1)), -std::f64::consts::FRAC_PI_2, 0.0)
+    };
+    Angles {
+        alpha_deg: tidy_deg(a.to_degrees()),
+        beta_deg: tidy_deg(b.to_degrees()),
+        gamma_deg: tidy_deg(c.to_degrees()),
+    }
+}
+
+/// Rounds angles within 1e-9 degree of a whole number to it, so that turning back to a standard
+/// view lands on exact multiples of 90 degrees (which ffp-core evaluates exactly).
+#[must_use]
+pub fn tidy_deg(x: f64) -> f64 {
+    let r = x.round();
+    let x = if (x - r).abs() < 1e-9 { r } else { x };
+    if x == 0.0 { 0.0 } else { x }
 }
 
 /// Coordinates within this of an integer are snapped to it by [`snap`]: 1e-9 voxel, far below any

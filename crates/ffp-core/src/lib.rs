@@ -13,6 +13,7 @@
 //! # Ok::<(), ffp_core::CoreError>(())
 //! ```
 
+pub mod anatomy;
 pub mod control;
 pub mod error;
 pub mod geometry;

@@ -32,6 +32,7 @@
 //! # Ok::<(), ffp_engine::EngineError>(())
 //! ```
 
+pub mod anatomy;
 pub mod ct;
 mod error;
 pub mod json;
@@ -44,11 +45,13 @@ pub use error::{EngineError, Result};
 pub use method::Method;
 pub use renderer::{
     Image, PrepareDetails, PrepareReport, Renderer, View, ViewDetails, ViewReport, covering_all,
-    lattice_for, turntable,
+    lattice_for, turntable, turntable_about_vertical,
 };
 pub use request::{HuDecision, MethodName, MethodRequest, Spelling};
 pub use source::{Loaded, Source};
 
+pub use anatomy::Anatomy;
+pub use ffp_core::anatomy::AnatomicalView;
 pub use ffp_core::{Angles, Control, ImageLattice, KernelSpec, Limits, Rotation, Volume};
 pub use ffp_fourier::{Accuracy, KernelFamily, PrepareOptions, Preprocess};
 pub use ffp_io::ReadOptions;

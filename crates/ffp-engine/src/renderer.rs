@@ -827,6 +827,17 @@ pub fn turntable(
         .collect()
 }
 
+/// The rotations of a turntable about the image's vertical (v) axis: `frames` views from
+/// `start`, the object turning by `step_deg` a frame so that from an anatomical view the patient
+/// spins about the head-foot axis (from `anterior`, +90 degrees is the view from the patient's
+/// left). Exact at multiples of 90 degrees, as [`Rotation::from_angles`] is.
+#[must_use]
+pub fn turntable_about_vertical(start: &Rotation, step_deg: f64, frames: usize) -> Vec<Rotation> {
+    (0..frames)
+        .map(|k| start.turned_about_v(step_deg * k as f64))
+        .collect()
+}
+
 /// One lattice for every rotation: pixels of `pixel_mm` (default the smallest voxel spacing),
 /// as many as the widest of their covering lattices needs, so a cine's frames share a size and
 /// none is cut.

@@ -13,7 +13,9 @@
 //! [`tiff_read`]), a DICOM series folder (feature `dicom`, on by default: native, deflated, RLE,
 //! JPEG baseline and lossless, JPEG 2000, and JPEG-LS with the opt-in feature `dicom-jpegls`
 //! (CharLS, C++); single-frame slices and enhanced multi-frame files; uneven spacing and gaps resampled
-//! onto an even grid, see [`dicom`]), or raw samples with [`RawOptions`], into a [`LoadedVolume`]:
+//! onto an even grid, see [`dicom`]), an OME-Zarr store (NGFF 0.4 on Zarr v2, 0.5 on Zarr v3: a
+//! level, channel and time point, chunk by chunk; see [`zarr`]), or raw samples with
+//! [`RawOptions`], into a [`LoadedVolume`]:
 //! the `Volume<f32>` with spacing in mm, the stored [`DataType`], the file's orientation as a RAS+
 //! `world_from_voxel` affine, and notes (skipped volumes, assumed units, a DICOM series'
 //! transfer syntax, frames and resampling).
@@ -92,6 +94,7 @@ pub mod sample;
 pub mod tiff;
 pub mod tiff_read;
 pub mod window;
+pub mod zarr;
 
 use std::path::Path;
 

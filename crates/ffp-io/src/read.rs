@@ -52,13 +52,19 @@ pub struct ReadOptions {
     pub raw: Option<RawOptions>,
     /// For a DICOM folder: the `SeriesInstanceUID` to open (default: the series with most
     /// slices). For an OME-TIFF describing several images: the image, by index, `ID` or `Name`
-    /// (default: the first).
+    /// (default: the first). For an OME-Zarr group of several multiscales images: the image, by
+    /// index or name (default: the first).
     pub series: Option<String>,
-    /// The channel of a multi-channel file (TIFF samples per pixel, hyperstack channels),
-    /// 0-based; default 0. Asking for one the file does not have is an error.
+    /// The channel of a multi-channel file (TIFF samples per pixel, hyperstack channels, an
+    /// OME-Zarr `channel` axis), 0-based; default 0. Asking for one the file does not have is an error.
     pub channel: Option<usize>,
-    /// The time point of a hyperstack (ImageJ frames, OME `SizeT`), 0-based; default 0.
+    /// The time point of a hyperstack (ImageJ frames, OME `SizeT`, an OME-Zarr `time` axis),
+    /// 0-based; default 0.
     pub time: Option<usize>,
+    /// The resolution level of a multiscale image (OME-Zarr), 0 the finest; default: the finest
+    /// whose volume fits [`ReadOptions::limits`]. One the file does not have, or over the budget,
+    /// is an error.
+    pub level: Option<usize>,
     /// Let a header's data file (NRRD `data file`, MetaImage `ElementDataFile`) lie outside the
     /// header's folder. Off by default: a header from elsewhere could otherwise name
     /// `/etc/shadow` or `../../private.raw` and show that file's bytes as an image.
@@ -71,7 +77,7 @@ pub struct ReadOptions {
 /// Extensions and inputs [`read_volume`] accepts.
 pub const VOLUME_IN_EXTENSIONS: &str = ".nii, .nii.gz, .hdr/.img, .nrrd, .nhdr, .mha, .mhd, \
      .tif/.tiff (stacks, BigTIFF, ImageJ, OME-TIFF), .raw (with raw options), a DICOM folder, \
-     a folder of TIFF slices";
+     a folder of TIFF slices, an OME-Zarr store (.zarr folder, NGFF 0.4/Zarr v2 or 0.5/Zarr v3)";
 
 /// Reads a volume, choosing the reader by extension, then by the file's first bytes.
 /// `progress` is called with the fraction of the voxel data read so far (0 to 1).
@@ -85,6 +91,9 @@ pub fn read_volume(path: &Path, opts: &ReadOptions, control: &Control) -> Result
         return raw::read_raw(path, raw_opts, &opts.limits, control);
     }
     if path.is_dir() {
+        if crate::zarr::is_store(path) {
+            return crate::zarr::read(path, opts, control);
+        }
         if crate::tiff_read::is_stack_folder(path) {
             return crate::tiff_read::read_folder(path, opts, control);
         }

@@ -362,22 +362,25 @@ fn parse_imagej(path: &Path, text: &str) -> Result<ImageJ> {
     Ok(ij)
 }
 
-/// Millimetres per unit of length, for the unit names of OME-XML and ImageJ.
-fn mm_per_unit(unit: &str) -> Option<f64> {
+/// Millimetres per unit of length, for the unit names of OME-XML and ImageJ (symbols) and of
+/// OME-NGFF's `axes` (UDUNITS-2 names, which the OME-Zarr reader shares).
+pub(crate) fn mm_per_unit(unit: &str) -> Option<f64> {
     Some(match unit.trim() {
-        "km" => 1e6,
+        "km" | "kilometer" => 1e6,
+        "hectometer" => 1e5,
         "m" | "meter" | "metre" => 1e3,
-        "dm" => 1e2,
+        "dm" | "decimeter" => 1e2,
         "cm" | "centimeter" | "centimetre" => 10.0,
         "mm" | "millimeter" | "millimetre" => 1.0,
-        "µm" | "μm" | "um" | "micron" | "microns" | "micrometer" | "\\u00B5m" | "\\u00b5m" => {
-            1e-3
-        }
-        "nm" | "nanometer" => 1e-6,
+        "µm" | "μm" | "um" | "micron" | "microns" | "micrometer" | "micrometre" | "\\u00B5m"
+        | "\\u00b5m" => 1e-3,
+        "nm" | "nanometer" | "nanometre" => 1e-6,
         "Å" | "angstrom" => 1e-7,
-        "pm" => 1e-9,
+        "pm" | "picometer" => 1e-9,
+        "femtometer" => 1e-12,
         "in" | "inch" => 25.4,
-        "ft" => 304.8,
+        "ft" | "foot" => 304.8,
+        "yard" => 914.4,
         _ => return None,
     })
 }

@@ -1,10 +1,12 @@
 //! Files written by independent tools (nibabel, pynrrd, SimpleITK, pydicom; see
 //! `scripts/make_io_fixtures.py`; DCMTK and GDCM for the compressed DICOM series, see
-//! `scripts/make_dicom_fixtures.py`; tifffile, see `scripts/make_tiff_fixtures.py`) read back
-//! with what those tools say about them in the manifests of `tests/data/fixtures/`
-//! (`manifest.json`, `dicom_manifest.json`, `tiff_manifest.json`): dimensions, spacing, sample
-//! type, every value, orientation, notes. An entry may name its `file` (several entries read one
-//! file with different `options`: channel, time point, series).
+//! `scripts/make_dicom_fixtures.py`; tifffile, see `scripts/make_tiff_fixtures.py`; zarr-python
+//! and ome-zarr-py, see `scripts/make_zarr_fixtures.py`) read back with what those tools say
+//! about them in the manifests of `tests/data/fixtures/` (`manifest.json`, `dicom_manifest.json`,
+//! `tiff_manifest.json`, `zarr_manifest.json`): dimensions, spacing, sample type, every value,
+//! orientation, notes, and for OME-Zarr the level read. An entry may name its `file` (several
+//! entries read one file with different `options`: channel, time point, series, level, memory
+//! budget in bytes).
 
 // Test helpers outside #[test] functions panic on failure by design, like the tests themselves.
 #![allow(clippy::unwrap_used)]
@@ -47,10 +49,16 @@ fn manifest(files: &[&str]) -> serde_json::Map<String, Value> {
 fn options(want: &Value) -> ReadOptions {
     let o = &want["options"];
     let index = |k: &str| o.get(k).and_then(Value::as_u64).map(|v| v as usize);
+    let mut limits = ffp_core::Limits::system();
+    if let Some(bytes) = o.get("memory").and_then(Value::as_u64) {
+        limits = limits.with_memory(bytes);
+    }
     ReadOptions {
         channel: index("channel"),
         time: index("time"),
+        level: index("level"),
         series: o.get("series").and_then(Value::as_str).map(str::to_owned),
+        limits,
         ..ReadOptions::default()
     }
 }
@@ -63,6 +71,32 @@ fn every_fixture_matches_its_writer() {
 #[test]
 fn every_tiff_fixture_matches_tifffile() {
     check(&["tiff_manifest.json"], 20);
+}
+
+#[test]
+fn every_zarr_fixture_matches_zarr_python() {
+    check(&["zarr_manifest.json"], 13);
+    // The level each entry reads, as the metadata alone (no chunk read) tells.
+    for (name, want) in &manifest(&["zarr_manifest.json"]) {
+        let path = fixtures().join(want["file"].as_str().unwrap());
+        let info = ffp_io::zarr::describe(&path, &options(want)).unwrap();
+        assert_eq!(
+            info.level as u64,
+            want["level"].as_u64().unwrap(),
+            "{name}: {:?}",
+            info.notes
+        );
+        let level = &info.levels[info.level];
+        let dims: Vec<u64> = level.dims.iter().map(|&d| d as u64).collect();
+        let want_dims: Vec<u64> = want["dims"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|d| d.as_u64().unwrap())
+            .collect();
+        assert_eq!(dims, want_dims, "{name}");
+        assert_eq!(info.dtype.name(), want["dtype"].as_str().unwrap(), "{name}");
+    }
 }
 
 fn check(files: &[&str], at_least: usize) {

@@ -1,7 +1,8 @@
 //! Replays the committed corpora of the reader fuzz targets (`fuzz/corpus/read_*/`) on stable, in
 //! every test run: each file goes through the reader its target calls, named as the target names
-//! it (`input.<ext>`, alone in its folder) and under the targets' 64 MiB memory limit. Each must
-//! give a value or an error of one line, never a panic. `scripts/fuzz/run.sh` grows the corpora.
+//! it (`input.<ext>`, alone in its folder; for `read_zarr` the store `input.zarr` built from it)
+//! and under the targets' 64 MiB memory limit. Each must give a value or an error of one line,
+//! never a panic. `scripts/fuzz/run.sh` grows the corpora.
 
 // Test code: a failed unwrap is a failed test.
 #![allow(clippy::unwrap_used)]
@@ -16,8 +17,12 @@ use ffp_io::{ReadOptions, read_volume};
 #[path = "../../../fuzz/fuzz_targets/dicom_wrap.rs"]
 mod dicom_wrap;
 
+/// The `read_zarr` target's building of a store from its inputs.
+#[path = "../../../fuzz/fuzz_targets/zarr_store.rs"]
+mod zarr_store;
+
 /// The targets: corpus folder and the extension `fuzz/fuzz_targets/<target>.rs` writes.
-const TARGETS: [(&str, &str); 7] = [
+const TARGETS: [(&str, &str); 8] = [
     ("read_nifti", "nii"),
     ("read_nrrd", "nrrd"),
     ("read_metaimage", "mha"),
@@ -25,6 +30,7 @@ const TARGETS: [(&str, &str); 7] = [
     ("read_dicom", "dcm"),
     ("read_tiff", "tif"),
     ("read_dicom_codecs", "dcm"),
+    ("read_zarr", "zarr"),
 ];
 
 /// The file the target writes for corpus input `bytes`.
@@ -50,13 +56,22 @@ fn limits() -> Limits {
 
 /// What the target does with one input: `Err(message)` or `Ok(())`.
 fn read(target: &str, path: &Path) -> Result<(), String> {
+    let opts = ReadOptions {
+        limits: limits(),
+        ..ReadOptions::default()
+    };
+    if target == "read_zarr" {
+        // Metadata alone first, as the target does.
+        if let Err(e) = ffp_io::zarr::describe(path, &opts) {
+            let msg = e.to_string();
+            if msg.contains('\n') {
+                return Err(msg);
+            }
+        }
+    }
     let r = if target == "read_npy" {
         ffp_io::npy::read_npy_f32(path, &limits()).map(|_| ())
     } else {
-        let opts = ReadOptions {
-            limits: limits(),
-            ..ReadOptions::default()
-        };
         read_volume(path, &opts, &ffp_core::Control::none()).map(|_| ())
     };
     r.map_err(|e| e.to_string())
@@ -82,7 +97,11 @@ fn committed_fuzz_corpora_replay_without_panics() {
         assert!(!files.is_empty(), "fuzz/corpus/{target} is empty");
         let (mut ok, mut err) = (0, 0);
         for file in &files {
-            std::fs::write(&input, input_bytes(target, std::fs::read(file).unwrap())).unwrap();
+            if target == "read_zarr" {
+                zarr_store::build(&input, &std::fs::read(file).unwrap());
+            } else {
+                std::fs::write(&input, input_bytes(target, std::fs::read(file).unwrap())).unwrap();
+            }
             let name = file.file_name().unwrap().to_string_lossy();
             match std::panic::catch_unwind(|| read(target, &input)) {
                 Ok(Ok(())) => ok += 1,

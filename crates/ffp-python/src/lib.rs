@@ -23,6 +23,7 @@ use pyo3::exceptions::{PyMemoryError, PyOSError, PyRuntimeError, PyTypeError, Py
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use ffp_core::anatomy::{AnatomicalView, PatientFrame};
 use ffp_core::{Angles, CoreError, Dims, ImageLattice, Limits, Rotation, Spacing, Volume};
 use ffp_engine::ct::CtGuess;
 use ffp_engine::request::{FfpKernel, Interp, MethodName, SlabMode};
@@ -336,6 +337,28 @@ impl PyVolume {
     }
 }
 
+impl PyVolume {
+    /// The rotation of an anatomical view: from the affine of a volume read in RAS+ order
+    /// (`ffp.read(path, ras=True)`), or the array axes taken as RAS+ for a volume without one.
+    fn anatomical(&self, view: AnatomicalView) -> PyResult<Rotation> {
+        let info: serde_json::Value = serde_json::from_str(&self.info).unwrap_or_default();
+        let affine: Option<[[f64; 4]; 4]> =
+            serde_json::from_value(info["orientation"].clone()).unwrap_or(None);
+        let frame = match affine {
+            Some(a) => PatientFrame::from_affine(&a).map_err(|e| value_error(e.to_string()))?,
+            None => PatientFrame::identity(),
+        };
+        if !frame.to_ras().is_identity() {
+            return Err(value_error(format!(
+                "the volume is stored {}: read it with ffp.read(path, ras=True) for anatomical \
+                 views (the same picture however the file stores the anatomy)",
+                frame.code()
+            )));
+        }
+        frame.rotation(view).map_err(|e| value_error(e.to_string()))
+    }
+}
+
 fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.getattr("loads")?.call1((text,))
 }
@@ -363,14 +386,17 @@ fn bytes_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
         .ok_or_else(|| value_error(format!("{name} '{text}' is not a byte count")))
 }
 
-/// Reads a volume file (NIfTI, NRRD, MetaImage, TIFF stacks), a DICOM or TIFF-slice folder, or a
-/// built-in phantom (`phantom:NAME[:SIZE[:SPACING]]`); `channel` and `time` pick one of a
-/// multi-channel or time-lapse file.
+/// Reads a volume file (NIfTI, NRRD, MetaImage, TIFF stacks), a DICOM or TIFF-slice folder, an
+/// OME-Zarr store, or a built-in phantom (`phantom:NAME[:SIZE[:SPACING]]`); `channel` and `time`
+/// pick one of a multi-channel or time-lapse file, `level` a resolution level of an OME-Zarr
+/// pyramid (default: the finest that fits `memory_limit`); `ras=True` puts a patient scan in its
+/// closest RAS+ order (axes reversed or exchanged, no resampling), which anatomical views
+/// (`rot="anterior"`) need.
 #[pyfunction]
 #[pyo3(signature = (
     path, *, raw_dims = None, raw_type = None, raw_spacing = None, raw_endian = "little",
-    raw_header_bytes = 0, series = None, channel = None, time = None, allow_outside_data = false,
-    memory_limit = None
+    raw_header_bytes = 0, series = None, channel = None, time = None, level = None,
+    allow_outside_data = false, memory_limit = None, ras = false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn read(
@@ -384,8 +410,10 @@ fn read(
     series: Option<String>,
     channel: Option<usize>,
     time: Option<usize>,
+    level: Option<usize>,
     allow_outside_data: bool,
     memory_limit: Option<&Bound<'_, PyAny>>,
+    ras: bool,
 ) -> PyResult<PyVolume> {
     let text: String = py
         .import("os")?
@@ -421,12 +449,25 @@ fn read(
         series,
         channel,
         time,
+        level,
         allow_outside_data,
         limits: limits_of(memory_limit, None)?,
     };
     let source = Source::parse(&text);
-    let loaded = run_detached(py, move |control| source.load(&options, control))?;
+    let limits = options.limits;
+    let (loaded, storage) = run_detached(py, move |control| {
+        let mut loaded = source.load(&options, control)?;
+        let storage = match loaded.patient_frame()? {
+            (frame, false) => Some(frame.code()),
+            (_, true) => None,
+        };
+        if ras {
+            loaded.to_ras(&limits)?;
+        }
+        Ok((loaded, storage))
+    })?;
     let info = serde_json::json!({
+        "storage": storage,
         "format": loaded.format,
         "source": loaded.source.label(),
         "dtype": loaded.dtype,
@@ -452,14 +493,24 @@ fn read(
 // Renderers
 
 /// Rotation from `(alpha, beta, gamma)` degrees or a 3x3 matrix whose rows are r1, r2, r3.
-fn rotation_of(rot: &Bound<'_, PyAny>) -> PyResult<(Rotation, Option<Angles>)> {
+fn rotation_of(rot: &Bound<'_, PyAny>, volume: &PyVolume) -> PyResult<(Rotation, Option<Angles>)> {
+    if let Ok(name) = rot.extract::<String>() {
+        let view = AnatomicalView::parse(&name).ok_or_else(|| {
+            value_error(format!(
+                "rot '{name}' is not a view: anterior, posterior, left, right, superior, inferior"
+            ))
+        })?;
+        let rotation = volume.anatomical(view)?;
+        return Ok((rotation, Some(ffp_core::geometry::angles_of(&rotation))));
+    }
     if let Ok([a, b, c]) = rot.extract::<[f64; 3]>() {
         let angles = Angles::new(a, b, c).map_err(|e| value_error(e.to_string()))?;
         return Ok((Rotation::from_angles(angles), Some(angles)));
     }
     let rows: [[f64; 3]; 3] = rot.extract().map_err(|_| {
         value_error(
-            "rot must be three angles (alpha, beta, gamma) in degrees or a 3x3 rotation matrix",
+            "rot must be three angles (alpha, beta, gamma) in degrees, a 3x3 rotation matrix or \
+             a view ('anterior', ...)",
         )
     })?;
     let rotation = Rotation::from_rows(rows).map_err(|e| value_error(e.to_string()))?;
@@ -578,7 +629,10 @@ impl PyRenderer {
         pixel: Option<&Bound<'_, PyAny>>,
         depth: f64,
     ) -> PyResult<(Vec<View>, Option<Angles>)> {
-        let parsed = rots.iter().map(rotation_of).collect::<PyResult<Vec<_>>>()?;
+        let parsed = rots
+            .iter()
+            .map(|r| rotation_of(r, self.volume.get()))
+            .collect::<PyResult<Vec<_>>>()?;
         let rotations: Vec<Rotation> = parsed.iter().map(|p| p.0).collect();
         let size = pair_of::<usize>(size, "size")?;
         let pixel = pair_of::<f64>(pixel, "pixel")?;
@@ -902,7 +956,7 @@ fn lattice<'py>(
 ) -> PyResult<((usize, usize), (f64, f64))> {
     let rotations = rots
         .try_iter()?
-        .map(|r| r.and_then(|r| rotation_of(&r)).map(|p| p.0))
+        .map(|r| r.and_then(|r| rotation_of(&r, volume.get())).map(|p| p.0))
         .collect::<PyResult<Vec<_>>>()?;
     let size = pair_of::<usize>(size, "size")?;
     let pixel = pair_of::<f64>(pixel, "pixel")?;

@@ -105,6 +105,57 @@ def test_read_tiff_stacks_with_channel_and_time():
         ffp.read(REPO / "tests" / "data" / "bad" / "tiff_mixed_sizes.tif")
 
 
+def test_anatomical_views_of_every_storage_match_the_conventions():
+    orient = FIXTURES / "orientation"
+    manifest = json.loads((orient / "orientation_manifest.json").read_text())
+    m1, m2 = manifest["size"]
+    for entry in manifest["files"]:
+        v = ffp.read(orient / entry["file"], ras=True)
+        assert v.info["storage"] == entry["storage"], entry
+        r = ffp.Renderer(v, "sum")
+        for view, want in manifest["views"].items():
+            img = r.render(view, size=(m1, m2), pixel=tuple(want["pixel"]))
+            np.testing.assert_array_equal(
+                img.ravel(), np.asarray(want["sum"], np.float32), err_msg=f"{entry} {view}"
+            )
+    stored = ffp.read(orient / "las.nii.gz")
+    assert stored.info["storage"] == "LAS"
+    with pytest.raises(ValueError, match="ras=True"):
+        ffp.Renderer(stored, "sum").render("anterior")
+    with pytest.raises(ValueError, match="not a view"):
+        ffp.Renderer(stored, "sum").render("lateral")
+    # An array has no orientation: its axes are RAS+, so anterior is a rotation of them.
+    a = ffp.Renderer(ffp.Volume(np.ones((4, 5, 6), np.float32)), "sum")
+    np.testing.assert_array_equal(
+        a.render("anterior"), a.render([[-1, 0, 0], [0, 0, -1], [0, -1, 0]])
+    )
+
+
+def test_read_ome_zarr_stores_with_level_channel_and_time():
+    manifest = json.loads((FIXTURES / "zarr_manifest.json").read_text())
+    assert len(manifest) >= 13
+    for key, want in manifest.items():
+        options = dict(want["options"])
+        if "memory" in options:
+            options["memory_limit"] = options.pop("memory")
+        v = ffp.read(FIXTURES / want["file"], **options)
+        assert list(v.shape) == want["dims"], key
+        np.testing.assert_allclose(v.spacing, want["spacing"], rtol=1e-6, err_msg=key)
+        np.testing.assert_array_equal(
+            v.array.ravel(order="F"), np.asarray(want["values"], np.float32), err_msg=key
+        )
+        assert v.info["dtype"] == want["dtype"], key
+        for note in want["notes_contain"]:
+            assert any(note in n for n in v.info["notes"]), (key, note, v.info["notes"])
+    store = FIXTURES / "zarr_v05_sharded_u8.zarr"
+    with pytest.raises(ValueError, match="level 3 does not exist: the store has 3 levels"):
+        ffp.read(store, level=3)
+    with pytest.raises(MemoryError, match="level 0 of 3"):
+        ffp.read(store, level=0, memory_limit=900)
+    with pytest.raises(OSError, match="zarr_zero_chunk"):
+        ffp.read(REPO / "tests" / "data" / "bad" / "zarr_zero_chunk.zarr")
+
+
 def test_a_ct_read_from_a_file_maps_hounsfield_units_by_default(tmp_path):
     hu = np.full((12, 10, 8), -1000.0, np.float32, order="F")
     hu[3:9, 2:8, 2:6] = 40.0

@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
+use ffp_core::anatomy::AnatomicalView;
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
 use ffp_fourier::{Cue, PrepareOptions, Preprocess, Spectrum};
 use ffp_io::Window;
@@ -68,6 +69,9 @@ pub enum Command {
     SetAngles(Angles),
     /// Jump to a standard view.
     StandardView(StandardView),
+    /// Jump to an anatomical view of a patient scan (ignored, with a message, for a volume
+    /// without orientation).
+    AnatomicalView(AnatomicalView),
     /// An arcball drag between two points in normalized pane coordinates (`x` right, `y` down, the
     /// unit circle the ball): previews while dragging.
     Rotate {
@@ -405,6 +409,20 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
             state.view.dragging = false;
             view_changed(state, &mut fx);
         }
+        Command::AnatomicalView(v) => match state.anatomical_rotation(v) {
+            Some(r) => {
+                state.view.angles = angles_of(&r);
+                state.view.dragging = false;
+                view_changed(state, &mut fx);
+            }
+            None => state.say(
+                Level::Error,
+                format!(
+                    "no {} view: this volume has no patient orientation (its views are in array axes)",
+                    v.name()
+                ),
+            ),
+        },
         Command::Rotate { from, to } => {
             let q = drag_rotation(from, to);
             let r = turned(&state.view.rotation(), q);
@@ -434,6 +452,7 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
         }
         Command::ResetZoom => {
             let old = state.full_lattice();
+            state.fit_zoom = state.view_fit_zoom();
             state.view.zoom = state.fit_zoom;
             state.view.pan = [0.0, 0.0];
             if state.full_lattice() != old {
@@ -557,7 +576,7 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
         }
         Command::PointInPane { pane, s_mm } => {
             if s_mm.iter().all(|x| x.is_finite()) {
-                let r = pane.rotation(&state.view.rotation());
+                let r = pane.rotation(&state.view.rotation(), state.patient().as_ref());
                 let depth = r.view_dir().dot(DVec3::from_array(state.mpr.cursor_mm));
                 let p = r.world_from_view(s_mm[0], s_mm[1], depth).to_array();
                 state.mpr.cursor_mm = state.clamp_to_volume(p);
@@ -565,7 +584,9 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
             }
         }
         Command::ScrollPane { pane, steps } => {
-            let dir = pane.rotation(&state.view.rotation()).view_dir();
+            let dir = pane
+                .rotation(&state.view.rotation(), state.patient().as_ref())
+                .view_dir();
             let step = state.slice_step_mm(dir);
             let p = DVec3::from_array(state.mpr.cursor_mm) + f64::from(steps) * step * dir;
             state.mpr.cursor_mm = state.clamp_to_volume(p.to_array());
@@ -840,7 +861,7 @@ fn request_mpr(state: &mut State, fx: &mut Vec<Effect>) {
     let panes = MprPane::ALL
         .iter()
         .map(|&pane| {
-            let rotation = pane.rotation(&view);
+            let rotation = pane.rotation(&view, state.patient().as_ref());
             PaneRequest {
                 pane,
                 rotation,
@@ -1038,14 +1059,26 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
                     }
                     state.attenuation = None;
                     state.loaded = Some(*loaded);
+                    // A patient scan (loaded in RAS+ order) opens on the anterior view, as a
+                    // chest radiograph is hung; anything else keeps the view it had.
+                    let anterior = state.anatomical_rotation(AnatomicalView::Anterior);
+                    if let Some(r) = anterior {
+                        state.view.angles = angles_of(&r);
+                        state.say(
+                            Level::Info,
+                            "a patient scan: first view anterior (the patient's right on the \
+                             image's left); the View buttons name the other sides",
+                        );
+                    }
                     state.spectrum = None;
                     state.spectrum_info = None;
                     state.images = crate::state::Images::default();
                     state.mpr.cursor_mm = [0.0; 3];
                     state.projection_window = WindowSetting::Auto;
-                    // Fill the pane with the object, not its box (a CT's air mapped away).
-                    state.fit_zoom = state.volume().map_or(1.0, |v| {
-                        crate::state::fit_zoom(
+                    // Fill the pane with the object in this view, not with its box (a CT's air
+                    // mapped away).
+                    state.object_box = state.volume().map(|v| {
+                        crate::state::object_box(
                             v,
                             &Preprocess {
                                 hounsfield: state.ffp.hounsfield,
@@ -1053,6 +1086,7 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
                             },
                         )
                     });
+                    state.fit_zoom = state.view_fit_zoom();
                     state.view.zoom = state.fit_zoom;
                     state.view.pan = [0.0; 2];
                     state.view.dragging = false;

@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use ffp_core::Rotation;
 use ffp_fourier::{Cue, Light, Spectrum};
 use ffp_raycast::RayMethod;
 
@@ -35,9 +36,13 @@ fn open_in(
     let Effect::Load { generation, source } = &fx[0] else {
         panic!("{fx:?}")
     };
-    let mut loaded = source
-        .load(&ffp_io::ReadOptions::default(), &ffp_core::Control::none())
-        .unwrap();
+    let mut loaded = crate::engine::load_for_window(
+        source,
+        &ffp_io::ReadOptions::default(),
+        &ffp_core::Control::none(),
+        &ffp_core::Limits::system(),
+    )
+    .unwrap();
     edit(&mut loaded);
     apply(
         s,
@@ -389,6 +394,36 @@ fn window_level_drags_from_the_window_on_screen_and_presets_set_values() {
     assert_eq!((b.center, b.width), (400.0, 1800.0));
     apply(&mut s, Command::ApplyPreset(Preset::Auto));
     assert_eq!(s.value_window, WindowSetting::Auto);
+}
+
+#[test]
+fn each_pane_has_its_own_automatic_window() {
+    // Side by side, a Fourier view (value x mm) and a refined MIP (values) each take the auto
+    // window of their own range; two MPR panes of one target too; a fixed window applies to its
+    // target only.
+    let (s, _) = ready_state();
+    let live = fake_frame(&s, 500.0, false);
+    let mip = Frame {
+        method: "mip".into(),
+        target: WindowTarget::Value,
+        range: Some((-2.0, 3.0)),
+        ..fake_frame(&s, 3.0, false)
+    };
+    let other_pane = Frame {
+        range: Some((10.0, 20.0)),
+        ..mip.clone()
+    };
+    let w = |f: &Frame| crate::apply::frame_window(&s, f);
+    assert_eq!(w(&live), ffp_io::Window::from_range(0.0, 500.0));
+    assert_eq!(w(&mip), ffp_io::Window::from_range(-2.0, 3.0));
+    assert_eq!(w(&other_pane), ffp_io::Window::from_range(10.0, 20.0));
+    let mut fixed = s;
+    fixed.value_window = WindowSetting::Fixed(ffp_io::Window::from_range(0.0, 1.0));
+    assert_eq!(
+        crate::apply::frame_window(&fixed, &live),
+        ffp_io::Window::from_range(0.0, 500.0),
+        "the value window leaves the projection's alone"
+    );
 }
 
 #[test]
@@ -874,41 +909,74 @@ fn a_ct_opens_with_hounsfield_mapping_and_its_sum_reads_the_mapped_voxels() {
 }
 
 #[test]
-fn a_volume_opens_zoomed_to_its_object_and_reset_zoom_returns_there() {
+fn a_volume_opens_zoomed_to_its_object_in_the_view_and_reset_zoom_refits() {
+    use crate::state::{base_lattice, fit_zoom, object_box};
     let (mut s, _) = loaded_state();
     let v = Arc::clone(s.volume().unwrap());
-    let fit = crate::state::fit_zoom(&v, &ffp_fourier::Preprocess::default());
+    let fit = fit_zoom(
+        &v,
+        object_box(&v, &ffp_fourier::Preprocess::default()),
+        &s.view.rotation(),
+    );
     assert_eq!(s.view.zoom, fit, "opened at the fit");
     apply(&mut s, Command::Zoom(2.0));
     apply(&mut s, Command::ResetZoom);
     assert_eq!(s.view.zoom, fit, "reset returns to the fit");
-    // A small object in a zero background: zoomed in, and the fitted sphere still holds every
-    // voxel the projection sees (so no angle cuts it).
+    // A small slab-shaped object in a zero background: the fit to each view holds every corner
+    // of its support's projection, and the farthest one lies on the edge (the pane is filled).
     let n = 40;
-    let cube = ffp_core::Volume::from_fn(
+    let slab = ffp_core::Volume::from_fn(
         ffp_core::Dims::new([n, n, n]).unwrap(),
         ffp_core::Spacing::new([1.0, 0.5, 2.0]).unwrap(),
         |i| {
-            let inside = i.iter().all(|&x| (14..=24).contains(&x));
+            let inside =
+                (10..=30).contains(&i[0]) && (0..=39).contains(&i[1]) && (12..=26).contains(&i[2]);
             if inside { 1.0 } else { 0.0 }
         },
     )
     .unwrap();
-    let fit = crate::state::fit_zoom(&cube, &ffp_fourier::Preprocess::default());
-    assert!(fit > 1.5, "{fit}");
-    let whole = crate::state::base_lattice(&cube).unwrap();
-    let r_fit = whole.size()[0] as f64 * whole.pixel_mm()[0] / 2.0 / fit;
-    let d = cube.spacing().mm();
-    let far = (0..3)
-        .map(|a| {
-            let p = cube.position_mm([24, 24, 24])[a]
-                .abs()
-                .max(cube.position_mm([14, 14, 14])[a].abs());
-            (p + d[a]).powi(2)
-        })
-        .sum::<f64>()
-        .sqrt();
-    assert!(far <= r_fit * (1.0 + 1e-12), "{far} > {r_fit}");
+    let object = object_box(&slab, &ffp_fourier::Preprocess::default());
+    assert_eq!(object, ([10, 0, 12], [30, 39, 26]));
+    let whole = base_lattice(&slab).unwrap();
+    let d = slab.spacing().mm();
+    let mut fits = Vec::new();
+    for angles in [[0.0, 0.0, 0.0], [-90.0, 0.0, 0.0], [30.0, 20.0, 10.0]] {
+        let r =
+            Rotation::from_angles(ffp_core::Angles::new(angles[0], angles[1], angles[2]).unwrap());
+        let fit = fit_zoom(&slab, object, &r);
+        assert!(fit > 1.0 && fit < 8.0, "{fit}");
+        // The half-side shown at this zoom: the radius of the sphere the base lattice covers
+        // (about the centre, around the box's corners widened by a voxel), over the zoom.
+        let radius = (0..3)
+            .map(|k| {
+                let e = (slab.position_mm([0; 3])[k] - d[k])
+                    .abs()
+                    .max((slab.position_mm([n - 1; 3])[k] + d[k]).abs());
+                e * e
+            })
+            .sum::<f64>()
+            .sqrt();
+        assert!(whole.size()[0] as f64 * whole.pixel_mm()[0] >= 2.0 * radius);
+        let shown = radius / fit;
+        let mut far: f64 = 0.0;
+        for c in 0..8usize {
+            let x = [0, 1, 2].map(|k| {
+                if c >> k & 1 == 0 {
+                    slab.position_mm(object.0)[k] - d[k]
+                } else {
+                    slab.position_mm(object.1)[k] + d[k]
+                }
+            });
+            let y = r.view_from_world(glam::DVec3::from_array(x));
+            far = far.max(y.x.abs()).max(y.y.abs());
+        }
+        assert!(
+            (far - shown).abs() < 1e-9 * shown,
+            "{angles:?}: {far} vs {shown}"
+        );
+        fits.push(fit);
+    }
+    assert!(fits[0] != fits[1], "each view its own fit: {fits:?}");
     // A CT's air, mapped to 0 by the Hounsfield mapping, is not part of the object.
     let air = ffp_core::Volume::from_fn(
         ffp_core::Dims::new([n, n, n]).unwrap(),
@@ -923,9 +991,94 @@ fn a_volume_opens_zoomed_to_its_object_and_reset_zoom_returns_there() {
         hounsfield: true,
         ..ffp_fourier::Preprocess::default()
     };
-    assert_eq!(
-        crate::state::fit_zoom(&air, &ffp_fourier::Preprocess::default()),
-        1.0
+    let axial = Rotation::identity();
+    // Unmapped, the whole box is the object: the fit is the sphere's radius over the square's
+    // half-side in this view, sqrt(3); mapped, only the tissue cube is.
+    let plain = fit_zoom(
+        &air,
+        object_box(&air, &ffp_fourier::Preprocess::default()),
+        &axial,
     );
-    assert!(crate::state::fit_zoom(&air, &hu) > 1.5);
+    assert!((plain - 3f64.sqrt()).abs() < 1e-12, "{plain}");
+    assert!(fit_zoom(&air, object_box(&air, &hu), &axial) > 2.0 * plain);
+}
+
+fn orientation_fixture(name: &str) -> String {
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/data/fixtures/orientation/"
+    )
+    .to_owned()
+        + name
+}
+
+#[test]
+fn a_patient_scan_opens_on_the_anterior_view_in_ras_order_with_letters() {
+    use ffp_core::anatomy::AnatomicalView;
+    let (ras, _) = loaded_of(&orientation_fixture("ras.nii.gz"));
+    for stored in ["lps.nii.gz", "las.nii.gz", "pir.nii.gz"] {
+        let (s, _) = loaded_of(&orientation_fixture(stored));
+        // The same voxels as the RAS file, in the same order.
+        assert_eq!(
+            s.volume().unwrap().data(),
+            ras.volume().unwrap().data(),
+            "{stored}"
+        );
+        let patient = s.patient().expect("an oriented file");
+        assert_eq!(patient.code(), "RAS", "{stored}");
+        let anterior =
+            Rotation::from_rows([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]]).unwrap();
+        assert_eq!(s.view.rotation(), anterior, "{stored}: first view anterior");
+        let l = s.edge_letters(&s.view.rotation()).unwrap();
+        assert_eq!([l.left, l.right, l.top, l.bottom], ["R", "L", "S", "I"]);
+        assert!(
+            s.messages.iter().any(|m| m.text.contains("stored"))
+                && s.messages
+                    .iter()
+                    .any(|m| m.text.contains("first view anterior")),
+            "{:?}",
+            s.messages
+        );
+        // Radiological MPR panes: axial from the feet, coronal from the front, sagittal from
+        // the patient's left.
+        let pane = |p: MprPane| {
+            let r = p.rotation(&s.view.rotation(), s.patient().as_ref());
+            let l = s.edge_letters(&r).unwrap();
+            format!("{}{}{}{}", l.left, l.right, l.top, l.bottom)
+        };
+        assert_eq!(pane(MprPane::Axial), "RLAP");
+        assert_eq!(pane(MprPane::Coronal), "RLSI");
+        assert_eq!(pane(MprPane::Sagittal), "APSI");
+    }
+    let (mut s, _) = loaded_of(&orientation_fixture("lps.nii.gz"));
+    apply(&mut s, Command::AnatomicalView(AnatomicalView::Left));
+    let l = s.edge_letters(&s.view.rotation()).unwrap();
+    assert_eq!([l.left, l.right, l.top, l.bottom], ["A", "P", "S", "I"]);
+}
+
+#[test]
+fn a_volume_without_orientation_keeps_array_views_and_names_no_sides() {
+    use ffp_core::anatomy::AnatomicalView;
+    let (mut s, _) = loaded_state();
+    assert!(s.patient().is_none());
+    let before = s.view.angles;
+    assert_eq!(
+        before,
+        StandardView::Oblique.angles(),
+        "array views as before"
+    );
+    assert!(s.edge_letters(&s.view.rotation()).is_none());
+    apply(&mut s, Command::AnatomicalView(AnatomicalView::Anterior));
+    assert_eq!(s.view.angles, before);
+    assert!(
+        s.messages
+            .last()
+            .is_some_and(|m| m.text.contains("no patient orientation")),
+        "{:?}",
+        s.messages
+    );
+    assert_eq!(
+        MprPane::Axial.rotation(&s.view.rotation(), None),
+        Rotation::from_angles(StandardView::Axial.angles())
+    );
 }

@@ -7,6 +7,7 @@
 
 use glam::{DMat3, DVec3};
 
+pub use ffp_core::geometry::{angles_of, tidy_deg};
 use ffp_core::{Angles, Rotation};
 
 /// The standard views, with the angles that give them.
@@ -94,7 +95,7 @@ pub fn turned(rotation: &Rotation, q: DMat3) -> Rotation {
 /// eyes of a stereo pair.
 #[must_use]
 pub fn turned_about_vertical(rotation: &Rotation, angle_deg: f64) -> Rotation {
-    turned(rotation, DMat3::from_rotation_y(angle_deg.to_radians()))
+    rotation.turned_about_v(angle_deg)
 }
 
 /// Removes the rounding drift of many composed rotations (Gram-Schmidt on the rows).
@@ -104,40 +105,6 @@ pub fn orthonormalized(m: DMat3) -> DMat3 {
     let r2 = (m.row(1) - r1 * r1.dot(m.row(1))).normalize_or(DVec3::Y);
     let r3 = r1.cross(r2);
     DMat3::from_cols(r1, r2, r3).transpose()
-}
-
-/// The angles of a rotation: the inverse of `R = R1(alpha) R2(beta) R3(gamma)`, with `beta` in
-/// `[-90, 90]` and, at gimbal lock (`beta = +-90`), `gamma = 0`.
-///
-/// Multiplied out, `R[0][2] = -sin b`, `R[0][0] = cos b cos c`, `R[0][1] = cos b sin c`,
-/// `R[1][2] = sin a cos b` and `R[2][2] = cos a cos b`. At `sin b = 1`, `R[1][0] = sin(a - c)` and
-/// `R[1][1] = cos(a - c)`; at `sin b = -1`, `R[1][0] = -sin(a + c)` and `R[1][1] = cos(a + c)`.
-#[must_use]
-pub fn angles_of(rotation: &Rotation) -> Angles {
-    let m = rotation.paper_matrix();
-    let e = |i: usize, j: usize| m.row(i)[j];
-    let sb = (-e(0, 2)).clamp(-1.0, 1.0);
-    let (a, b, c) = if sb.abs() < 1.0 - 1e-12 {
-        (e(1, 2).atan2(e(2, 2)), sb.asin(), e(0, 1).atan2(e(0, 0)))
-    } else if sb > 0.0 {
-        (e(1, 0).atan2(e(1, 1)), std::f64::consts::FRAC_PI_2, 0.0)
-    } else {
-        ((-e(1, 0)).atan2(e(1, 1)), -std::f64::consts::FRAC_PI_2, 0.0)
-    };
-    Angles {
-        alpha_deg: tidy_deg(a.to_degrees()),
-        beta_deg: tidy_deg(b.to_degrees()),
-        gamma_deg: tidy_deg(c.to_degrees()),
-    }
-}
-
-/// Rounds angles within 1e-9 degree of a whole number to it, so that turning back to a standard
-/// view lands on exact multiples of 90 degrees (which ffp-core evaluates exactly).
-#[must_use]
-pub fn tidy_deg(x: f64) -> f64 {
-    let r = x.round();
-    let x = if (x - r).abs() < 1e-9 { r } else { x };
-    if x == 0.0 { 0.0 } else { x }
 }
 
 #[cfg(test)]

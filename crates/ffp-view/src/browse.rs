@@ -21,6 +21,9 @@ pub enum EntryKind {
     DicomFolder,
     /// A folder of TIFF slices (its files mostly TIFFs): opened whole, as one stack.
     StackFolder,
+    /// An OME-Zarr store (a `.zarr` folder, or one holding Zarr metadata): opened whole, at the
+    /// level the reader picks (its notes say which).
+    ZarrStore,
     /// A volume file of a known format.
     Volume,
 }
@@ -90,7 +93,9 @@ pub fn list_dir(dir: &Path) -> Result<Vec<Entry>, String> {
         let path = e.path();
         // Follow links: a link to a folder is a folder.
         let kind = if path.is_dir() {
-            if is_dicom_folder(&path) {
+            if ffp_io::zarr::is_store(&path) {
+                EntryKind::ZarrStore
+            } else if is_dicom_folder(&path) {
                 EntryKind::DicomFolder
             } else if ffp_io::tiff_read::is_stack_folder(&path) {
                 EntryKind::StackFolder
@@ -227,9 +232,18 @@ mod tests {
         for f in ["b.nii.gz", "A.mha", "notes.txt", ".hidden.nii", "c.png"] {
             std::fs::write(d.join(f), b"x").unwrap();
         }
-        for sub in ["zeta", "Alpha", ".git", "series", "sheet"] {
+        for sub in [
+            "zeta",
+            "Alpha",
+            ".git",
+            "series",
+            "sheet",
+            "cells.zarr",
+            "v3",
+        ] {
             std::fs::create_dir(d.join(sub)).unwrap();
         }
+        std::fs::write(d.join("v3").join("zarr.json"), b"{}").unwrap();
         std::fs::write(d.join("series").join("IM0001.dcm"), b"x").unwrap();
         for f in ["z_1.tif", "z_2.tif", "notes.txt"] {
             std::fs::write(d.join("sheet").join(f), b"x").unwrap();
@@ -241,8 +255,10 @@ mod tests {
             .collect();
         let want = [
             ("Alpha", EntryKind::Folder),
+            ("cells.zarr", EntryKind::ZarrStore),
             ("series", EntryKind::DicomFolder),
             ("sheet", EntryKind::StackFolder),
+            ("v3", EntryKind::ZarrStore),
             ("zeta", EntryKind::Folder),
             ("A.mha", EntryKind::Volume),
             ("b.nii.gz", EntryKind::Volume),

@@ -33,7 +33,7 @@ use crate::ViewError;
 use crate::apply::{Effect, JobEvent, PaneRequest, Renderer};
 use crate::display::finite_range;
 use crate::display::{WindowTarget, export_options};
-use crate::source::Source;
+use crate::source::{Loaded, Source};
 use crate::state::{FfpSettings, Frame, JobKind, ray_target};
 
 /// Wakes the UI when a job reports.
@@ -471,12 +471,32 @@ fn send_prepared(
     });
 }
 
+/// Loads `source` as the window shows it: a patient scan in its closest RAS+ order, so that every
+/// anatomical view is a rotation and its panes read as clinical viewers show them. If the
+/// reordered copy does not fit, the volume stays as stored, without orientation (views in array
+/// axes), and a note says why.
+pub(crate) fn load_for_window(
+    source: &Source,
+    options: &ReadOptions,
+    control: &Control,
+    limits: &Limits,
+) -> Result<Loaded, ffp_engine::EngineError> {
+    let mut loaded = source.load(options, control)?;
+    if loaded.orientation.is_some()
+        && let Err(e) = loaded.to_ras(limits)
+    {
+        loaded.notes.push(format!("kept in stored order ({e})"));
+        loaded.orientation = None;
+    }
+    Ok(loaded)
+}
+
 fn load_job(generation: u64, source: &Source, control: &Control, limits: &Limits, out: &Outbox) {
     let options = ReadOptions {
         limits: *limits,
         ..ReadOptions::default()
     };
-    let result = source.load(&options, control);
+    let result = load_for_window(source, &options, control, limits);
     if control.is_cancelled() {
         return;
     }

@@ -55,6 +55,7 @@ pub use cue::CueSettings;
 pub use display::{LutKind, Preset, WindowSetting, WindowTarget};
 pub use engine::{Engine, Waker};
 pub use error::ViewError;
+pub use ffp_core::anatomy::{AnatomicalView, EdgeLetters, PatientFrame};
 pub use source::{Loaded, Source};
 pub use state::{
     Compare, FfpSettings, Frame, JobKind, JobStatus, Level, LiveMethod, Mode, MprPane, State,

@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
+use ffp_core::anatomy::{AnatomicalView, EdgeLetters, PatientFrame};
 use ffp_core::lattice::covering_size;
 use ffp_core::{Angles, ImageLattice, Rotation, Volume};
 use ffp_fourier::{Accuracy, Cue, PrepareOptions, PrepareReport, Preprocess, Spectrum};
@@ -95,11 +96,13 @@ impl Compare {
 /// The four MPR panes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MprPane {
-    /// Slices across the third array axis.
+    /// Slices across the third array axis; of a patient scan, axial slices as they are read (seen
+    /// from the feet: anterior up, the patient's right on the left).
     Axial,
-    /// Slices across the second array axis.
+    /// Slices across the second array axis; of a patient scan, coronal slices seen from the front.
     Coronal,
-    /// Slices across the first array axis.
+    /// Slices across the first array axis; of a patient scan, sagittal slices seen from the
+    /// patient's left (anterior on the left).
     Sagittal,
     /// Slices across the projection's viewing direction.
     Oblique,
@@ -109,9 +112,22 @@ impl MprPane {
     /// All panes in screen order (left to right, top to bottom).
     pub const ALL: [Self; 4] = [Self::Axial, Self::Coronal, Self::Sagittal, Self::Oblique];
 
-    /// The pane's slice orientation; the oblique pane follows the projection view.
+    /// The pane's slice orientation; the oblique pane follows the projection view. With a
+    /// patient frame (a scan with orientation, in RAS+ order) the axial, coronal and sagittal
+    /// panes are the inferior, anterior and left views, as clinical viewers show them.
     #[must_use]
-    pub fn rotation(self, view: &Rotation) -> Rotation {
+    pub fn rotation(self, view: &Rotation, patient: Option<&PatientFrame>) -> Rotation {
+        let anatomical = match self {
+            Self::Axial => Some(AnatomicalView::Inferior),
+            Self::Coronal => Some(AnatomicalView::Anterior),
+            Self::Sagittal => Some(AnatomicalView::Left),
+            Self::Oblique => None,
+        };
+        if let (Some(p), Some(a)) = (patient, anatomical)
+            && let Ok(r) = p.rotation(a)
+        {
+            return r;
+        }
         match self {
             Self::Axial => Rotation::from_angles(StandardView::Axial.angles()),
             Self::Coronal => Rotation::from_angles(StandardView::Coronal.angles()),
@@ -515,8 +531,11 @@ pub struct State {
     /// The loaded volume mapped from Hounsfield units to attenuation, for ray-cast `sum` and
     /// `mean` with the mapping on (made on first use, dropped at the next load).
     pub attenuation: Option<Arc<Volume<f32>>>,
-    /// The zoom that fits the object on open and on "reset zoom" ([`fit_zoom`]).
+    /// The zoom that fits the object in the view on open and on "reset zoom" ([`fit_zoom`]).
     pub fit_zoom: f64,
+    /// The box of the voxels a transparent projection of the loaded volume sees ([`object_box`],
+    /// found once at load).
+    pub object_box: Option<([usize; 3], [usize; 3])>,
 }
 
 impl Default for State {
@@ -544,6 +563,7 @@ impl Default for State {
             messages: Vec::new(),
             attenuation: None,
             fit_zoom: 1.0,
+            object_box: None,
         }
     }
 }
@@ -551,6 +571,36 @@ impl Default for State {
 impl State {
     /// Messages kept.
     pub const MAX_MESSAGES: usize = 8;
+
+    /// The zoom that fits the loaded object in the current view ([`fit_zoom`]).
+    #[must_use]
+    pub fn view_fit_zoom(&self) -> f64 {
+        match (self.volume(), self.object_box) {
+            (Some(v), Some(b)) => fit_zoom(v, b, &self.view.rotation()),
+            _ => 1.0,
+        }
+    }
+
+    /// How the loaded volume lies in the patient, if its file says (its affine; the window loads
+    /// a patient scan in RAS+ order): the anatomical views and the panes' orientation letters.
+    #[must_use]
+    pub fn patient(&self) -> Option<PatientFrame> {
+        let affine = self.loaded.as_ref()?.orientation?;
+        PatientFrame::from_affine(&affine).ok()
+    }
+
+    /// The orientation letters at the edges of an image at `rotation`, for a patient scan.
+    #[must_use]
+    pub fn edge_letters(&self, rotation: &Rotation) -> Option<EdgeLetters> {
+        self.patient().map(|p| p.edge_letters(rotation))
+    }
+
+    /// The rotation of an anatomical view, for a patient scan whose frame is right-handed (as
+    /// every volume in RAS+ order is).
+    #[must_use]
+    pub fn anatomical_rotation(&self, view: AnatomicalView) -> Option<Rotation> {
+        self.patient().and_then(|p| p.rotation(view).ok())
+    }
 
     /// The volume, if loaded.
     #[must_use]
@@ -744,20 +794,44 @@ fn support_radius(volume: &Volume<f32>, lo: [usize; 3], hi: [usize; 3]) -> f64 {
         .sqrt()
 }
 
-/// The zoom at which the object fills the pane at every angle: the base lattice covers the
-/// sphere around the volume box; this is that sphere's radius over the radius of the sphere (about
-/// the same centre, the volume's) around the box of the voxels a transparent projection sees
-/// (nonzero after `pre`: a CT's air and padding mapped to 0 are left out), widened by a voxel.
-/// At least 1 (never smaller than the box), at most 8.
+/// The voxels a transparent projection sees: the box of those nonzero after `pre` (a CT's air
+/// and padding mapped to 0 are left out), as first and last index per axis.
 #[must_use]
-pub fn fit_zoom(volume: &Volume<f32>, pre: &Preprocess) -> f64 {
-    let boxed = ffp_fourier::preprocess::support(volume, pre);
+pub fn object_box(volume: &Volume<f32>, pre: &Preprocess) -> ([usize; 3], [usize; 3]) {
+    let b = ffp_fourier::preprocess::support(volume, pre);
+    (b.lo, [0, 1, 2].map(|k| b.lo[k] + b.size[k] - 1))
+}
+
+/// The zoom at which the object fills the pane in the view at `rotation`: the base lattice
+/// covers the sphere around the volume box; this is that sphere's radius over the largest
+/// distance from the image centre, along `u` or `v`, of the projected corners of `object` (its
+/// voxels' trilinear support, widened by a voxel). Fitted to this view (the pane is filled, as
+/// clinical viewers do), so turning an elongated object may take it past the edge; "reset zoom"
+/// refits to the view then shown. At least 1 (never smaller than the box), at most 8.
+#[must_use]
+pub fn fit_zoom(
+    volume: &Volume<f32>,
+    object: ([usize; 3], [usize; 3]),
+    rotation: &Rotation,
+) -> f64 {
     let n = volume.dims().get();
     let whole = support_radius(volume, [0; 3], [n[0] - 1, n[1] - 1, n[2] - 1]);
-    let hi = [0, 1, 2].map(|k| boxed.lo[k] + boxed.size[k] - 1);
-    let object = support_radius(volume, boxed.lo, hi);
-    if object > 0.0 && whole.is_finite() {
-        (whole / object).clamp(1.0, 8.0)
+    let (a, b) = (volume.position_mm(object.0), volume.position_mm(object.1));
+    let d = volume.spacing().mm();
+    let (lo, hi) = (
+        [0, 1, 2].map(|k| a[k] - d[k]),
+        [0, 1, 2].map(|k| b[k] + d[k]),
+    );
+    let half = (0..8)
+        .map(|c: usize| {
+            let corner =
+                DVec3::from_array([0, 1, 2].map(|k| if c >> k & 1 == 0 { lo[k] } else { hi[k] }));
+            let s = rotation.view_from_world(corner);
+            s.x.abs().max(s.y.abs())
+        })
+        .fold(0.0, f64::max);
+    if half > 0.0 && whole.is_finite() {
+        (whole / half).clamp(1.0, 8.0)
     } else {
         1.0
     }

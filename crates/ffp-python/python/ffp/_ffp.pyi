@@ -8,7 +8,9 @@ import numpy.typing as npt
 
 __version__: str
 
-_Rotation = Union[Sequence[float], Sequence[Sequence[float]], np.ndarray]
+# Angles (alpha, beta, gamma) in degrees, a 3x3 matrix (rows r1, r2, r3), or an anatomical view:
+# "anterior", "posterior", "left", "right", "superior", "inferior" (CONVENTIONS.md).
+_Rotation = Union[str, Sequence[float], Sequence[Sequence[float]], np.ndarray]
 _Pair = Union[float, Tuple[float, float]]
 _Size = Union[int, Tuple[int, int]]
 _Bytes = Union[int, str]
@@ -33,8 +35,9 @@ class Volume:
         """``(n1, n2, n3)``."""
     @property
     def info(self) -> Dict[str, Any]:
-        """``format``, ``source``, ``dtype``; for files also ``orientation``, ``notes``,
-        ``range``, ``nan_count``, ``load_ms``."""
+        """``format``, ``source``, ``dtype``; for files also ``orientation`` (the RAS+ affine,
+        or None), ``storage`` (its axis code as stored: ``RAS``, ``LPS``, ...; or None),
+        ``notes``, ``range``, ``nan_count``, ``load_ms``."""
 
 def read(
     path: Union[str, "PathLike[str]"],
@@ -47,16 +50,26 @@ def read(
     series: Optional[str] = None,
     channel: Optional[int] = None,
     time: Optional[int] = None,
+    level: Optional[int] = None,
     allow_outside_data: bool = False,
     memory_limit: Optional[_Bytes] = None,
+    ras: bool = False,
 ) -> Volume:
     """Reads NIfTI, NRRD, MetaImage, TIFF stacks (multi-page, BigTIFF, ImageJ hyperstacks,
-    OME-TIFF, a folder of numbered TIFF slices), raw, a DICOM folder, or
-    ``phantom:NAME[:SIZE[:SPACING]]``.
+    OME-TIFF, a folder of numbered TIFF slices), raw, a DICOM folder, an OME-Zarr store (NGFF
+    0.4 on Zarr v2, 0.5 on Zarr v3), or ``phantom:NAME[:SIZE[:SPACING]]``.
 
-    ``series`` picks a DICOM series (SeriesInstanceUID) or an OME-TIFF image (index, ID or
-    Name); ``channel`` and ``time`` pick one channel and time point of a multi-channel or
-    time-lapse file (default 0; ``info["notes"]`` says how many there are).
+    ``series`` picks a DICOM series (SeriesInstanceUID), an OME-TIFF image (index, ID or
+    Name) or an OME-Zarr multiscales image (index or name); ``channel`` and ``time`` pick one
+    channel and time point of a multi-channel or time-lapse file (default 0; ``info["notes"]``
+    says how many there are); ``level`` a resolution level of an OME-Zarr pyramid, 0 the finest
+    (default: the finest that fits ``memory_limit``; the notes say which).
+
+    ``ras=True`` puts a patient scan in its closest RAS+ order (axes reversed or exchanged, no
+    resampling; ``info["notes"]`` says what was done), so that anatomical views
+    (``rot="anterior"``) give the same picture however the file stores the anatomy; they are
+    refused on a volume read otherwise from a non-RAS file. A volume without orientation takes
+    its array axes as RAS+.
 
     The returned volume's array is read-only. Raises ``OSError`` for unreadable or malformed
     files, ``MemoryError`` when the volume exceeds ``memory_limit`` (default: what the system
