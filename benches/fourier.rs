@@ -36,24 +36,6 @@ fn volume(n: usize) -> Volume<f32> {
         .expect("volume")
 }
 
-/// 64 turntable views (beta from 0 to 360 degrees) and 64 seeded random orientations.
-fn new_angles() -> (Vec<Rotation>, Vec<Rotation>) {
-    use rand::{Rng, SeedableRng, rngs::StdRng};
-    let turn = (0..64)
-        .map(|k| {
-            Rotation::from_angles(Angles::new(0.0, 360.0 * k as f64 / 64.0, 0.0).expect("angles"))
-        })
-        .collect();
-    let mut rng = StdRng::seed_from_u64(21);
-    let random = (0..64)
-        .map(|_| {
-            let a = [0; 3].map(|_| rng.random_range(0.0..360.0));
-            Rotation::from_angles(Angles::new(a[0], a[1], a[2]).expect("angles"))
-        })
-        .collect();
-    (turn, random)
-}
-
 /// The lattice covering the volume at every rotation.
 fn covering_all(v: &Volume<f32>, rotations: &[Rotation]) -> ImageLattice {
     let mut size = [1, 1];
@@ -70,7 +52,7 @@ fn bench(c: &mut Criterion) {
         sizes.push(512);
     }
     let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).expect("angles"));
-    let (turn, random) = new_angles();
+    let [(_, turn), (_, random)] = ffp_report::newangle::angle_sets(64).expect("angles");
     for n in sizes {
         let v = volume(n);
         let lattice = ImageLattice::covering(&v, &rotation, None).expect("lattice");

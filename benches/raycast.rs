@@ -42,22 +42,6 @@ fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// This machine's read bandwidth in bytes per second: the best of five passes of all threads
-/// (rayon) summing a 1 GiB buffer of `u32` (integer sums vectorize, so memory bounds the pass).
-fn read_bandwidth() -> f64 {
-    use rayon::prelude::*;
-    let data: Vec<u32> = (0..1u32 << 28).collect();
-    let mut total = 0u32;
-    let secs = best_of(5, || {
-        total = data
-            .par_chunks(1 << 20)
-            .map(|c| c.iter().fold(0u32, |a, &x| a.wrapping_add(x)))
-            .reduce(|| 0, u32::wrapping_add);
-    });
-    std::hint::black_box(total);
-    (data.len() * 4) as f64 / secs
-}
-
 /// Prints a case's best of five as samples due per second and as a fraction of `bandwidth`.
 fn report_rate(label: &str, samples_due: u64, bandwidth: f64, render: impl FnMut()) {
     let secs = best_of(5, render);
@@ -90,7 +74,7 @@ fn sizes() -> Vec<usize> {
 
 fn bench_views(c: &mut Criterion) {
     let rotation = Rotation::from_angles(Angles::new(30.0, 20.0, 10.0).unwrap());
-    let bandwidth = read_bandwidth();
+    let bandwidth = ffp_report::newangle::read_bandwidth(1 << 30);
     eprintln!("read bandwidth: {:.1} GB/s", bandwidth * 1e-9);
     for n in sizes() {
         for name in ["shepp-logan", "vessels"] {

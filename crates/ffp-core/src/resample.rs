@@ -285,6 +285,116 @@ pub fn resample_plane_jet<T: Sample, F: Fn(usize, usize, T, T) -> T + Sync>(
     });
 }
 
+/// What resampling a plane reads of its grid: the kernel taps of nonzero weight summed over the
+/// points inside the domain, and the distinct 64-byte cache lines and 4 KiB pages those taps fall
+/// in, from the grid's real addresses. `lines * 64` is what the plane must bring from memory when
+/// nothing of the grid is cached (a new angle through a large spectrum), against `taps *
+/// size_of::<T>()` read from the caches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Footprint {
+    /// Points interpolated (inside the domain).
+    pub points: u64,
+    /// Grid samples read, summed over the points (one per tap of nonzero weight).
+    pub taps: u64,
+    /// Distinct 64-byte cache lines of the grid read.
+    pub lines: u64,
+    /// Distinct 4 KiB pages of the grid read.
+    pub pages: u64,
+}
+
+impl Footprint {
+    /// Bytes of the distinct cache lines, `64 lines`.
+    #[must_use]
+    pub fn line_bytes(&self) -> u64 {
+        self.lines * 64
+    }
+
+    /// The sum of two footprints of disjoint reads (the lines of one plane and of another plane
+    /// through the same grid may be shared: this adds them, an upper bound).
+    #[must_use]
+    pub fn plus(self, other: Self) -> Self {
+        Self {
+            points: self.points + other.points,
+            taps: self.taps + other.taps,
+            lines: self.lines + other.lines,
+            pages: self.pages + other.pages,
+        }
+    }
+}
+
+/// The [`Footprint`] of [`resample_plane`] on `plane`: the same points, reflections, domain and
+/// edge rules, the taps walked on the calling thread instead of summed (a few milliseconds for a
+/// Fourier view's plane; for measuring what a view costs the memory system, not for rendering).
+#[must_use]
+pub fn plane_footprint<T: Sample>(
+    grid: &Grid3<'_, T>,
+    kernel: &KernelSpec,
+    plane: &PlaneSampling<T>,
+) -> Footprint {
+    struct Op<'g, T: Sample> {
+        grid: &'g Grid3<'g, T>,
+        plane: &'g PlaneSampling<T>,
+    }
+    impl<T: Sample> WithKernel for Op<'_, T> {
+        type Output = Footprint;
+        fn run<K: Kernel>(self, kernel: K) -> Footprint {
+            footprint_with(self.grid, &kernel, self.plane)
+        }
+    }
+    kernel.with(Op { grid, plane })
+}
+
+fn footprint_with<T: Sample, K: Kernel>(
+    grid: &Grid3<'_, T>,
+    kernel: &K,
+    plane: &PlaneSampling<T>,
+) -> Footprint {
+    let size = std::mem::size_of::<T>();
+    let start = grid.data.as_ptr() as usize;
+    let end = start + std::mem::size_of_val(grid.data);
+    // One bit per cache line and per page spanned by the grid, indexed from the first.
+    let words = |unit: usize| ((end - 1) / unit - start / unit + 1).div_ceil(64);
+    let mut lines = vec![0u64; words(64)];
+    let mut pages = vec![0u64; words(4096)];
+    let mark = |set: &mut [u64], unit: usize, addr: usize| {
+        let k = addr / unit - start / unit;
+        set[k / 64] |= 1 << (k % 64);
+    };
+    let [n0, n1, n2] = grid.dims;
+    let mut f = Footprint::default();
+    for b in 0..plane.size[1] {
+        for a in 0..plane.size[0] {
+            let (g, _) = plane.stored_point(plane.point(a, b));
+            if !g
+                .iter()
+                .zip(plane.domain)
+                .all(|(x, [lo, hi])| *x >= lo && *x <= hi)
+            {
+                continue;
+            }
+            let t0 = axis_taps::<K, MAX_WIDTH>(kernel, g[0], n0, plane.edges[0]);
+            let t1 = axis_taps::<K, MAX_WIDTH>(kernel, g[1], n1, plane.edges[1]);
+            let t2 = axis_taps::<K, MAX_WIDTH>(kernel, g[2], n2, plane.edges[2]);
+            f.points += 1;
+            f.taps += (t0.len * t1.len * t2.len) as u64;
+            for &i2 in &t2.idx[..t2.len] {
+                for &i1 in &t1.idx[..t1.len] {
+                    let row = n0 * (i1 + n1 * i2);
+                    for &i0 in &t0.idx[..t0.len] {
+                        let addr = start + (row + i0) * size;
+                        mark(&mut lines, 64, addr);
+                        mark(&mut pages, 4096, addr);
+                    }
+                }
+            }
+        }
+    }
+    let count = |set: &[u64]| set.iter().map(|w| u64::from(w.count_ones())).sum();
+    f.lines = count(&lines);
+    f.pages = count(&pages);
+    f
+}
+
 /// One compiled loop per kernel width, so that the tap loops have constant trip counts.
 fn by_width<T: Sample, K: Kernel, M: Mode<T>, F: Fn(usize, usize, M::Out) -> T + Sync>(
     grid: &Grid3<'_, T>,
@@ -951,15 +1061,25 @@ const PREFETCH_AHEAD: usize = 3;
 /// Plans waiting in [`fill_band`]'s ring: the point being computed and those ahead of it.
 const RING: usize = PREFETCH_AHEAD + 1;
 
-/// Prefetches the first cache line of each of the `W x W` grid lines an interior plan reads. A
-/// hint: it changes no value, and a wrong guess costs a wasted line.
+/// Prefetches the cache lines of each of the `W x W` grid lines an interior plan reads. A hint:
+/// it changes no value, and a wrong guess costs a wasted line.
 #[inline(always)]
 fn prefetch_plan<T: Sample, const W: usize, Wt>(grid: &Grid3<'_, T>, plan: &Plan<Wt>) {
     if let Plan::Interior { base, .. } = *plan {
         let [n0, n1, _] = grid.dims;
+        // A sample every cache line along the line, and its last: a line of taps that straddles
+        // a cache line's end would otherwise miss on the next (at a new angle, a fifth of a
+        // Fourier view's gather).
+        let step = (64 / std::mem::size_of::<T>()).max(1);
         for j2 in 0..W {
             for j1 in 0..W {
-                prefetch(grid.data, base + n0 * (j1 + n1 * j2));
+                let first = base + n0 * (j1 + n1 * j2);
+                let mut o = 0;
+                while o + 1 < W {
+                    prefetch(grid.data, first + o);
+                    o += step;
+                }
+                prefetch(grid.data, first + W - 1);
             }
         }
     }
@@ -1966,5 +2086,50 @@ mod tests {
         resample_plane(&grid, &KernelSpec::Linear, &plane, &mut out, None);
         assert!(out[4].is_nan());
         assert_eq!(out.iter().filter(|v| v.is_nan()).count(), 1, "{out:?}");
+    }
+
+    #[test]
+    fn a_planes_footprint_counts_its_taps_lines_and_pages() {
+        // A 16^3 f32 grid, a plane between slices 3 and 4 with points between voxels: trilinear
+        // reads 8 samples a point, all of slices 3 and 4 together, 2048 contiguous bytes.
+        let n = 16;
+        let data = vec![1.0f32; n * n * n];
+        let grid = Grid3::new(&data, [n; 3]);
+        let plane = PlaneSampling {
+            origin: [0.5, 0.5, 3.5],
+            step_u: [1.0, 0.0, 0.0],
+            step_v: [0.0, 1.0, 0.0],
+            size: [n - 1, n - 1],
+            edges: [Edge::Zero; 3],
+            domain: [[0.0, (n - 1) as f64]; 3],
+            fill: 0.0,
+            hermitian_centre: None,
+        };
+        let f = plane_footprint(&grid, &KernelSpec::Linear, &plane);
+        assert_eq!(f.points, 225);
+        assert_eq!(f.taps, 225 * 8);
+        // The lines and pages of the two slices at their real addresses.
+        let first = data.as_ptr() as usize + 3 * n * n * 4;
+        let last = first + 2 * n * n * 4 - 1;
+        assert_eq!(f.lines as usize, last / 64 - first / 64 + 1);
+        assert_eq!(f.pages as usize, last / 4096 - first / 4096 + 1);
+        assert!(f.line_bytes() >= 2048 && f.line_bytes() <= 2048 + 64);
+        // Outside the domain nothing is read; a point on a voxel reads one sample.
+        let outside = PlaneSampling {
+            origin: [-3.0, 0.0, 0.0],
+            size: [2, 1],
+            ..plane
+        };
+        assert_eq!(
+            plane_footprint(&grid, &KernelSpec::Linear, &outside),
+            Footprint::default()
+        );
+        let hit = PlaneSampling {
+            origin: [2.0, 2.0, 2.0],
+            size: [1, 1],
+            ..plane
+        };
+        let f = plane_footprint(&grid, &KernelSpec::Linear, &hit);
+        assert_eq!((f.points, f.taps, f.lines, f.pages), (1, 1, 1, 1));
     }
 }

@@ -122,6 +122,7 @@ pub fn view(report: &ViewReport) -> Value {
             "taps_per_sample": r.taps_per_sample,
             "extract_ms": r.extract_ms,
             "fft_ms": r.fft_ms,
+            "reorder_ms": r.reorder_ms,
         }),
         ViewDetails::Rays { stats, band_limit } => {
             let mut v = json!({

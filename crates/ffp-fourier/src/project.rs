@@ -9,7 +9,9 @@ use realfft::{ComplexToReal, RealFftPlanner};
 use rustfft::{Fft, FftPlanner};
 
 use ffp_core::lattice::covering_size;
-use ffp_core::resample::{Edge, Grid3, PlaneSampling, resample_plane, resample_plane_jet};
+use ffp_core::resample::{
+    Edge, Footprint, Grid3, PlaneSampling, plane_footprint, resample_plane, resample_plane_jet,
+};
 use ffp_core::{Held, Limits};
 use ffp_core::{ImageLattice, Rotation, ViewTransform};
 
@@ -34,8 +36,12 @@ pub struct ViewReport {
     pub taps_per_sample: u64,
     /// Time of the plane extraction, ms.
     pub extract_ms: f64,
-    /// Time of the phase, inverse FFT and reordering, ms.
+    /// Time of the phase ramps and the two inverse FFT passes (along `a`, then, after a transpose,
+    /// complex-to-real along `b`), ms.
     pub fft_ms: f64,
+    /// Time of the last transpose into image rows, with the scale and an even `M1`'s Nyquist
+    /// column, ms.
+    pub reorder_ms: f64,
     /// Whole view, ms.
     pub view_ms: f64,
 }
@@ -279,6 +285,23 @@ impl<'s> Projector<'s> {
         Ok(report)
     }
 
+    /// What the view of `rotation` on `lattice` reads of the spectrum ([`Footprint`]): its plane
+    /// and an even `M1`'s Nyquist column, on the image size [`Projector::render`] computes. The
+    /// column's lines are counted apart from the plane's, so shared ones count twice (a column of
+    /// `M2` points beside a plane of `M1 M2 / 2`).
+    ///
+    /// # Errors
+    /// As [`Projector::computed_size`].
+    pub fn footprint(&self, rotation: &Rotation, lattice: &ImageLattice) -> Result<Footprint> {
+        let s = &*self.spectrum;
+        let computed =
+            ImageLattice::new(self.computed_size(rotation, lattice)?, lattice.pixel_mm())?;
+        let (plane, column) = view_planes(s, rotation, &computed);
+        let grid = Grid3::new(&s.half.data, s.half.stored);
+        let f = plane_footprint(&grid, &s.setting.kernel, &plane);
+        Ok(column.map_or(f, |c| f.plus(plane_footprint(&grid, &s.setting.kernel, &c))))
+    }
+
     /// Renders into a new image.
     ///
     /// # Errors
@@ -380,23 +403,19 @@ impl CueFactors {
     }
 }
 
-fn render_full(
+/// The plane of a view in the spectrum's stored grid coordinates: the Hermitian half of
+/// `M1 (M2/2 + 1)` points, and for an even `M1` the column `a = -M1/2` (all `M2` rows), which has
+/// no partner among the half's points.
+fn view_planes(
     s: &Spectrum,
     rotation: &Rotation,
     lattice: &ImageLattice,
-    cue: &Cue,
-    ws: &mut Workspace,
-    out: &mut [f32],
-) -> ViewReport {
-    let t0 = Instant::now();
+) -> (PlaneSampling<C32>, Option<PlaneSampling<C32>>) {
     let [m1, m2] = lattice.size();
     let m2h = m2 / 2 + 1;
-    let [p1, p2] = lattice.pixel_mm();
     let [f1, f2] = lattice.centre();
     let l = s.half.padded;
     let h = s.half.margin as f64;
-    let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
-
     // Plane point (a, b) in stored grid coordinates: kappa = (a/(M1 p1) r1 + b/(M2 p2) r2) o d o L,
     // shifted by the h mirrored planes on the first axis: nu T^-T scaled by the padded size.
     let view = ViewTransform::new(*rotation, s.spacing, lattice.pixel_mm());
@@ -428,6 +447,31 @@ fn render_full(
         fill: C32::default(),
         hermitian_centre: Some([h, 0.0, 0.0]),
     };
+    let column = (m1 % 2 == 0).then(|| PlaneSampling {
+        origin: [0, 1, 2].map(|k| plane.origin[k] - f2 as f64 * dv[k]),
+        size: [1, m2],
+        ..plane
+    });
+    (plane, column)
+}
+
+fn render_full(
+    s: &Spectrum,
+    rotation: &Rotation,
+    lattice: &ImageLattice,
+    cue: &Cue,
+    ws: &mut Workspace,
+    out: &mut [f32],
+) -> ViewReport {
+    let t0 = Instant::now();
+    let [m1, m2] = lattice.size();
+    let m2h = m2 / 2 + 1;
+    let [p1, p2] = lattice.pixel_mm();
+    let [f1, f2] = lattice.centre();
+    let l = s.half.padded;
+    let (r1, r2) = (rotation.u_axis(), rotation.v_axis());
+
+    let (plane, column) = view_planes(s, rotation, lattice);
     let grid = Grid3::new(&s.half.data, s.half.stored);
     let simd = ffp_core::simd::Avx2::detect(&s.limits);
     let cued = (!cue.is_plain()).then(|| CueFactors::new(s, rotation, lattice, cue));
@@ -457,8 +501,8 @@ fn render_full(
         cued.map_or_else(|| s.dc(), |cf| cf.dc(s, rotation, cue)),
         0.0,
     );
-    let even_m1 = m1 % 2 == 0;
-    if even_m1 {
+    let even_m1 = column.is_some();
+    if let Some(column) = &column {
         // For an even M1 the column a = -M1/2 has no partner +M1/2 among the plane points, so the
         // half plane cannot stand for it by conjugate symmetry. It is taken out of the half plane and
         // added on its own below: all M2 of its samples, inverse transformed along b, real part, as
@@ -466,13 +510,8 @@ fn render_full(
         for row in ws.half.chunks_mut(m1) {
             row[0] = C32::default();
         }
-        let column = PlaneSampling {
-            origin: [0, 1, 2].map(|k| plane.origin[k] - f2 as f64 * dv[k]),
-            size: [1, m2],
-            ..plane
-        };
         match cued {
-            None => resample_plane(&grid, &s.setting.kernel, &column, &mut ws.nyquist, simd),
+            None => resample_plane(&grid, &s.setting.kernel, column, &mut ws.nyquist, simd),
             Some(cf) => {
                 let qa = -((m1 / 2) as f32);
                 let finish =
@@ -480,7 +519,7 @@ fn render_full(
                 resample_plane_jet(
                     &grid,
                     &s.setting.kernel,
-                    &column,
+                    column,
                     dir,
                     &finish,
                     &mut ws.nyquist,
@@ -585,6 +624,8 @@ fn render_full(
             }
         });
 
+    let t2 = Instant::now();
+
     // Transpose to rows of constant v: the phase ramps above already put pixel (u, v) at (u, v).
     let (real, nyquist) = (&ws.real, &ws.nyquist_real);
     // A power of two (both factors are), applied in f64: exact wherever the pixel is a normal
@@ -603,7 +644,7 @@ fn render_full(
             }
         }
     });
-    let t2 = Instant::now();
+    let t3 = Instant::now();
     let w = s.setting.kernel.width() as u64;
     ViewReport {
         computed_size: [m1, m2],
@@ -612,6 +653,7 @@ fn render_full(
         taps_per_sample: w * w * w,
         extract_ms: (t1 - t0).as_secs_f64() * 1e3,
         fft_ms: (t2 - t1).as_secs_f64() * 1e3,
+        reorder_ms: (t3 - t2).as_secs_f64() * 1e3,
         view_ms: 0.0,
     }
 }

@@ -164,7 +164,8 @@ fn timed(
     Ok(median(&times))
 }
 
-fn phantom(name: &str, n: usize) -> Result<Volume<f32>> {
+/// The phantom `name` at `n^3`, 1 mm voxels.
+pub(crate) fn phantom(name: &str, n: usize) -> Result<Volume<f32>> {
     Ok(Phantom::from_name(name)?
         .generate(ffp_core::Dims::new([n; 3])?, Spacing::isotropic_mm(1.0))?)
 }

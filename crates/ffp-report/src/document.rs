@@ -37,6 +37,8 @@ pub struct Results {
     pub python: Option<crate::python::PythonFile>,
     /// Section 9.
     pub cued: crate::cued::Cued,
+    /// Section 10.
+    pub new_angles: crate::newangle::NewAngles,
 }
 
 /// The markdown and its headline lines.
@@ -279,7 +281,7 @@ pub fn markdown(
         ),
     ) {
         headlines.push(format!(
-            "Shepp-Logan {n_top}^3, oblique view, default image: `ffp --tol 1e-3` {} ms per view at error {} against the exact discrete answer; Joseph ray-cast sum {} ms at error {}: {} faster and {} more accurate.",
+            "Shepp-Logan {n_top}^3, oblique view, default image, the view repeated (warm cache): `ffp --tol 1e-3` {} ms per view at error {} against the exact discrete answer; Joseph ray-cast sum {} ms at error {}: {} faster and {} more accurate.",
             ms(f.view_ms), sci(f.err_exact), ms(j.view_ms), sci(j.err_exact),
             ratio(j.view_ms / f.view_ms), ratio(j.err_exact / f.err_exact)
         ));
@@ -306,7 +308,7 @@ pub fn markdown(
     }
     if let Some(row) = r.speed.rows.iter().rfind(|x| x.case.starts_with("Table 1")) {
         headlines.push(format!(
-            "Paper's Table 1 size {}^2 image of {}^3: `ffp --tol 1e-3` {} ms per view, ray-cast sum {} ms ({}), MIP {} ms ({}).",
+            "Paper's Table 1 size {}^2 image of {}^3, the view repeated (warm cache): `ffp --tol 1e-3` {} ms per view, ray-cast sum {} ms ({}), MIP {} ms ({}).",
             row.image[0], row.dims[0], ms(row.ffp_ms), ms(row.sum_ms), ratio(row.sum_ms / row.ffp_ms),
             ms(row.mip_ms), ratio(row.mip_ms / row.ffp_ms)
         ));
@@ -416,7 +418,8 @@ pub fn markdown(
     let _ = writeln!(
         md,
         "View ({}, {}, {}) degrees, default image size (covers the projected box, no wrap-around), 1 mm voxels. \
-         Time: median wall time per view over several runs after one warm-up (two runs when a view takes over 1.5 s); \
+         Time: median wall time per view over several runs of the same view after one warm-up (two runs when a view takes over 1.5 s), \
+         so `ffp`'s spectrum lines stay cached: warm-cache times, which rank the settings; section 10 times new angles; \
          preparation (the spectrum for `ffp`, min/max bricks for ray casting) is shown apart and done once per volume. \
          Errors: relative L2 `||P - P_ref|| / ||P_ref||` against (a) the exact discrete answer of CONVENTIONS.md and \
          (b) the analytic projection of the continuous phantom.\n",
@@ -647,7 +650,8 @@ pub fn markdown(
         md,
         "Shepp-Logan, view ({}, {}, {}); the seed paper's Table 1 sizes (N x N images at 1 mm of N^3 volumes; at these \
          sizes an oblique view's corners fall outside the image, as in the paper) and today's default image that covers \
-         the whole projection. Median per view after a warm-up; `ffp` preparation once per volume, apart. Ray casting \
+         the whole projection. Median per view of the same view repeated after a warm-up (for `ffp` a warm-cache figure: \
+         section 10 has views at new angles); `ffp` preparation once per volume, apart. Ray casting \
          uses Joseph's slices (trilinear, 4 taps a sample) with empty-brick skipping, 2 threads.\n",
         VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2]
     );
@@ -746,6 +750,10 @@ pub fn markdown(
     let (cued, cued_headline) = crate::cued::section(&r.cued, &|p: &Path| rel(p));
     md.push_str(&cued);
     headlines.extend(cued_headline);
+    // 10. New angles.
+    let (angles, angle_headlines) = crate::newangle::section(&r.new_angles, r.peers.as_ref());
+    md.push_str(&angles);
+    headlines.extend(angle_headlines);
     let _ = writeln!(md, "## Files\n");
     for f in files {
         let _ = writeln!(md, "- [{}]({})", rel(f), rel(f));

@@ -11,7 +11,9 @@
 //! point-sampled and band-limited sums against Fourier projection's band-limited answer; (8) what
 //! the Python package and Dask cost, read from the JSON of `benches/python/bench_python.py`; (9)
 //! depth-cued and shaded Fourier projection: error against time, cost against plain views over new
-//! angles, and pictures.
+//! angles, and pictures; (10) Fourier projection at new angles: turntable, random and repeated
+//! views, each split into gather, FFT and reorder, the spectrum bytes a plane reads against the
+//! read bandwidth, and batches.
 //!
 //! ```no_run
 //! use ffp_report::{ReportOptions, run};
@@ -28,6 +30,7 @@ pub mod fuzz;
 pub mod machine;
 pub mod measure;
 pub mod method;
+pub mod newangle;
 pub mod pareto;
 pub mod peers;
 pub mod plot;
@@ -221,7 +224,7 @@ pub struct Sizes {
     pub scaling: Vec<usize>,
     /// Section 4, `N x N` images.
     pub table1: Vec<usize>,
-    /// Section 4, default images.
+    /// Sections 4 and 10, default images.
     pub today: Vec<usize>,
 }
 
@@ -312,6 +315,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
             },
             &assets,
         )?,
+        new_angles: newangle::run(&ctx, &sizes.today)?,
     };
     ctx.say("plots and markdown");
     let mut files = document::plots(&results, &assets)?;
@@ -329,6 +333,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         "aliasing": results.aliasing,
         "python": results.python,
         "cued": results.cued,
+        "new_angles": results.new_angles,
     });
     write(
         &data_path,
