@@ -205,7 +205,17 @@ pub struct Context<'a> {
     start: Instant,
 }
 
-impl Context<'_> {
+impl<'a> Context<'a> {
+    /// A run's context: `quick` sizes, `progress` receiving one line per step.
+    #[must_use]
+    pub fn new(quick: bool, progress: &'a dyn Fn(&str)) -> Self {
+        Self {
+            quick,
+            progress,
+            start: Instant::now(),
+        }
+    }
+
     /// Reports progress with the elapsed time.
     pub fn say(&self, msg: &str) {
         (self.progress)(&format!(
@@ -262,11 +272,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
             opts.max_size
         )));
     }
-    let ctx = Context {
-        quick: opts.quick,
-        progress,
-        start: Instant::now(),
-    };
+    let ctx = Context::new(opts.quick, progress);
     let machine = machine::Machine::probe();
     let sizes = Sizes::for_run(opts.quick, opts.max_size);
     let assets = opts.assets_dir();
