@@ -397,7 +397,8 @@ pub struct ReportArgs {
     /// Small sizes only: a smoke test in seconds.
     #[arg(long)]
     pub quick: bool,
-    /// Largest N of an N^3 volume (512 needs about 6 GiB).
+    /// Largest N of an N^3 volume in sections 1, 2 and 4 (512 needs about 6 GiB); section 10
+    /// always measures 256 and 512.
     #[arg(long, value_name = "N", default_value_t = 256)]
     pub max_size: usize,
     /// Include the peers' results written by scripts/peers/run_peers.py.

@@ -132,7 +132,8 @@ pub struct ReportOptions {
     pub out: PathBuf,
     /// Small sizes only: a smoke test in seconds (the numbers mean little).
     pub quick: bool,
-    /// Largest N of an N^3 volume (default 256; 512 needs about 6 GiB).
+    /// Largest N of an N^3 volume in sections 1, 2 and 4 (default 256; 512 needs about 6 GiB);
+    /// section 10 always measures 256 and 512 ([`newangle::SIZES`]).
     pub max_size: usize,
     /// The peers JSON of `scripts/peers/run_peers.py`, if any.
     pub peers: Option<PathBuf>,
@@ -234,7 +235,7 @@ pub struct Sizes {
     pub scaling: Vec<usize>,
     /// Section 4, `N x N` images.
     pub table1: Vec<usize>,
-    /// Sections 4 and 10, default images.
+    /// Section 4, default images.
     pub today: Vec<usize>,
 }
 
@@ -321,7 +322,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
             },
             &assets,
         )?,
-        new_angles: newangle::run(&ctx, &sizes.today)?,
+        new_angles: newangle::run(&ctx, &newangle::SIZES)?,
     };
     ctx.say("plots and markdown");
     let mut files = document::plots(&results, &assets)?;

@@ -78,7 +78,14 @@ pub struct NewAngles {
     pub batches: Vec<BatchRow>,
     /// This machine's read bandwidth, bytes per second ([`read_bandwidth`]).
     pub bandwidth: f64,
+    /// Sizes skipped, and why.
+    pub notes: Vec<String>,
 }
+
+/// The sizes of a full run: the 256^3 and 512^3 (a 2.7 GB spectrum at `--tol 1e-3`),
+/// whatever `--max-size` says of the other sections, whose every setting at 512^3 would not fit
+/// the default memory budget.
+pub const SIZES: [usize; 2] = [256, 512];
 
 /// This machine's read bandwidth in bytes per second: the best of five passes of all threads
 /// (rayon) summing a buffer of `u32` (integer sums vectorize, so memory bounds the pass). 1 GiB,
@@ -236,7 +243,14 @@ fn measure_size(
     drop(projector);
     // The batch: the library's many-view call over a turntable, as `ffp cine` and Python's
     // `render_many` make it.
-    let batch = if ctx.quick { 16 } else { 360 };
+    // 360 views of 256^3 (the batch); fewer of larger volumes, whose views cost more.
+    let batch = if ctx.quick {
+        16
+    } else if n <= 256 {
+        360
+    } else {
+        64
+    };
     ctx.say(&format!("new angles: {n}^3, a batch of {batch} views"));
     let shared = std::sync::Arc::new(volume);
     let mut renderer = Renderer::with_spectrum(
@@ -260,10 +274,11 @@ fn measure_size(
     Ok(())
 }
 
-/// Runs the section on Shepp-Logan volumes of `sizes`.
+/// Runs the section on Shepp-Logan volumes of `sizes` (8 views of 32^3 in a quick run). A size
+/// above 256 that fails (memory, most likely) is skipped with a note.
 ///
 /// # Errors
-/// A renderer's error (memory, most likely, at 512^3).
+/// A renderer's error at 256^3 or below.
 pub fn run(ctx: &Context, sizes: &[usize]) -> Result<NewAngles> {
     let (sizes, views): (Vec<usize>, usize) = if ctx.quick {
         (vec![32], 8)
@@ -277,7 +292,10 @@ pub fn run(ctx: &Context, sizes: &[usize]) -> Result<NewAngles> {
         ..NewAngles::default()
     };
     for n in sizes {
-        measure_size(ctx, n, views, bandwidth, &mut out)?;
+        match measure_size(ctx, n, views, bandwidth, &mut out) {
+            Err(e) if n > 256 => out.notes.push(format!("{n}^3 skipped: {e}")),
+            r => r?,
+        }
     }
     Ok(out)
 }
@@ -384,6 +402,9 @@ pub fn section(r: &NewAngles, peers: Option<&PeersFile>) -> (String, Vec<String>
             ]);
         }
         let _ = writeln!(md, "{}", t.to_markdown());
+    }
+    for n in &r.notes {
+        let _ = writeln!(md, "- {n}\n");
     }
     for a in r.rows.iter().filter(|a| a.angles == "turntable") {
         let warm = r
