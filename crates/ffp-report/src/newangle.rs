@@ -126,7 +126,8 @@ pub fn angle_sets(views: usize) -> Result<[(&'static str, Vec<Rotation>); 2]> {
     Ok([("turntable", turn), ("random", random)])
 }
 
-/// Per-view figures of `rotations` on `lattice`, measured over `rounds` passes.
+/// Per-view figures of a set of views, gathered over the passes.
+#[derive(Default)]
 struct Timed {
     view: Vec<f64>,
     gather: Vec<f64>,
@@ -186,26 +187,18 @@ fn measure_size(
     cases.push(("repeated (warm cache)".to_owned(), repeated, lattice));
     let rounds = if ctx.quick { 1 } else { 3 };
     let mut projector = Projector::new(&spectrum);
-    let mut timed: Vec<Timed> = cases
-        .iter()
-        .map(|_| Timed {
-            view: Vec::new(),
-            gather: Vec::new(),
-            fft: Vec::new(),
-            reorder: Vec::new(),
-        })
-        .collect();
+    let mut timed: Vec<Timed> = cases.iter().map(|_| Timed::default()).collect();
     let mut buffers: Vec<Vec<f32>> = cases.iter().map(|c| vec![0.0; c.2.len()]).collect();
     // One untimed pass plans every size; then the sets alternate, so that drift on this shared
     // machine falls on all of them alike.
     for ((_, rotations, lattice), buf) in cases.iter().zip(&mut buffers) {
-        let mut scratch = Timed {
-            view: Vec::new(),
-            gather: Vec::new(),
-            fft: Vec::new(),
-            reorder: Vec::new(),
-        };
-        pass(&mut projector, rotations, lattice, buf, &mut scratch)?;
+        pass(
+            &mut projector,
+            rotations,
+            lattice,
+            buf,
+            &mut Timed::default(),
+        )?;
     }
     ctx.say(&format!(
         "new angles: {n}^3, {rounds} passes of {views} views per set"
