@@ -156,6 +156,16 @@ impl<T: Sample> PlaneSampling<T> {
         [0, 1, 2].map(|k| self.origin[k] + a * self.step_u[k] + b * self.step_v[k])
     }
 
+    /// Whether the stored point `g` lies in [`PlaneSampling::domain`] (inclusive); a NaN
+    /// coordinate does not, so it takes the fill value.
+    #[must_use]
+    #[inline(always)]
+    pub fn in_domain(&self, g: [f64; 3]) -> bool {
+        g.iter()
+            .zip(self.domain)
+            .all(|(x, [lo, hi])| *x >= lo && *x <= hi)
+    }
+
     /// Where the grid holds point `g`: `g` itself, or under Hermitian symmetry its reflection
     /// `2c - g` when `g` lies in the half that is not stored, with `true` (conjugate the value).
     #[must_use]
@@ -309,8 +319,8 @@ impl Footprint {
         self.lines * 64
     }
 
-    /// The sum of two footprints of disjoint reads (the lines of one plane and of another plane
-    /// through the same grid may be shared: this adds them, an upper bound).
+    /// Both footprints added, field by field: an upper bound of two planes' reads of one grid,
+    /// since lines and pages they share count twice.
     #[must_use]
     pub fn plus(self, other: Self) -> Self {
         Self {
@@ -365,11 +375,7 @@ fn footprint_with<T: Sample, K: Kernel>(
     for b in 0..plane.size[1] {
         for a in 0..plane.size[0] {
             let (g, _) = plane.stored_point(plane.point(a, b));
-            if !g
-                .iter()
-                .zip(plane.domain)
-                .all(|(x, [lo, hi])| *x >= lo && *x <= hi)
-            {
+            if !plane.in_domain(g) {
                 continue;
             }
             let t0 = axis_taps::<K, MAX_WIDTH>(kernel, g[0], n0, plane.edges[0]);
@@ -1113,11 +1119,8 @@ fn plan<T: Sample, K: Kernel, const W: usize, E: TapEngine, M: Mode<T>>(
     engine: E,
 ) -> Plan<M::Weights<W>> {
     let (g, conjugate) = plane.stored_point(g);
-    for (x, [lo, hi]) in g.iter().zip(plane.domain) {
-        // `!(a && b)` rather than `||` so that NaN coordinates take the fill value too.
-        if !(*x >= lo && *x <= hi) {
-            return Plan::Fill;
-        }
+    if !plane.in_domain(g) {
+        return Plan::Fill;
     }
     match interior_plan::<T, K, W, E, M>(grid, kernel, plane.edges, g, engine) {
         Some((base, w)) => Plan::Interior { base, w, conjugate },

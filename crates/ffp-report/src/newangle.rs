@@ -10,7 +10,6 @@
 
 use std::time::Instant;
 
-use ffp_core::resample::Footprint;
 use ffp_core::{Angles, Control, ImageLattice, Limits, Rotation, Volume};
 use ffp_engine::{Renderer, View};
 use ffp_fourier::{Accuracy, PrepareOptions, Projector, Spectrum};
@@ -152,12 +151,6 @@ fn pass(
     Ok(())
 }
 
-fn median_u64(xs: &[u64]) -> u64 {
-    let mut v = xs.to_vec();
-    v.sort_unstable();
-    v.get(v.len() / 2).copied().unwrap_or(0)
-}
-
 fn measure_size(
     ctx: &Context,
     n: usize,
@@ -214,9 +207,9 @@ fn measure_size(
             .iter()
             .map(|r| projector.footprint(r, lattice))
             .collect::<ffp_fourier::Result<Vec<_>>>()?;
-        let lines: Vec<u64> = prints.iter().map(Footprint::line_bytes).collect();
-        let taps: Vec<u64> = prints.iter().map(|f| f.taps * 8).collect();
-        let line_bytes = median_u64(&lines);
+        let lines: Vec<f64> = prints.iter().map(|f| f.line_bytes() as f64).collect();
+        let taps: Vec<f64> = prints.iter().map(|f| (f.taps * 8) as f64).collect();
+        let line_bytes = median(&lines) as u64;
         out.rows.push(AngleRow {
             size: n,
             angles: name.clone(),
@@ -229,7 +222,7 @@ fn measure_size(
             fft_ms: median(&t.fft),
             reorder_ms: median(&t.reorder),
             line_bytes,
-            tap_bytes: median_u64(&taps),
+            tap_bytes: median(&taps) as u64,
             floor_ms: line_bytes as f64 / bandwidth * 1e3,
         });
     }
