@@ -332,45 +332,47 @@ impl Ctx<'_> {
             qc0: q0[j][1],
             ..*r
         };
+        // The least and greatest fixed-point start on each in-plane axis over the lanes that
+        // have nodes: with the step every lane shares, they bound the cells of every node of a
+        // group of slices by two products, however many lanes.
+        let mut starts = [(i64::MAX, i64::MIN); 2];
+        for j in (0..lanes).filter(|&j| tile.range[j].0 <= tile.range[j].1) {
+            for (axis, bound) in starts.iter_mut().enumerate() {
+                *bound = (bound.0.min(q0[j][axis]), bound.1.max(q0[j][axis]));
+            }
+        }
+        let [ax, b, c] = axes;
+        // The bricks of every tap the nodes `k..=end` of any lane read: a superset of the box of
+        // the lanes' own nodes (lanes whose range ends inside the group, or starts after it, are
+        // taken over the whole group), so that a skip is never wrong, only sometimes missed. Cells
+        // are clamped as `fixed_cell` clamps them (monotone, so the bounds' cells bound the cells).
+        let brick_box = |k: i64, end: i64| {
+            let mut lo = [0; 3];
+            let mut hi = [0; 3];
+            lo[ax] = (k.clamp(0, r.la) as usize) >> BRICK_SHIFT;
+            hi[ax] = (end.clamp(0, r.la) as usize) >> BRICK_SHIFT;
+            for (axis, (dq, last)) in [(b, (r.dqb, r.lb)), (c, (r.dqc, r.lc))] {
+                let bound = starts[usize::from(axis == c)];
+                let (x, y) = (k * dq, end * dq);
+                let cell =
+                    |q: i64| ((q >> FIXED_BITS).clamp(0, last.max(0)) as usize) >> BRICK_SHIFT;
+                lo[axis] = cell(bound.0 + x.min(y));
+                hi[axis] = cell(bound.1 + x.max(y));
+            }
+            (lo, hi)
+        };
         // The lanes, kept from group to group (moved past skipped slices).
         let mut vector = avx2::Lanes::new(engine.0, d, r, tile, kmin, kmax);
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
             let end = (k | (GROUP - 1)).min(kmax);
-            let overlap = |j: usize| {
-                let (a, b) = tile.range[j];
-                (a.max(k), b.min(end))
-            };
-            let due: i64 = (0..lanes)
-                .map(|j| {
-                    let (f, l) = overlap(j);
-                    if f > l { 0 } else { l - f + 1 }
-                })
-                .sum();
+            let (weakest, due) = vector.group::<A>(k, end);
             let skip = due == 0
                 || match self.bricks {
                     Some(bricks) if hint.test_due() => {
-                        vector.store(&mut tile.acc, lanes);
-                        let (mut lo, mut hi) = ([usize::MAX; 3], [0; 3]);
-                        let mut weakest: Option<A> = None;
-                        for j in 0..lanes {
-                            let (f, l) = overlap(j);
-                            if f > l {
-                                continue;
-                            }
-                            let rj = lane_ray(j);
-                            for node in [f, l] {
-                                let cell = rj.cells(axes, node);
-                                for a in 0..3 {
-                                    lo[a] = lo[a].min(cell[a] >> BRICK_SHIFT);
-                                    hi[a] = hi[a].max(cell[a] >> BRICK_SHIFT);
-                                }
-                            }
-                            let acc = tile.acc[j];
-                            weakest = Some(weakest.map_or(acc, |w| w.weaker(acc)));
-                        }
-                        let skip = weakest.is_some_and(|w| w.skip_box(bricks, lo, hi));
+                        let (lo, hi) = brick_box(k, end);
+                        let skip = A::of(weakest).skip_box(bricks, lo, hi);
                         hint.record(skip);
                         skip
                     }
@@ -529,19 +531,27 @@ mod avx2 {
         }
 
         /// Moves the coordinates on to slice `to` without sampling (skipped slices): the same
-        /// 64-bit fixed-point sums as stepping slice by slice.
+        /// 64-bit fixed-point sums as stepping slice by slice (one add with carry of `n dq`).
         pub fn skip_to(&mut self, r: &SweepRay, to: i64) {
             let n = to - self.next;
-            for (axis, dq) in [r.dqb, r.dqc].into_iter().enumerate() {
-                for pos in 0..TILE {
-                    let q = (i64::from(self.hi[axis][pos]) << FIXED_BITS)
-                        + i64::from(self.lo[axis][pos])
-                        + n * dq;
-                    self.hi[axis][pos] = (q >> FIXED_BITS) as i32;
-                    self.lo[axis][pos] = q as u32;
-                }
-            }
+            // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
+            unsafe { skip_avx2(self, [n * r.dqb, n * r.dqc]) };
             self.next = to;
+        }
+
+        /// The weakest running value among the lanes whose node range meets `k..=end` (the
+        /// one value that skips a brick only where each of them would), and how many of their
+        /// nodes lie there. With no such lane the count is 0 and the value the neutral one.
+        pub fn group<A: Extremum>(&self, k: i64, end: i64) -> (f32, i64) {
+            // Slices of the array, whose count `Engine::vector` bounded.
+            let (k, end) = (k as i32, end as i32);
+            // SAFETY: as `skip_to`.
+            let (values, counts) = unsafe { group_avx2(self, k, end, A::MAX) };
+            let due = counts.iter().map(|&x| i64::from(x)).sum();
+            let weakest = values
+                .into_iter()
+                .reduce(|a, b| A::of(a).weaker(A::of(b)).get());
+            (weakest.unwrap_or(values[0]), due)
         }
 
         /// Slices `next..=last` of every lane whose range holds them, as the ray-by-ray sweep
@@ -580,6 +590,54 @@ mod avx2 {
                 }
             }
         }
+    }
+
+    /// [`Lanes::skip_to`]'s step by `dq` on each in-plane axis.
+    #[target_feature(enable = "avx2")]
+    fn skip_avx2(lanes: &mut Lanes, dq: [i64; 2]) {
+        for (axis, dq) in dq.into_iter().enumerate() {
+            let (dh, dl) = split(dq);
+            let (hi, lo) = step(
+                load(&lanes.hi[axis]),
+                load(&lanes.lo[axis].map(|x| x as i32)),
+                dh,
+                dl,
+            );
+            // SAFETY: eight i32 or u32 in bounds, each.
+            unsafe {
+                _mm256_storeu_si256(lanes.hi[axis].as_mut_ptr().cast(), hi);
+                _mm256_storeu_si256(lanes.lo[axis].as_mut_ptr().cast(), lo);
+            }
+        }
+    }
+
+    /// [`Lanes::group`]'s lanes: each lane's running value (the neutral one, infinity for a
+    /// maximum, where its range misses `k..=end`) and its count of nodes there.
+    #[target_feature(enable = "avx2")]
+    fn group_avx2(lanes: &Lanes, k: i32, end: i32, max: bool) -> ([f32; TILE], [i32; TILE]) {
+        let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
+        let (kv, ev) = (_mm256_set1_epi32(k), _mm256_set1_epi32(end));
+        // A lane misses the group if its range ends before it or starts after it (an empty
+        // range, `k0 = i32::MAX` and `k1 = i32::MIN`, does both); else its first and last node
+        // there are at most `end - k` apart.
+        let apart = _mm256_or_si256(_mm256_cmpgt_epi32(k0, ev), _mm256_cmpgt_epi32(kv, k1));
+        let span = _mm256_sub_epi32(_mm256_min_epi32(k1, ev), _mm256_max_epi32(k0, kv));
+        let count = _mm256_andnot_si256(apart, _mm256_add_epi32(span, _mm256_set1_epi32(1)));
+        let neutral = _mm256_set1_ps(if max {
+            f32::INFINITY
+        } else {
+            f32::NEG_INFINITY
+        });
+        // SAFETY: eight f32 in bounds.
+        let acc = unsafe { _mm256_loadu_ps(lanes.acc.as_ptr()) };
+        let values = _mm256_blendv_ps(acc, neutral, _mm256_castsi256_ps(apart));
+        let (mut v, mut n) = ([0f32; TILE], [0i32; TILE]);
+        // SAFETY: eight f32 or i32 in bounds, each.
+        unsafe {
+            _mm256_storeu_ps(v.as_mut_ptr(), values);
+            _mm256_storeu_si256(n.as_mut_ptr().cast(), count);
+        }
+        (v, n)
     }
 
     /// The tile lane in each position of a register: tap pairs of lanes 0-3 and 4-7 loaded as
