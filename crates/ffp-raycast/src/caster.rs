@@ -781,6 +781,9 @@ fn tiled(
     match method {
         RayMethod::Mip => Some(tile_rows::<MaxAcc>(engine, ctx, geometry, s, out, control)),
         RayMethod::Minip => Some(tile_rows::<MinAcc>(engine, ctx, geometry, s, out, control)),
+        RayMethod::Sum if ctx.extent == Extent::Full => {
+            Some(sum_tile_rows(engine, ctx, geometry, s, out, control))
+        }
         RayMethod::Sum | RayMethod::Mean => None,
     }
 }
@@ -854,6 +857,41 @@ fn tile_rows<A: Extremum>(
     each_band(geometry, out, control, along.rows(TILE), run)
 }
 
+/// [`rows`] for the whole-ray `sum` on slices, [`TILE`] rays at a time ([`Ctx::cast_sum_tile`]),
+/// the tiles along the image axis whose neighbours read the nearest voxels, as [`tile_rows`].
+#[cfg(target_arch = "x86_64")]
+fn sum_tile_rows(
+    engine: Engine,
+    ctx: &Ctx<'_>,
+    geometry: &RayGeometry,
+    s: &SliceNodes,
+    out: &mut [f32],
+    control: &Control,
+) -> RayStats {
+    let m1 = geometry.lattice.size()[0];
+    let along = geometry.tile_axis(ctx, s.axes);
+    let run = |v0: usize, pixels: &mut [f32], st: &mut RayStats, hint: &mut SkipHint| {
+        let (count, tile_step, lane_stride) = match along {
+            Along::U => (m1.div_ceil(TILE), TILE, 1),
+            Along::V => (m1, 1, m1),
+        };
+        let mut values = [0.0f32; TILE];
+        for t in 0..count {
+            let rays = geometry.tile(t * tile_step, v0, along);
+            let (i, lanes) = (t * tile_step, rays.lanes);
+            if lane_stride == 1 {
+                ctx.cast_sum_tile(s, &rays, &mut pixels[i..i + lanes], st, hint, engine);
+            } else {
+                ctx.cast_sum_tile(s, &rays, &mut values[..lanes], st, hint, engine);
+                for (j, &v) in values[..lanes].iter().enumerate() {
+                    pixels[i + j * lane_stride] = v;
+                }
+            }
+        }
+    };
+    each_band(geometry, out, control, along.rows(TILE), run)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -890,8 +928,8 @@ mod tests {
     }
 
     /// Tiles of rays a slice at a time give the ray-by-ray image bit for bit, and the same counts
-    /// of rays and of samples due, for MIP and MinIP of slabs and whole rays, with and without
-    /// skipping: on thin, odd, anisotropic volumes, axis-aligned and oblique views, rows not a
+    /// of rays and of samples due, for MIP and MinIP of slabs and whole rays and for whole-ray
+    /// sums, with and without skipping: on thin, odd, anisotropic volumes, axis-aligned and oblique views, rows not a
     /// multiple of the tile.
     #[test]
     fn tiles_are_ray_by_ray_bit_for_bit() {
@@ -931,8 +969,8 @@ mod tests {
             let pixel = [rng.random_range(0.4..1.5), rng.random_range(0.4..1.5)];
             let lattice = ImageLattice::covering(&vol, &rotation, Some(pixel)).unwrap();
             let lo = rng.random_range(-12.0..6.0);
-            // Whole rays one case in five, slabs otherwise.
-            let extent = if case % 5 == 1 {
+            // Whole rays two cases in five, slabs otherwise.
+            let extent = if case % 5 == 1 || case % 5 == 2 {
                 Extent::Full
             } else {
                 Extent::Slab {
@@ -940,7 +978,13 @@ mod tests {
                     hi: lo + rng.random_range(0.0..20.0),
                 }
             };
-            for method in [RayMethod::Mip, RayMethod::Minip] {
+            // Whole-ray sums go by tiles too (slab sums ray by ray, in both orders).
+            let methods: &[RayMethod] = if extent == Extent::Full {
+                &[RayMethod::Mip, RayMethod::Minip, RayMethod::Sum]
+            } else {
+                &[RayMethod::Mip, RayMethod::Minip]
+            };
+            for &method in methods {
                 for skipping in [Skipping::Bricks, Skipping::Off] {
                     let sampling = SamplingOptions {
                         skipping,

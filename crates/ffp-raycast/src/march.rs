@@ -102,7 +102,7 @@ impl Prog {
     }
 
     /// Node indices whose depth may lie in `[ta, tb]`: a superset by one node on each side.
-    fn range(&self, ta: f64, tb: f64) -> (i64, i64) {
+    pub(crate) fn range(&self, ta: f64, tb: f64) -> (i64, i64) {
         let (ka, kb) = ((ta - self.t0) / self.dt, (tb - self.t0) / self.dt);
         let lo = floor_i64(lesser(ka, kb)).saturating_sub(1).max(self.kmin);
         let hi = ceil_i64(greater(ka, kb)).saturating_add(1).min(self.kmax);
@@ -1102,14 +1102,7 @@ impl Ctx<'_> {
             self.run::<S, SumAcc>(s, p, k0, k1, acc, st, hint);
             return acc.0;
         }
-        let (clo, chi) = self.centre_box();
-        let (f0, f1) = match clip(ray, &self.direction, clo, chi) {
-            Some((tc0, tc1)) => {
-                let (e0, e1) = p.range(tc0, tc1);
-                shrink(e0.max(k0), e1.min(k1), |k| self.inside_centre(p.pos(k)))
-            }
-            None => (k1 + 1, k1),
-        };
+        let (f0, f1) = self.sum_interior(p, ray, k0, k1);
         let careful = |from: i64, to: i64, acc: &mut SumAcc, st: &mut RayStats| {
             for k in from..=to {
                 acc.add(s.margin(&self.vol, p, k));
@@ -1124,6 +1117,21 @@ impl Ctx<'_> {
             careful(f1 + 1, k1, acc, st);
         }
         acc.0
+    }
+
+    /// The run `f0..=f1` of nodes `k0..=k1` of a `sum` that lie in the centre box (empty if
+    /// `f0 > f1`), where the fast lookup applies; the nodes before and after it take the careful
+    /// one ([`NodeSampler::margin`]).
+    #[inline]
+    pub(crate) fn sum_interior(&self, p: &Prog, ray: [f64; 3], k0: i64, k1: i64) -> (i64, i64) {
+        let (clo, chi) = self.centre_box();
+        match clip(ray, &self.direction, clo, chi) {
+            Some((tc0, tc1)) => {
+                let (e0, e1) = p.range(tc0, tc1);
+                shrink(e0.max(k0), e1.min(k1), |k| self.inside_centre(p.pos(k)))
+            }
+            None => (k1 + 1, k1),
+        }
     }
 
     /// A chord end or other free point, by the method's rules.

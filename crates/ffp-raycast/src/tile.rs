@@ -9,8 +9,8 @@ use crate::RayStats;
 use crate::bricks::{BRICK, BRICK_SHIFT};
 use crate::clip::{Direction, TOUCH_MM, greater, lesser};
 use crate::march::{
-    Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, NodeSampler, SkipHint, SliceNodes, SweepRay,
-    each3, fixed, snap,
+    Acc, Ctx, Extent, Extremum, FIXED_BITS, INSIDE_VOX, MaxAcc, NodeSampler, Prog, SkipHint,
+    SliceNodes, SumAcc, SweepRay, each3, fixed, snap,
 };
 
 /// Rays per tile of [`Ctx::cast_tile`]: a row's neighbours, which read neighbouring voxels of
@@ -38,13 +38,74 @@ pub(crate) struct TileRays {
     pub lanes: usize,
 }
 
-/// The rays of one [`Ctx::cast_tile`]: for lane `j`, its sweep's fixed-point start on the two
-/// in-plane axes, its node range (empty if `k0 > k1`) and its running value.
-struct Tile<A> {
+/// The nodes of a tile's rays that the vector kernel takes: for lane `j`, its sweep's fixed-point
+/// start on the two in-plane axes and its node range (empty if `k0 > k1`).
+pub(crate) struct TileNodes {
     q0: [[i64; 2]; TILE],
     range: [(i64, i64); TILE],
-    acc: [A; TILE],
     lanes: usize,
+}
+
+impl TileNodes {
+    fn new(lanes: usize) -> Self {
+        Self {
+            q0: [[0; 2]; TILE],
+            range: [(i64::MAX, i64::MIN); TILE],
+            lanes,
+        }
+    }
+}
+
+/// How a tile's lanes accumulate: the extrema of MIP and MinIP, or the whole-ray sum.
+pub(crate) trait TileAcc: Acc {
+    /// The value a brick test of the group `k..=end` uses (one that skips a brick only where
+    /// every lane with nodes there would), and how many nodes of the lanes lie there.
+    fn group(lanes: &avx2::Lanes, k: i64, end: i64) -> (Self, i64);
+    /// The lanes' nodes on the slices from the next one to `last`; `masked(j, node)` is lane
+    /// `j`'s node by the careful rules, for a node with a NaN tap.
+    fn run(
+        lanes: &mut avx2::Lanes,
+        d: &[f32],
+        r: &SweepRay,
+        last: i64,
+        masked: &dyn Fn(usize, i64) -> f32,
+    );
+}
+
+impl<A: Extremum> TileAcc for A {
+    #[inline]
+    fn group(lanes: &avx2::Lanes, k: i64, end: i64) -> (Self, i64) {
+        let (weakest, due) = lanes.group::<A>(k, end);
+        (A::of(weakest), due)
+    }
+    #[inline]
+    fn run(
+        lanes: &mut avx2::Lanes,
+        d: &[f32],
+        r: &SweepRay,
+        last: i64,
+        masked: &dyn Fn(usize, i64) -> f32,
+    ) {
+        lanes.run::<A>(d, r, last, masked);
+    }
+}
+
+impl TileAcc for SumAcc {
+    #[inline]
+    fn group(lanes: &avx2::Lanes, k: i64, end: i64) -> (Self, i64) {
+        // A sum skips only bricks of zeros, whatever its value.
+        (SumAcc::new(), lanes.group::<MaxAcc>(k, end).1)
+    }
+    #[inline]
+    fn run(
+        lanes: &mut avx2::Lanes,
+        d: &[f32],
+        r: &SweepRay,
+        last: i64,
+        masked: &dyn Fn(usize, i64) -> f32,
+    ) {
+        lanes.run_sum(d, r, last, masked);
+    }
 }
 
 /// What [`Ctx::tile_setup`] finds for each lane of a tile ([`Ctx::setup_tile`]).
@@ -98,12 +159,8 @@ impl Ctx<'_> {
     ) {
         let lanes = set.lanes;
         debug_assert!(lanes <= TILE && out.len() == lanes);
-        let mut tile = Tile {
-            q0: [[0; 2]; TILE],
-            range: [(i64::MAX, i64::MIN); TILE],
-            acc: [A::new(); TILE],
-            lanes,
-        };
+        let mut tile = TileNodes::new(lanes);
+        let mut acc = [A::new(); TILE];
         let mut hits = 0;
         st.rays += lanes as u64;
         for j in 0..lanes {
@@ -153,18 +210,86 @@ impl Ctx<'_> {
             (fa, fb)
         };
         for j in (0..lanes).filter(|&j| set.hit[j]) {
-            tile.acc[j].add(fa[j]);
-            tile.acc[j].add(fb[j]);
+            acc[j].add(fa[j]);
+            acc[j].add(fb[j]);
         }
         // The constants every ray of the view shares (all but the starts, which are the lanes').
         let r = SweepRay::new(s.axes, &self.vol, &self.prog([0.0; 3]));
-        self.tile_nodes(s.axes, &r, &mut tile, st, hint, engine);
+        if let Some(mut vector) = self.tile_lanes(&r, &tile, engine) {
+            vector.set_extrema(&acc);
+            self.tile_nodes::<A>(s.axes, &r, &tile, &mut vector, st, hint);
+            vector.store(&mut acc, lanes);
+        }
         for (j, px) in out.iter_mut().enumerate() {
-            let v = tile.acc[j].parts().0 as f32;
+            let v = acc[j].parts().0 as f32;
             *px = if set.hit[j] && v.is_finite() {
                 v
             } else {
                 self.miss
+            };
+        }
+    }
+
+    /// A whole-ray `sum` of up to [`TILE`] neighbouring rays on slices (`rays.lanes` of them;
+    /// `out` holds their pixels), bit for bit the value of [`Ctx::cast`]: each ray's chord,
+    /// node range and run in the centre box as `cast` finds them ([`Ctx::sum_interior`]), its
+    /// nodes before that run by the careful lookup, the run a group of [`BRICK`] slices at a time
+    /// across the lanes (groups whose bricks are all zero skipped), then its nodes after the run:
+    /// each sum taken in increasing `k` in f64 by the same additions, then times the step.
+    pub fn cast_sum_tile(
+        &self,
+        s: &SliceNodes,
+        rays: &TileRays,
+        out: &mut [f32],
+        st: &mut RayStats,
+        hint: &mut SkipHint,
+        engine: Engine,
+    ) {
+        let lanes = rays.lanes;
+        debug_assert!(lanes <= TILE && out.len() == lanes);
+        let [_, b, c] = s.axes;
+        let mut tile = TileNodes::new(lanes);
+        let mut sums = [0.0f64; TILE];
+        // Each hit lane's progression, its step and the nodes after its run.
+        let mut rest: [Option<(Prog, i64, i64)>; TILE] = [None; TILE];
+        let margins = |p: &Prog, from: i64, to: i64, sum: &mut f64, st: &mut RayStats| {
+            for k in from..=to {
+                *sum += f64::from(s.margin(&self.vol, p, k));
+            }
+            st.samples += (to - from + 1).max(0) as u64;
+        };
+        for j in 0..lanes {
+            let ray = [rays.x[0][j], rays.x[1][j], rays.x[2][j]];
+            let Some(chord) = self.chord::<SumAcc>(ray, st) else {
+                continue;
+            };
+            debug_assert!(chord.uniform, "a whole-ray sum on slices");
+            let p = chord.p;
+            let (k0, k1) = p.range(chord.ta, chord.tb);
+            let (f0, f1) = self.sum_interior(&p, ray, k0, k1);
+            if f0 > f1 {
+                margins(&p, k0, k1, &mut sums[j], st);
+                rest[j] = Some((p, 1, 0));
+            } else {
+                margins(&p, k0, f0 - 1, &mut sums[j], st);
+                tile.range[j] = (f0, f1);
+                tile.q0[j] = [fixed(p.a[b]), fixed(p.a[c])];
+                rest[j] = Some((p, f1 + 1, k1));
+            }
+        }
+        let r = SweepRay::new(s.axes, &self.vol, &self.prog([0.0; 3]));
+        if let Some(mut vector) = self.tile_lanes(&r, &tile, engine) {
+            vector.set_sums(&sums);
+            self.tile_nodes::<SumAcc>(s.axes, &r, &tile, &mut vector, st, hint);
+            vector.store_sums(&mut sums);
+        }
+        for (j, px) in out.iter_mut().enumerate() {
+            *px = match rest[j] {
+                Some((p, from, to)) => {
+                    margins(&p, from, to, &mut sums[j], st);
+                    (sums[j] * p.dt.abs()) as f32
+                }
+                None => self.miss,
             };
         }
     }
@@ -304,27 +429,31 @@ impl Ctx<'_> {
         }
     }
 
-    /// The nodes of a [`Tile`], a group of [`BRICK`] slices at a time, each group skipped if no
-    /// brick its nodes read can change the weakest running value among its rays, with the backoff
-    /// of [`Ctx::run_slabs`] carried along the row. `r` holds the constants every ray of the tile
-    /// shares (all but its start).
-    fn tile_nodes<A: Extremum>(
+    /// The vector lanes of `tile` over the slices its rays' nodes span (`None` if no lane has
+    /// nodes).
+    fn tile_lanes(&self, r: &SweepRay, tile: &TileNodes, engine: Engine) -> Option<avx2::Lanes> {
+        let ranges = &tile.range[..tile.lanes];
+        let kmin = ranges.iter().map(|x| x.0).min().unwrap_or(i64::MAX);
+        let kmax = ranges.iter().map(|x| x.1).max().unwrap_or(i64::MIN);
+        (kmin <= kmax).then(|| avx2::Lanes::new(engine.0, self.vol.data, r, tile, kmin, kmax))
+    }
+
+    /// The nodes of a tile's `vector` lanes (from [`Ctx::tile_lanes`]), a group of [`BRICK`]
+    /// slices at a time, each group skipped if no brick its nodes read can change the value of
+    /// [`TileAcc::group`], with the backoff of [`Ctx::run_slabs`] carried along the row. `r`
+    /// holds the constants every ray of the tile shares (all but its start).
+    fn tile_nodes<A: TileAcc>(
         &self,
         axes: [usize; 3],
         r: &SweepRay,
-        tile: &mut Tile<A>,
+        tile: &TileNodes,
+        vector: &mut avx2::Lanes,
         st: &mut RayStats,
         hint: &mut SkipHint,
-        engine: Engine,
     ) {
         const GROUP: i64 = BRICK as i64;
         let lanes = tile.lanes;
-        let ranges = &tile.range[..lanes];
-        let kmin = ranges.iter().map(|x| x.0).min().unwrap_or(i64::MAX);
-        let kmax = ranges.iter().map(|x| x.1).max().unwrap_or(i64::MIN);
-        if kmin > kmax {
-            return;
-        }
+        let (kmin, kmax) = vector.span();
         let d = self.vol.data;
         let q0 = tile.q0;
         let lane_ray = |j: usize| SweepRay {
@@ -361,18 +490,17 @@ impl Ctx<'_> {
             }
             (lo, hi)
         };
-        // The lanes, kept from group to group (moved past skipped slices).
-        let mut vector = avx2::Lanes::new(engine.0, d, r, tile, kmin, kmax);
+        // The lanes are kept from group to group (moved past skipped slices).
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
             let end = (k | (GROUP - 1)).min(kmax);
-            let (weakest, due) = vector.group::<A>(k, end);
+            let (weakest, due) = A::group(vector, k, end);
             let skip = due == 0
                 || match self.bricks {
                     Some(bricks) if hint.test_due() => {
                         let (lo, hi) = brick_box(k, end);
-                        let skip = A::of(weakest).skip_box(bricks, lo, hi);
+                        let skip = weakest.skip_box(bricks, lo, hi);
                         hint.record(skip);
                         skip
                     }
@@ -383,11 +511,12 @@ impl Ctx<'_> {
                 vector.skip_to(r, end + 1);
             } else {
                 st.samples += due as u64;
-                vector.run::<A>(d, r, end, &|j, node| lane_ray(j).masked(d, node, A::RULE));
+                A::run(vector, d, r, end, &|j, node| {
+                    lane_ray(j).masked(d, node, A::RULE)
+                });
             }
             k = end + 1;
         }
-        vector.store(&mut tile.acc, lanes);
     }
 }
 
@@ -396,19 +525,20 @@ mod avx2 {
     #![allow(unsafe_code)]
 
     use std::arch::x86_64::{
-        __m256, __m256i, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_UNORD_Q, _mm256_add_epi32, _mm256_add_ps,
-        _mm256_and_ps, _mm256_and_si256, _mm256_andnot_si256, _mm256_blendv_ps,
-        _mm256_castsi256_ps, _mm256_castsi256_si128, _mm256_cmp_ps, _mm256_cmpeq_epi32,
-        _mm256_cmpgt_epi32, _mm256_cvtepi32_pd, _mm256_cvtepi32_ps, _mm256_cvtpd_ps,
-        _mm256_cvttpd_epi32, _mm256_extracti128_si256, _mm256_loadu_pd, _mm256_loadu_ps,
+        __m256, __m256i, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_UNORD_Q, _mm256_add_epi32, _mm256_add_pd,
+        _mm256_add_ps, _mm256_and_ps, _mm256_and_si256, _mm256_andnot_ps, _mm256_andnot_si256,
+        _mm256_blendv_ps, _mm256_castps256_ps128, _mm256_castsi256_ps, _mm256_castsi256_si128,
+        _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cmpgt_epi32, _mm256_cvtepi32_pd,
+        _mm256_cvtepi32_ps, _mm256_cvtpd_ps, _mm256_cvtps_pd, _mm256_cvttpd_epi32,
+        _mm256_extractf128_ps, _mm256_extracti128_si256, _mm256_loadu_pd, _mm256_loadu_ps,
         _mm256_loadu_si256, _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps,
         _mm256_mullo_epi32, _mm256_or_si256, _mm256_set_epi64x, _mm256_set_m128, _mm256_set_m128i,
         _mm256_set1_epi32, _mm256_set1_ps, _mm256_setr_ps, _mm256_setzero_ps, _mm256_setzero_si256,
-        _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_ps, _mm256_storeu_si256,
-        _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
+        _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_pd, _mm256_storeu_ps,
+        _mm256_storeu_si256, _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
     };
 
-    use super::{Avx2, FIXED_BITS, Setup, TILE, Tile, TileRays};
+    use super::{Avx2, FIXED_BITS, Setup, TILE, TileNodes, TileRays};
     use crate::march::{Ctx, Extremum, SweepRay};
     use crate::sampler::VolView;
 
@@ -469,12 +599,14 @@ mod avx2 {
     /// A tile's lanes in [`LANE`] order, as the vector kernel keeps them between groups of
     /// slices: each lane's fixed-point coordinates at the next slice as a 32-bit cell and a
     /// 32-bit fraction per in-plane axis, its node range and its running extremum.
-    pub(super) struct Lanes {
+    pub(crate) struct Lanes {
         hi: [[i32; TILE]; 2],
         lo: [[u32; TILE]; 2],
         k0: [i32; TILE],
         k1: [i32; TILE],
         acc: [f32; TILE],
+        /// The running sums of a `sum` tile (unused by MIP and MinIP).
+        sums: [f64; TILE],
         /// The slice the coordinates are at.
         next: i64,
         proof: Avx2,
@@ -484,11 +616,11 @@ mod avx2 {
         /// The lanes of `tile` at slice `first`, for slices up to `last`. Checks once that every
         /// lane's taps on those slices, active or not, lie in the array (the cells are clamped
         /// to the last ones), which the kernel's unchecked reads rely on.
-        pub fn new<A: Extremum>(
+        pub fn new(
             proof: Avx2,
             d: &[f32],
             r: &SweepRay,
-            tile: &Tile<A>,
+            rays: &TileNodes,
             first: i64,
             last: i64,
         ) -> Self {
@@ -505,19 +637,20 @@ mod avx2 {
                 k0: [i32::MAX; TILE],
                 k1: [i32::MIN; TILE],
                 acc: [0.0; TILE],
+                sums: [0.0; TILE],
                 next: first,
                 proof,
             };
             for (pos, &j) in LANE.iter().enumerate() {
-                if j >= tile.lanes {
+                if j >= rays.lanes {
                     continue;
                 }
-                let (a, b) = tile.range[j];
+                let (a, b) = rays.range[j];
                 if a <= b {
                     // Ranges are slices of the array, whose count `Engine::vector` bounded.
                     (lanes.k0[pos], lanes.k1[pos]) = (a as i32, b as i32);
                 }
-                for (axis, (q0, dq)) in [(tile.q0[j][0], r.dqb), (tile.q0[j][1], r.dqc)]
+                for (axis, (q0, dq)) in [(rays.q0[j][0], r.dqb), (rays.q0[j][1], r.dqc)]
                     .into_iter()
                     .enumerate()
                 {
@@ -525,7 +658,6 @@ mod avx2 {
                     lanes.hi[axis][pos] = (q >> FIXED_BITS) as i32;
                     lanes.lo[axis][pos] = q as u32;
                 }
-                lanes.acc[pos] = tile.acc[j].get();
             }
             lanes
         }
@@ -589,6 +721,58 @@ mod avx2 {
                     acc[j] = A::of(self.acc[pos]);
                 }
             }
+        }
+
+        /// The running extrema from a tile's values (lane `j`'s is `acc[j]`).
+        pub fn set_extrema<A: Extremum>(&mut self, acc: &[A; TILE]) {
+            for (pos, &j) in LANE.iter().enumerate() {
+                self.acc[pos] = acc[j].get();
+            }
+        }
+
+        /// The running sums from a tile's sums (lane `j`'s is `sums[j]`).
+        pub fn set_sums(&mut self, sums: &[f64; TILE]) {
+            for (pos, &j) in LANE.iter().enumerate() {
+                self.sums[pos] = sums[j];
+            }
+        }
+
+        /// The running sums into a tile's sums.
+        pub fn store_sums(&self, sums: &mut [f64; TILE]) {
+            for (pos, &j) in LANE.iter().enumerate() {
+                sums[j] = self.sums[pos];
+            }
+        }
+
+        /// The first and last slice any lane has a node on.
+        pub fn span(&self) -> (i64, i64) {
+            let first = self.k0.iter().min().copied().unwrap_or(i32::MAX);
+            let last = self.k1.iter().max().copied().unwrap_or(i32::MIN);
+            (i64::from(first), i64::from(last))
+        }
+
+        /// [`Lanes::run`] for a whole-ray `sum`: each active lane's node added to its f64 sum
+        /// as `SumAcc::add` adds it (the f32 value widened, one rounding), in increasing `k`;
+        /// a lane whose node is NaN adds `masked(lane, node)` instead, as `SliceNodes`' loop
+        /// does. Inactive lanes add +0, which changes no sum (a sum that starts at +0 is never
+        /// -0).
+        pub fn run_sum(
+            &mut self,
+            d: &[f32],
+            r: &SweepRay,
+            last: i64,
+            masked: &dyn Fn(usize, i64) -> f32,
+        ) {
+            let _ = self.proof;
+            let masked = |pos: usize, node: i64| masked(LANE[pos], node);
+            // SAFETY: as `run`.
+            unsafe {
+                match (r.tb == 1, r.tc == 1) {
+                    (true, _) => run_sum_avx2::<PAIRS_B>(self, d, r, last, &masked),
+                    (false, true) => run_sum_avx2::<PAIRS_C>(self, d, r, last, &masked),
+                    (false, false) => run_sum_avx2::<SINGLES>(self, d, r, last, &masked),
+                }
+            };
         }
     }
 
@@ -817,8 +1001,128 @@ mod avx2 {
     const PAIRS_C: u8 = 1;
     const SINGLES: u8 = 2;
 
+    /// What every node of a group shares: the in-plane steps and strides, the last cells.
+    struct Kernel {
+        dhb: __m256i,
+        dlb: __m256i,
+        dhc: __m256i,
+        dlc: __m256i,
+        last_b: __m256i,
+        last_c: __m256i,
+        vsb: __m256i,
+        vsc: __m256i,
+        sa: i32,
+        tb: usize,
+        tc: usize,
+    }
+
+    impl Kernel {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn new(r: &SweepRay) -> Self {
+            let (dhb, dlb) = split(r.dqb);
+            let (dhc, dlc) = split(r.dqc);
+            Self {
+                dhb,
+                dlb,
+                dhc,
+                dlc,
+                last_b: _mm256_set1_epi32(r.lb as i32),
+                last_c: _mm256_set1_epi32(r.lc as i32),
+                vsb: _mm256_set1_epi32(r.sb as i32),
+                vsc: _mm256_set1_epi32(r.sc as i32),
+                sa: r.sa as i32,
+                tb: r.tb,
+                tc: r.tc,
+            }
+        }
+
+        /// The eight lanes' mask of those whose range holds slice `k`.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn active(k0: __m256i, k1: __m256i, k: i32) -> __m256 {
+            let kv = _mm256_set1_epi32(k);
+            let outside = _mm256_or_si256(_mm256_cmpgt_epi32(k0, kv), _mm256_cmpgt_epi32(kv, k1));
+            _mm256_castsi256_ps(_mm256_andnot_si256(outside, _mm256_cmpeq_epi32(k0, k0)))
+        }
+
+        /// The bilinear lookups of the eight lanes at fixed-point coordinates `(hb, lb)` and
+        /// `(hc, lc)` on slice `k`: the cells and fractions of `fixed_cell`, the taps read
+        /// as `TAPS` says, and the interpolant with `bilerp`'s products and sums in its order
+        /// (no fused multiply-add).
+        ///
+        /// # Safety
+        /// Every lane's taps on slice `k`, with its cells clamped, lie in `d`.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn bilinear<const TAPS: u8>(
+            &self,
+            d: &[f32],
+            k: i32,
+            (hb, lb): (__m256i, __m256i),
+            (hc, lc): (__m256i, __m256i),
+        ) -> __m256 {
+            let (ib, fb) = cell(hb, lb, self.last_b);
+            let (ic, fc) = cell(hc, lc, self.last_c);
+            let base = _mm256_add_epi32(
+                _mm256_set1_epi32(k * self.sa),
+                _mm256_add_epi32(
+                    _mm256_mullo_epi32(ib, self.vsb),
+                    _mm256_mullo_epi32(ic, self.vsc),
+                ),
+            );
+            let mut at = [0i32; TILE];
+            // SAFETY: eight i32 in bounds.
+            unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+            let [t00, t10, t01, t11] = if TAPS == PAIRS_B {
+                let (t00, t10) = pair_taps!(d, &at, 0);
+                let (t01, t11) = pair_taps!(d, &at, self.tc);
+                [t00, t10, t01, t11]
+            } else if TAPS == PAIRS_C {
+                let (t00, t01) = pair_taps!(d, &at, 0);
+                let (t10, t11) = pair_taps!(d, &at, self.tb);
+                [t00, t10, t01, t11]
+            } else {
+                [
+                    single_taps!(d, &at, 0),
+                    single_taps!(d, &at, self.tb),
+                    single_taps!(d, &at, self.tc),
+                    single_taps!(d, &at, self.tb + self.tc),
+                ]
+            };
+            let one = _mm256_set1_ps(1.0);
+            let (gb, gc) = (_mm256_sub_ps(one, fb), _mm256_sub_ps(one, fc));
+            let near = _mm256_add_ps(_mm256_mul_ps(t00, gb), _mm256_mul_ps(t10, fb));
+            let far = _mm256_add_ps(_mm256_mul_ps(t01, gb), _mm256_mul_ps(t11, fb));
+            _mm256_add_ps(_mm256_mul_ps(near, gc), _mm256_mul_ps(far, fc))
+        }
+    }
+
+    /// The lanes' coordinates as registers: `(hi, lo)` on the first and second in-plane axis.
+    type Coords = ((__m256i, __m256i), (__m256i, __m256i));
+
+    #[inline]
     #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
+    fn load_coords(lanes: &Lanes) -> Coords {
+        (
+            (load(&lanes.hi[0]), load(&lanes.lo[0].map(|x| x as i32))),
+            (load(&lanes.hi[1]), load(&lanes.lo[1].map(|x| x as i32))),
+        )
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn store_coords(lanes: &mut Lanes, ((hb, lb), (hc, lc)): Coords) {
+        // SAFETY: eight i32 or u32 in bounds, each.
+        unsafe {
+            _mm256_storeu_si256(lanes.hi[0].as_mut_ptr().cast(), hb);
+            _mm256_storeu_si256(lanes.lo[0].as_mut_ptr().cast(), lb);
+            _mm256_storeu_si256(lanes.hi[1].as_mut_ptr().cast(), hc);
+            _mm256_storeu_si256(lanes.lo[1].as_mut_ptr().cast(), lc);
+        }
+    }
+
+    #[target_feature(enable = "avx2")]
     unsafe fn run_avx2<A: Extremum, const TAPS: u8>(
         lanes: &mut Lanes,
         d: &[f32],
@@ -827,56 +1131,17 @@ mod avx2 {
         masked: &dyn Fn(usize, i64) -> f32,
     ) {
         let first = lanes.next;
-        let (dhb, dlb) = split(r.dqb);
-        let (dhc, dlc) = split(r.dqc);
-        let (mut hb, mut lb) = (load(&lanes.hi[0]), load(&lanes.lo[0].map(|x| x as i32)));
-        let (mut hc, mut lc) = (load(&lanes.hi[1]), load(&lanes.lo[1].map(|x| x as i32)));
+        let kernel = Kernel::new(r);
+        let ((mut hb, mut lb), (mut hc, mut lc)) = load_coords(lanes);
         let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
         let acc = &mut lanes.acc;
-        let (last_b, last_c) = (
-            _mm256_set1_epi32(r.lb as i32),
-            _mm256_set1_epi32(r.lc as i32),
-        );
-        let (sa, sb, sc) = (r.sa as i32, r.sb as i32, r.sc as i32);
-        let (vsb, vsc) = (_mm256_set1_epi32(sb), _mm256_set1_epi32(sc));
-        let ones = _mm256_cmpeq_epi32(k0, k0);
-        let one = _mm256_set1_ps(1.0);
         // SAFETY: eight f32 in bounds.
         let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
         for node in first..=last {
             let k = node as i32;
-            let kv = _mm256_set1_epi32(k);
-            let outside = _mm256_or_si256(_mm256_cmpgt_epi32(k0, kv), _mm256_cmpgt_epi32(kv, k1));
-            let active = _mm256_castsi256_ps(_mm256_andnot_si256(outside, ones));
-            let (ib, fb) = cell(hb, lb, last_b);
-            let (ic, fc) = cell(hc, lc, last_c);
-            let base = _mm256_add_epi32(
-                _mm256_set1_epi32(k * sa),
-                _mm256_add_epi32(_mm256_mullo_epi32(ib, vsb), _mm256_mullo_epi32(ic, vsc)),
-            );
-            let mut at = [0i32; TILE];
-            // SAFETY: eight i32 in bounds.
-            unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
-            let [t00, t10, t01, t11] = if TAPS == PAIRS_B {
-                let (t00, t10) = pair_taps!(d, &at, 0);
-                let (t01, t11) = pair_taps!(d, &at, r.tc);
-                [t00, t10, t01, t11]
-            } else if TAPS == PAIRS_C {
-                let (t00, t01) = pair_taps!(d, &at, 0);
-                let (t10, t11) = pair_taps!(d, &at, r.tb);
-                [t00, t10, t01, t11]
-            } else {
-                [
-                    single_taps!(d, &at, 0),
-                    single_taps!(d, &at, r.tb),
-                    single_taps!(d, &at, r.tc),
-                    single_taps!(d, &at, r.tb + r.tc),
-                ]
-            };
-            let (gb, gc) = (_mm256_sub_ps(one, fb), _mm256_sub_ps(one, fc));
-            let near = _mm256_add_ps(_mm256_mul_ps(t00, gb), _mm256_mul_ps(t10, fb));
-            let far = _mm256_add_ps(_mm256_mul_ps(t01, gb), _mm256_mul_ps(t11, fb));
-            let v = _mm256_add_ps(_mm256_mul_ps(near, gc), _mm256_mul_ps(far, fc));
+            let active = Kernel::active(k0, k1, k);
+            // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
+            let v = unsafe { kernel.bilinear::<TAPS>(d, k, (hb, lb), (hc, lc)) };
             let better = if A::MAX {
                 _mm256_cmp_ps::<_CMP_GT_OQ>(v, vacc)
             } else {
@@ -898,17 +1163,72 @@ mod avx2 {
                 // SAFETY: as above.
                 vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
             }
-            (hb, lb) = step(hb, lb, dhb, dlb);
-            (hc, lc) = step(hc, lc, dhc, dlc);
+            (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
+            (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
         }
-        // SAFETY: eight f32, i32 or u32 in bounds, each.
+        // SAFETY: eight f32 in bounds.
+        unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
+        store_coords(lanes, ((hb, lb), (hc, lc)));
+        lanes.next = last + 1;
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_sum_avx2<const TAPS: u8>(
+        lanes: &mut Lanes,
+        d: &[f32],
+        r: &SweepRay,
+        last: i64,
+        masked: &dyn Fn(usize, i64) -> f32,
+    ) {
+        let first = lanes.next;
+        let kernel = Kernel::new(r);
+        let ((mut hb, mut lb), (mut hc, mut lc)) = load_coords(lanes);
+        let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
+        let sums = &mut lanes.sums;
+        // SAFETY: four f64 in bounds, twice.
+        let (mut low, mut high) = unsafe {
+            (
+                _mm256_loadu_pd(sums.as_ptr()),
+                _mm256_loadu_pd(sums.as_ptr().add(4)),
+            )
+        };
+        for node in first..=last {
+            let k = node as i32;
+            let active = Kernel::active(k0, k1, k);
+            // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
+            let v = unsafe { kernel.bilinear::<TAPS>(d, k, (hb, lb), (hc, lc)) };
+            let nan_mask = _mm256_and_ps(_mm256_cmp_ps::<_CMP_UNORD_Q>(v, v), active);
+            // The active lanes' values, +0 elsewhere (and for NaN, added below).
+            let x = _mm256_andnot_ps(nan_mask, _mm256_and_ps(v, active));
+            low = _mm256_add_pd(low, _mm256_cvtps_pd(_mm256_castps256_ps128(x)));
+            high = _mm256_add_pd(high, _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(x)));
+            let nan = _mm256_movemask_ps(nan_mask);
+            if nan != 0 {
+                // SAFETY: four f64 in bounds, twice.
+                unsafe {
+                    _mm256_storeu_pd(sums.as_mut_ptr(), low);
+                    _mm256_storeu_pd(sums.as_mut_ptr().add(4), high);
+                }
+                for (j, s) in sums.iter_mut().enumerate() {
+                    if nan & (1 << j) != 0 {
+                        *s += f64::from(masked(j, node));
+                    }
+                }
+                // SAFETY: as above.
+                unsafe {
+                    low = _mm256_loadu_pd(sums.as_ptr());
+                    high = _mm256_loadu_pd(sums.as_ptr().add(4));
+                }
+            }
+            (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
+            (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
+        }
+        // SAFETY: four f64 in bounds, twice.
         unsafe {
-            _mm256_storeu_ps(acc.as_mut_ptr(), vacc);
-            _mm256_storeu_si256(lanes.hi[0].as_mut_ptr().cast(), hb);
-            _mm256_storeu_si256(lanes.lo[0].as_mut_ptr().cast(), lb);
-            _mm256_storeu_si256(lanes.hi[1].as_mut_ptr().cast(), hc);
-            _mm256_storeu_si256(lanes.lo[1].as_mut_ptr().cast(), lc);
+            _mm256_storeu_pd(sums.as_mut_ptr(), low);
+            _mm256_storeu_pd(sums.as_mut_ptr().add(4), high);
         }
+        store_coords(lanes, ((hb, lb), (hc, lc)));
         lanes.next = last + 1;
     }
 }
