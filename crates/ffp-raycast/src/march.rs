@@ -537,8 +537,14 @@ impl NodeSampler for SliceNodes {
         let kf = k as f64;
         let (qb, qc) = (p.a[b] + kf * p.c[b], p.a[c] + kf * p.c[c]);
         let (ib, ic) = (floor_i64(qb), floor_i64(qc));
-        let (fb, fc) = ((qb - ib as f64) as f32, (qc - ic as f64) as f32);
         let (nb, nc) = (vol.n[b] as i64, vol.n[c] as i64);
+        if ib < -1 || ib >= nb || ic < -1 || ic >= nc {
+            // Every tap beyond the array: the interpolant below of four zeros with weights of
+            // at least 0 is +0, without reading or weighing anything (nodes of the range's
+            // margin of one, past the support).
+            return 0.0;
+        }
+        let (fb, fc) = ((qb - ib as f64) as f32, (qc - ic as f64) as f32);
         let slice = k as usize * vol.index_stride[ax];
         let tap = |jb: i64, jc: i64| {
             if (0..nb).contains(&jb) && (0..nc).contains(&jc) {

@@ -134,6 +134,19 @@ impl Setup {
     }
 }
 
+/// What [`Ctx::sum_setup`] finds for each lane of a whole-ray `sum` tile.
+pub(crate) struct SumSetup {
+    /// The ray meets the support ([`Ctx::chord`] is `Some`).
+    hit: [bool; TILE],
+    /// Its node progression's start on each axis and the depth of slice 0 ([`Ctx::prog`]).
+    a: [[f64; TILE]; 3],
+    t0: [f64; TILE],
+    /// Its nodes `k0..=k1` (`Prog::range` of its chord) and their run `f0..=f1` in the centre
+    /// box ([`Ctx::sum_interior`], empty if `f0 > f1`), integers held in f64.
+    k: [[f64; TILE]; 2],
+    f: [[f64; TILE]; 2],
+}
+
 impl Ctx<'_> {
     /// A MIP or MinIP of up to [`TILE`] neighbouring rays on slices (`out` holds their
     /// pixels): each ray's chord, node range and end values exactly as [`Ctx::cast`] finds them
@@ -258,15 +271,22 @@ impl Ctx<'_> {
             }
             st.samples += (to - from + 1).max(0) as u64;
         };
+        let set = avx2::sum_setup(engine.0, self, s.axes, rays);
+        let template = self.prog([0.0; 3]);
+        st.rays += lanes as u64;
         for j in 0..lanes {
-            let ray = [rays.x[0][j], rays.x[1][j], rays.x[2][j]];
-            let Some(chord) = self.chord::<SumAcc>(ray, st) else {
+            if !set.hit[j] {
+                st.rays_missed += 1;
                 continue;
+            }
+            debug_assert!(self.extent == Extent::Full, "a whole-ray sum");
+            let p = Prog {
+                a: [set.a[0][j], set.a[1][j], set.a[2][j]],
+                t0: set.t0[j],
+                ..template
             };
-            debug_assert!(chord.uniform, "a whole-ray sum on slices");
-            let p = chord.p;
-            let (k0, k1) = p.range(chord.ta, chord.tb);
-            let (f0, f1) = self.sum_interior(&p, ray, k0, k1);
+            let (k0, k1) = (set.k[0][j] as i64, set.k[1][j] as i64);
+            let (f0, f1) = (set.f[0][j] as i64, set.f[1][j] as i64);
             if f0 > f1 {
                 margins(&p, k0, k1, &mut sums[j], st);
                 rest[j] = Some((p, 1, 0));
@@ -277,7 +297,7 @@ impl Ctx<'_> {
                 rest[j] = Some((p, f1 + 1, k1));
             }
         }
-        let r = SweepRay::new(s.axes, &self.vol, &self.prog([0.0; 3]));
+        let r = SweepRay::new(s.axes, &self.vol, &template);
         if let Some(mut vector) = self.tile_lanes(&r, &tile, engine) {
             vector.set_sums(&sums);
             self.tile_nodes::<SumAcc>(s.axes, &r, &tile, &mut vector, st, hint);
@@ -313,6 +333,129 @@ impl Ctx<'_> {
                 self.vol.prefetch_trilinear([g[0][j], g[1][j], g[2][j]]);
             }
         }
+    }
+
+    /// `clip` of the tile's rays on the box `lo..=hi`, lane by lane by the same operations:
+    /// whether each meets it and its depths there (a ray that only touches it, within
+    /// [`TOUCH_MM`], at the midpoint).
+    #[inline(always)]
+    #[allow(clippy::float_cmp)]
+    fn clip_tile(
+        &self,
+        rays: &TileRays,
+        lo: [f64; 3],
+        hi: [f64; 3],
+    ) -> ([bool; TILE], [f64; TILE], [f64; TILE]) {
+        let x = &rays.x;
+        let Direction { dir, inv } = self.direction;
+        let (mut t0, mut t1) = ([f64::NEG_INFINITY; TILE], [f64::INFINITY; TILE]);
+        let mut hit = [true; TILE];
+        for a in 0..3 {
+            if dir[a] == 0.0 {
+                for j in 0..TILE {
+                    hit[j] &= (x[a][j] >= lo[a]) & (x[a][j] <= hi[a]);
+                }
+            } else {
+                for j in 0..TILE {
+                    let ta = (lo[a] - x[a][j]) * inv[a];
+                    let tb = (hi[a] - x[a][j]) * inv[a];
+                    t0[j] = greater(t0[j], lesser(ta, tb));
+                    t1[j] = lesser(t1[j], greater(ta, tb));
+                }
+            }
+        }
+        for j in 0..TILE {
+            let crossed = t0[j] <= t1[j];
+            let touch = !crossed & (t0[j] - t1[j] <= TOUCH_MM);
+            let m = 0.5 * (t0[j] + t1[j]);
+            if touch {
+                (t0[j], t1[j]) = (m, m);
+            }
+            hit[j] &= crossed | touch;
+        }
+        (hit, t0, t1)
+    }
+
+    /// [`Ctx::chord`], [`Ctx::prog`], `Prog::range` and [`Ctx::sum_interior`] for a tile of
+    /// whole-ray `sum` rays on slices, lane by lane by the same operations in the same order
+    /// (node indices as integers in f64), so each lane's results are the ray-by-ray ones bit for
+    /// bit. Written without branches on lanes, as [`Ctx::tile_setup`], so that the compiler
+    /// takes four lanes a register; [`avx2::sum_setup`] compiles it for AVX2.
+    #[inline(always)]
+    #[allow(clippy::float_cmp, clippy::neg_cmp_op_on_partial_ord)]
+    fn sum_setup(&self, [ax, b, c]: [usize; 3], rays: &TileRays) -> SumSetup {
+        let x = &rays.x;
+        let (slo, shi) = self.support;
+        let (hit, ta, tb) = self.clip_tile(rays, slo, shi);
+        let template = self.prog([0.0; 3]);
+        let (cv, dt) = (template.c, template.dt);
+        let (kmin, kmax) = (template.kmin as f64, template.kmax as f64);
+        let mut a = [[0.0; TILE]; 3];
+        let mut t0 = [0.0; TILE];
+        for j in 0..TILE {
+            a[b][j] = snap(x[b][j] - x[ax][j] * cv[b]);
+            a[c][j] = snap(x[c][j] - x[ax][j] * cv[c]);
+            t0[j] = -x[ax][j] * dt;
+        }
+        // `Prog::range`, with floors and ceilings in f64 (exact for these integers).
+        let range = |j: usize, lo: f64, hi: f64| {
+            let (ka, kb) = ((lo - t0[j]) / dt, (hi - t0[j]) / dt);
+            (
+                greater(lesser(ka, kb).floor() - 1.0, kmin),
+                lesser(greater(ka, kb).ceil() + 1.0, kmax),
+            )
+        };
+        let mut k = [[1.0; TILE], [0.0; TILE]];
+        for j in 0..TILE {
+            let (k0, k1) = range(j, ta[j], tb[j]);
+            if hit[j] {
+                (k[0][j], k[1][j]) = (k0, k1);
+            }
+        }
+        // `Ctx::sum_interior`: the centre box's nodes, shrunk to those inside it.
+        let (clo, chi) = self.centre_box();
+        let (inner, tc0, tc1) = self.clip_tile(rays, clo, chi);
+        let mut f = [[1.0; TILE], [0.0; TILE]];
+        for j in 0..TILE {
+            let (e0, e1) = range(j, tc0[j], tc1[j]);
+            let (f0, f1) = (greater(e0, k[0][j]), lesser(e1, k[1][j]));
+            (f[0][j], f[1][j]) = if inner[j] {
+                (f0, f1)
+            } else {
+                (k[1][j] + 1.0, k[1][j])
+            };
+        }
+        let inside = |i: usize, g: f64| (g >= -INSIDE_VOX) & (g <= self.centre_hi[i] + INSIDE_VOX);
+        let keep = |j: usize, k: f64| {
+            inside(ax, 0.0 + k * 1.0)
+                & inside(b, a[b][j] + k * cv[b])
+                & inside(c, a[c][j] + k * cv[c])
+        };
+        let [mut f0, mut f1] = f;
+        loop {
+            let mut moved = false;
+            for j in 0..TILE {
+                let step = (f0[j] <= f1[j]) & !keep(j, f0[j]);
+                f0[j] += if step { 1.0 } else { 0.0 };
+                moved |= step;
+            }
+            if !moved {
+                break;
+            }
+        }
+        loop {
+            let mut moved = false;
+            for j in 0..TILE {
+                let step = (f1[j] >= f0[j]) & !keep(j, f1[j]);
+                f1[j] -= if step { 1.0 } else { 0.0 };
+                moved |= step;
+            }
+            if !moved {
+                break;
+            }
+        }
+        let f = [f0, f1];
+        SumSetup { hit, a, t0, k, f }
     }
 
     /// [`Ctx::chord`], [`Ctx::interval_nodes`], the starts of [`SweepRay::new`] and the points of
@@ -524,21 +667,9 @@ impl Ctx<'_> {
 mod avx2 {
     #![allow(unsafe_code)]
 
-    use std::arch::x86_64::{
-        __m256, __m256i, _CMP_GT_OQ, _CMP_LT_OQ, _CMP_UNORD_Q, _mm256_add_epi32, _mm256_add_pd,
-        _mm256_add_ps, _mm256_and_ps, _mm256_and_si256, _mm256_andnot_ps, _mm256_andnot_si256,
-        _mm256_blendv_ps, _mm256_castps256_ps128, _mm256_castsi256_ps, _mm256_castsi256_si128,
-        _mm256_cmp_ps, _mm256_cmpeq_epi32, _mm256_cmpgt_epi32, _mm256_cvtepi32_pd,
-        _mm256_cvtepi32_ps, _mm256_cvtpd_ps, _mm256_cvtps_pd, _mm256_cvttpd_epi32,
-        _mm256_extractf128_ps, _mm256_extracti128_si256, _mm256_loadu_pd, _mm256_loadu_ps,
-        _mm256_loadu_si256, _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_ps, _mm256_mul_ps,
-        _mm256_mullo_epi32, _mm256_or_si256, _mm256_set_epi64x, _mm256_set_m128, _mm256_set_m128i,
-        _mm256_set1_epi32, _mm256_set1_ps, _mm256_setr_ps, _mm256_setzero_ps, _mm256_setzero_si256,
-        _mm256_shuffle_ps, _mm256_srli_epi32, _mm256_storeu_pd, _mm256_storeu_ps,
-        _mm256_storeu_si256, _mm256_sub_epi32, _mm256_sub_pd, _mm256_sub_ps, _mm256_xor_si256,
-    };
+    use std::arch::x86_64::*;
 
-    use super::{Avx2, FIXED_BITS, Setup, TILE, TileNodes, TileRays};
+    use super::{Avx2, FIXED_BITS, Setup, SumSetup, TILE, TileNodes, TileRays};
     use crate::march::{Ctx, Extremum, SweepRay};
     use crate::sampler::VolView;
 
@@ -867,6 +998,16 @@ mod avx2 {
         rays: &TileRays,
     ) -> Setup {
         enabled(proof, || ctx.tile_setup(axes, slab, rays))
+    }
+
+    /// [`super::Ctx::sum_setup`] compiled for AVX2.
+    pub(super) fn sum_setup(
+        proof: Avx2,
+        ctx: &Ctx<'_>,
+        axes: [usize; 3],
+        rays: &TileRays,
+    ) -> SumSetup {
+        enabled(proof, || ctx.sum_setup(axes, rays))
     }
 
     /// [`VolView::trilinear`] at eight points (lane `j` in column `j` of `g`), bit for bit: the
