@@ -405,19 +405,24 @@ pub fn status_line(ws: &Workstation, ui_ms: f64) -> String {
         a.alpha_deg, a.beta_deg, a.gamma_deg
     )];
     parts.push(format!("method {}", s.method.name()));
-    if let Some(f) = s.images.live.first() {
+    // The frame time of each pane on the screen (the refined one follows a drag at half
+    // resolution too).
+    let timed = |f: &Frame| {
         let [m1, m2] = f.lattice.size();
-        parts.push(format!(
+        format!(
             "{} {:.1} ms {}x{}{}",
             f.method,
             f.ms,
             m1,
             m2,
             if f.preview { " (preview)" } else { "" }
-        ));
+        )
+    };
+    if let Some(f) = s.images.live.first() {
+        parts.push(timed(f));
     }
     if let Some(f) = s.images.refined.first() {
-        parts.push(format!("{} {:.1} ms", f.method, f.ms));
+        parts.push(format!("refined {}", timed(f)));
     }
     match &s.spectrum_info {
         Some(i) => {

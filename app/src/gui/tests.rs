@@ -168,6 +168,59 @@ fn refine_shows_the_ray_cast_beside_the_fourier_image() {
 }
 
 #[test]
+fn the_refined_pane_follows_a_drag_in_preview_and_sharpens_on_release() {
+    let mut h = harness("phantom:shepp-logan:32");
+    h.get_by_label("Refine (R)").click();
+    h.step();
+    settle(&mut h);
+    let full = h.state().ws.state.images.refined[0].lattice;
+    // Press and move, without releasing: both panes follow in preview.
+    let c = view_centre(&h);
+    h.event(Event::PointerMoved(c));
+    h.event(Event::PointerButton {
+        pos: c,
+        button: PointerButton::Primary,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
+    h.step();
+    for k in 1..=4 {
+        h.event(Event::PointerMoved(c + egui::vec2(15.0 * k as f32, 5.0)));
+        h.step();
+    }
+    settle(&mut h);
+    let s = &h.state().ws.state;
+    assert!(s.view.dragging);
+    let f = &s.images.refined[0];
+    assert!(f.preview, "the refined pane follows in preview");
+    assert_eq!(f.rotation, s.view.rotation());
+    assert_eq!(
+        f.lattice,
+        full.scaled(ffp_view::state::REFINE_PREVIEW_SCALE).unwrap()
+    );
+    let line = status_line(&h.state().ws, 0.0);
+    assert!(
+        line.contains("refined mip") && line.contains("(preview)"),
+        "{line}"
+    );
+    h.event(Event::PointerButton {
+        pos: c + egui::vec2(60.0, 5.0),
+        button: PointerButton::Primary,
+        pressed: false,
+        modifiers: Modifiers::NONE,
+    });
+    h.step();
+    settle(&mut h);
+    let s = &h.state().ws.state;
+    let f = &s.images.refined[0];
+    assert!(
+        !f.preview && f.lattice == full,
+        "full quality when the drag rests"
+    );
+    assert_eq!(f.rotation, s.view.rotation());
+}
+
+#[test]
 fn switching_to_mpr_renders_four_linked_panes() {
     let mut h = harness("phantom:shepp-logan:32");
     h.get_by_label("MPR").click();

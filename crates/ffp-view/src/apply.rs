@@ -268,12 +268,15 @@ pub enum Effect {
         volume: Arc<Volume<f32>>,
         /// The live view's rotations.
         views: Vec<Rotation>,
-        /// The live full-quality lattice.
+        /// The live full-quality lattice, or while a drag moves the view its preview at
+        /// [`crate::state::REFINE_PREVIEW_SCALE`].
         lattice: ImageLattice,
         /// MIP, sum, MinIP or mean.
         method: RayMethod,
         /// The depth cue and light (what the method renders of them).
         cue: Cue,
+        /// Whether this is a drag preview.
+        preview: bool,
     },
     /// Render MPR panes.
     Mpr {
@@ -434,6 +437,9 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
             if state.view.dragging {
                 state.view.dragging = false;
                 request_live(state, &mut fx);
+                if refine_follows(state) {
+                    follow_refine(state, &mut fx);
+                }
             }
         }
         Command::Zoom(f) => {
@@ -477,20 +483,8 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
         Command::Refine => {
             cancel_into(state, JobKind::Refine, &mut fx);
             state.images.refined.clear();
-            let method = state.refine_method;
-            match (state.ray_volume(method), state.full_lattice()) {
-                (Some(volume), Some(lattice)) => {
-                    let generation = state.jobs.start(JobKind::Refine);
-                    fx.push(Effect::Refine {
-                        generation,
-                        volume,
-                        views: state.view_rotations(),
-                        lattice,
-                        method: state.refine_method,
-                        cue: refine_cue(state),
-                    });
-                }
-                _ => state.say(Level::Error, "nothing to refine: no volume is loaded"),
+            if !request_refine(state, false, &mut fx) {
+                state.say(Level::Error, "nothing to refine: no volume is loaded");
             }
         }
         Command::SetCompare(c) => state.compare = c,
@@ -754,14 +748,67 @@ fn cancel_into(state: &mut State, kind: JobKind, fx: &mut Vec<Effect>) {
     }
 }
 
-/// The view moved: a new live image (preview while dragging), the refinement is stale, and the
+/// The view moved: a new live image (preview while dragging), the refinement follows where its
+/// pane is on the screen (at half resolution while dragging) and is stale elsewhere, and the
 /// oblique MPR pane follows.
 fn view_changed(state: &mut State, fx: &mut Vec<Effect>) {
-    invalidate_refine(state, fx);
+    if refine_follows(state) {
+        follow_refine(state, fx);
+    } else {
+        invalidate_refine(state, fx);
+    }
     request_live(state, fx);
     if state.mode == Mode::Mpr {
         request_mpr(state, fx);
     }
+}
+
+/// Whether the refined pane follows the view: it is on the screen (refined or side by side) in
+/// projection mode.
+fn refine_follows(state: &State) -> bool {
+    state.mode == Mode::Projection && state.compare != Compare::Live
+}
+
+/// A refinement of the view as it is now, as the live pane's progressive images: a preview while
+/// dragging, the full lattice when the drag rests. A running full-resolution refinement is of an
+/// older view and long, so it is cancelled; a running preview is short and is left to finish and
+/// show (a newer result still replaces it, and the worker takes only the newest request).
+fn follow_refine(state: &mut State, fx: &mut Vec<Effect>) {
+    let running = *state.jobs.get(JobKind::Refine);
+    if running.running && !state.refine_preview {
+        fx.push(Effect::Cancel {
+            kind: JobKind::Refine,
+            generation: running.generation,
+        });
+    }
+    let preview = state.view.dragging;
+    request_refine(state, preview, fx);
+}
+
+/// Asks for a refinement of the current views (at the preview lattice if `preview`); false if
+/// there is no volume to cast rays through.
+fn request_refine(state: &mut State, preview: bool, fx: &mut Vec<Effect>) -> bool {
+    let method = state.refine_method;
+    let lattice = if preview {
+        state.refine_preview_lattice()
+    } else {
+        state.full_lattice()
+    };
+    let (Some(volume), Some(lattice)) = (state.ray_volume(method), lattice) else {
+        return false;
+    };
+    let generation = state.jobs.start(JobKind::Refine);
+    state.refine_preview = preview;
+    fx.push(Effect::Refine {
+        generation,
+        volume,
+        views: state.view_rotations(),
+        lattice,
+        method,
+        cue: refine_cue(state),
+        preview,
+    });
+    true
 }
 
 fn invalidate_refine(state: &mut State, fx: &mut Vec<Effect>) {
@@ -1159,7 +1206,9 @@ fn on_job(state: &mut State, event: JobEvent, fx: &mut Vec<Effect>) {
             }
         }
         JobEvent::Refined { generation, result } => {
-            if !accept_exact(state, JobKind::Refine, generation) {
+            // Progressive, as the live pane: while a drag moves the view, each finished preview
+            // is shown until a newer one replaces it.
+            if !accept_progressive(state, JobKind::Refine, generation) {
                 return;
             }
             match result {

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use ffp_core::Rotation;
+use ffp_core::{ImageLattice, Rotation};
 use ffp_fourier::{Cue, Light, Spectrum};
 use ffp_raycast::RayMethod;
 
@@ -12,8 +12,8 @@ use crate::cue::CueSettings;
 use crate::display::{Preset, WindowSetting, WindowTarget};
 use crate::source::Source;
 use crate::state::{
-    Compare, Frame, JobKind, Level, LiveMethod, MIN_PREVIEW_SCALE, Mode, MprPane, State,
-    adapt_preview_scale,
+    Compare, Frame, JobKind, Level, LiveMethod, MIN_PREVIEW_SCALE, Mode, MprPane,
+    REFINE_PREVIEW_SCALE, State, adapt_preview_scale,
 };
 
 fn loaded_state() -> (State, Vec<Effect>) {
@@ -322,6 +322,105 @@ fn refine_is_pixel_aligned_and_turning_makes_it_stale() {
     assert_eq!(s.compare, Compare::SideBySide);
     apply(&mut s, Command::FlipCompare);
     assert_eq!(s.compare, Compare::Live);
+}
+
+/// The refine requests in `fx`: (generation, lattice, preview).
+fn refines(fx: &[Effect]) -> Vec<(u64, ImageLattice, bool)> {
+    fx.iter()
+        .filter_map(|e| match e {
+            Effect::Refine {
+                generation,
+                lattice,
+                preview,
+                ..
+            } => Some((*generation, *lattice, *preview)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn refined(generation: u64, frame: Frame) -> Command {
+    Command::Job(JobEvent::Refined {
+        generation,
+        result: Ok(vec![frame]),
+    })
+}
+
+#[test]
+fn the_refined_pane_follows_a_drag_at_half_resolution_and_sharpens_at_rest() {
+    let (mut s, _) = ready_state();
+    let full = s.full_lattice().unwrap();
+    let (g0, lattice, preview) = refines(&apply(&mut s, Command::Refine))[0];
+    assert!(lattice == full && !preview);
+    let f = fake_frame(&s, 2.0, false);
+    apply(&mut s, refined(g0, f));
+    assert_eq!(
+        s.compare,
+        Compare::SideBySide,
+        "the refined pane is on the screen"
+    );
+
+    // A drag while nothing runs: a preview refinement at half resolution, nothing cancelled.
+    let drag = |to: f64| Command::Rotate {
+        from: [0.0, 0.0],
+        to: [to, 0.0],
+    };
+    let fx = apply(&mut s, drag(0.1));
+    let [(g1, lattice, preview)] = refines(&fx)[..] else {
+        panic!("{fx:?}")
+    };
+    assert!(preview && s.refine_preview);
+    assert_eq!(lattice, full.scaled(REFINE_PREVIEW_SCALE).unwrap());
+    assert!(!fx.iter().any(|e| matches!(e, Effect::Cancel { .. })));
+    assert_eq!(
+        s.images.refined.len(),
+        1,
+        "the last image stays until a newer one comes"
+    );
+    // The drag goes on before that preview is done: it is left to finish, and shown.
+    let fx = apply(&mut s, drag(0.2));
+    let [(g2, _, true)] = refines(&fx)[..] else {
+        panic!("{fx:?}")
+    };
+    assert!(!fx.iter().any(|e| matches!(
+        e,
+        Effect::Cancel {
+            kind: JobKind::Refine,
+            ..
+        }
+    )));
+    let mut first = fake_frame(&s, 3.0, true);
+    first.lattice = lattice;
+    apply(&mut s, refined(g1, first.clone()));
+    assert!(s.images.refined[0].preview, "a finished preview is shown");
+    // The drag rests: the full lattice, and the preview still running is not waited for.
+    let fx = apply(&mut s, Command::EndDrag);
+    let [(g3, lattice, false)] = refines(&fx)[..] else {
+        panic!("{fx:?}")
+    };
+    assert_eq!(lattice, full);
+    assert!(!s.refine_preview);
+    // A drag during that long full render cancels it (its view is gone).
+    let fx = apply(&mut s, drag(0.3));
+    assert!(fx.iter().any(|e| matches!(
+        e,
+        Effect::Cancel {
+            kind: JobKind::Refine,
+            generation,
+        } if *generation == g3
+    )));
+    let [(g4, _, true)] = refines(&fx)[..] else {
+        panic!("{fx:?}")
+    };
+    // Results arrive out of order: each is shown only if newer than the one on the screen.
+    apply(&mut s, refined(g4, first.clone()));
+    apply(&mut s, refined(g2, first));
+    assert_eq!(s.jobs.get(JobKind::Refine).shown, g4);
+    assert!(s.jobs.get(JobKind::Refine).dropped >= 1);
+    // With the refined pane hidden, turning makes it stale again.
+    apply(&mut s, Command::SetCompare(Compare::Live));
+    let fx = apply(&mut s, Command::StandardView(StandardView::Axial));
+    assert!(refines(&fx).is_empty() && s.images.refined.is_empty());
 }
 
 #[test]

@@ -136,6 +136,7 @@ struct RefineJob {
     lattice: ImageLattice,
     method: RayMethod,
     cue: Cue,
+    preview: bool,
     cancel: Arc<AtomicBool>,
 }
 
@@ -299,6 +300,7 @@ impl Engine {
                 lattice,
                 method,
                 cue,
+                preview,
             } => {
                 let cancel = self.flag(JobKind::Refine, generation);
                 let job = RefineJob {
@@ -308,6 +310,7 @@ impl Engine {
                     lattice,
                     method,
                     cue,
+                    preview,
                     cancel,
                 };
                 if let Err(result) = self.refine.put(job) {
@@ -644,7 +647,14 @@ fn refine_worker(mb: &Mailbox<RefineJob>, out: &Outbox, limits: &Limits) {
         let result = engine_renderer(&request, current.as_ref(), limits).and_then(|mut r| {
             // Each eye is an equal share of the whole refinement (stereo has two).
             let control = out.control(JobKind::Refine, job.generation, Arc::clone(&job.cancel));
-            let result = frames(&mut r, &job.views, &job.lattice, &job.cue, false, &control);
+            let result = frames(
+                &mut r,
+                &job.views,
+                &job.lattice,
+                &job.cue,
+                job.preview,
+                &control,
+            );
             current = Some(r);
             result
         });
@@ -794,6 +804,7 @@ mod tests {
             lattice,
             method: RayMethod::Sum,
             cue: Cue::none(),
+            preview: false,
             cancel: Arc::clone(cancel),
         });
         let worker = std::thread::spawn({

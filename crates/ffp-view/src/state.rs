@@ -20,6 +20,9 @@ use crate::source::{Loaded, Source};
 pub const PREVIEW_BUDGET_MS: f64 = 25.0;
 /// The coarsest preview, as a fraction of the full lattice per axis.
 pub const MIN_PREVIEW_SCALE: f64 = 0.125;
+/// The refined pane's image while a drag moves it, as a fraction of the full lattice per axis:
+/// half resolution in each direction, a quarter of the rays.
+pub const REFINE_PREVIEW_SCALE: f64 = 0.5;
 /// The most pixels per axis a zoomed full-quality image gets.
 pub const MAX_IMAGE_SIDE: usize = 1024;
 
@@ -382,9 +385,10 @@ impl JobKind {
 /// The bookkeeping of one kind of job.
 ///
 /// Generations only grow. A job's result is kept only if it is not stale: for exact kinds (load,
-/// prepare, refine, export) its generation must be the latest asked for; for progressive kinds
-/// (live, MPR), where a newer request supersedes an older one while dragging, it must be newer than
-/// what is shown and not older than `floor` (raised when the inputs change, e.g. a new volume).
+/// prepare, export) its generation must be the latest asked for; for progressive kinds (live,
+/// refine, MPR), where a newer request supersedes an older one while dragging, it must be newer
+/// than what is shown and not older than `floor` (raised when the inputs change, e.g. a new
+/// volume or another refinement method).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JobStatus {
     /// The latest generation asked for (0: never).
@@ -508,6 +512,8 @@ pub struct State {
     pub refine_method: RayMethod,
     /// Live, refined, or both side by side.
     pub compare: Compare,
+    /// Whether the latest refinement asked for is a drag's preview (half resolution).
+    pub refine_preview: bool,
     /// The window of transparent projections.
     pub projection_window: WindowSetting,
     /// The window of values (MIP, MinIP, mean, MPR).
@@ -551,6 +557,7 @@ impl Default for State {
             method: LiveMethod::Ffp,
             refine_method: RayMethod::Mip,
             compare: Compare::Live,
+            refine_preview: false,
             projection_window: WindowSetting::Auto,
             value_window: WindowSetting::Auto,
             lut: LutKind::Gray,
@@ -695,6 +702,14 @@ impl State {
         } else {
             full.scaled(self.view.preview_scale).ok()
         }
+    }
+
+    /// The refined pane's lattice while dragging: the full lattice at [`REFINE_PREVIEW_SCALE`]
+    /// (the full one itself where that is too small to scale).
+    #[must_use]
+    pub fn refine_preview_lattice(&self) -> Option<ImageLattice> {
+        let full = self.full_lattice()?;
+        Some(full.scaled(REFINE_PREVIEW_SCALE).unwrap_or(full))
     }
 
     /// One step of slice scrolling along `dir` (unit vector): the distance between the voxel planes
