@@ -39,6 +39,8 @@ pub struct Results {
     pub cued: crate::cued::Cued,
     /// Section 10.
     pub new_angles: crate::newangle::NewAngles,
+    /// Section 11.
+    pub ray_floor: crate::raycast::RayFloor,
 }
 
 /// The markdown and its headline lines.
@@ -754,6 +756,10 @@ pub fn markdown(
     let (angles, angle_headlines) = crate::newangle::section(&r.new_angles, r.peers.as_ref());
     md.push_str(&angles);
     headlines.extend(angle_headlines);
+    // 11. The ray caster.
+    let (rays, ray_headlines) = crate::raycast::section(&r.ray_floor, r.peers.as_ref());
+    md.push_str(&rays);
+    headlines.extend(ray_headlines);
     let _ = writeln!(md, "## Files\n");
     for f in files {
         let _ = writeln!(md, "- [{}]({})", rel(f), rel(f));

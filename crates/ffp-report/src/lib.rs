@@ -13,7 +13,8 @@
 //! depth-cued and shaded Fourier projection: error against time, cost against plain views over new
 //! angles, and pictures; (10) Fourier projection at new angles: turntable, random and repeated
 //! views, each split into gather, FFT and reorder, the spectrum bytes a plane reads against the
-//! read bandwidth, and batches.
+//! read bandwidth, and batches; (11) the ray caster over the peers' turntable (MIP, Joseph sum,
+//! preview, 20 mm slab) on its AVX2 and portable paths, against the read bandwidth and RTK.
 //!
 //! ```no_run
 //! use ffp_report::{ReportOptions, run};
@@ -35,6 +36,7 @@ pub mod pareto;
 pub mod peers;
 pub mod plot;
 pub mod python;
+pub mod raycast;
 pub mod scaling;
 pub mod speed;
 pub mod stability;
@@ -295,7 +297,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         Some(p) if p.exists() => Some(python::read(p)?),
         _ => None,
     };
-    let results = document::Results {
+    let mut results = document::Results {
         tradeoff: tradeoff::run(&ctx, &sizes.tradeoff)?,
         scaling: scaling::run(&ctx, &sizes.scaling)?,
         stability: stability::run(&ctx)?,
@@ -323,7 +325,9 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
             &assets,
         )?,
         new_angles: newangle::run(&ctx, &newangle::SIZES)?,
+        ray_floor: raycast::RayFloor::default(),
     };
+    results.ray_floor = raycast::run(&ctx, &raycast::SIZES, results.peers.as_ref())?;
     ctx.say("plots and markdown");
     let mut files = document::plots(&results, &assets)?;
     files.extend(results.cued.pictures.iter().map(|p| p.file.clone()));
@@ -341,6 +345,7 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<ReportSummar
         "python": results.python,
         "cued": results.cued,
         "new_angles": results.new_angles,
+        "ray_floor": results.ray_floor,
     });
     write(
         &data_path,
