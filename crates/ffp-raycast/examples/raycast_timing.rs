@@ -5,7 +5,8 @@
 //! `cargo run --release -p ffp-raycast --example raycast_timing -- PHANTOM N METHOD SKIP IMAGE REPS
 //! [ANGLES]` with METHOD `sum|mip|minip|mean|slab20|light` (`light`: the light term of a shaded
 //! sum alone, `RayCaster::render_light_into` with the light 1,1,1 at 1 mm and no depth cue),
-//! SKIP `skip|noskip`, IMAGE `default|NxN|512`,
+//! SKIP `skip|noskip`, IMAGE `default|NxN|512|half` (`half`: the default at half resolution, the window's
+//! preview),
 //! ANGLES `alpha,beta,gamma` in degrees (default `30,20,10`, whose rays run mostly along the third
 //! array axis; `0,70,0` along the first, `70,0,0` along the second). REPS = 0 stops before
 //! rendering, so that the instructions of one render are the difference of two runs.
@@ -45,6 +46,10 @@ fn main() {
     let lattice = match image.as_str() {
         "default" => ImageLattice::covering(&vol, &rotation, None).unwrap(),
         "512" => ImageLattice::new([512, 512], [n as f64 / 512.0; 2]).unwrap(),
+        "half" => ImageLattice::covering(&vol, &rotation, None)
+            .unwrap()
+            .scaled(0.5)
+            .unwrap(),
         _ => ImageLattice::new([n, n], [1.0, 1.0]).unwrap(),
     };
     let sampling = SamplingOptions {

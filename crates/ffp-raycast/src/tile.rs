@@ -669,6 +669,8 @@ mod avx2 {
 
     use std::arch::x86_64::*;
 
+    use ffp_core::memory::prefetch;
+
     use super::{Avx2, FIXED_BITS, Setup, SumSetup, TILE, TileNodes, TileRays};
     use crate::march::{Ctx, Extremum, SweepRay};
     use crate::sampler::VolView;
@@ -1155,6 +1157,8 @@ mod avx2 {
         sa: i32,
         tb: usize,
         tc: usize,
+        /// How far in elements a lane's taps move over [`AHEAD`] slices (rounded; a hint).
+        ahead: usize,
     }
 
     impl Kernel {
@@ -1175,6 +1179,12 @@ mod avx2 {
                 sa: r.sa as i32,
                 tb: r.tb,
                 tc: r.tc,
+                ahead: {
+                    let cells = |dq: i64| dq as f64 / (1u64 << FIXED_BITS) as f64;
+                    let step =
+                        r.sa as f64 + cells(r.dqb) * r.sb as f64 + cells(r.dqc) * r.sc as f64;
+                    (AHEAD as f64 * step).round().max(0.0) as usize
+                },
             }
         }
 
@@ -1215,6 +1225,16 @@ mod avx2 {
             let mut at = [0i32; TILE];
             // SAFETY: eight i32 in bounds.
             unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+            {
+                // The rows the first and last lane will read `AHEAD` slices on: the slices are a
+                // whole plane apart, a stride no prefetcher follows, and the lanes' taps lie
+                // between those rows' lines when the lanes are neighbours on a slice.
+                for pos in [0, TILE - 1] {
+                    let i = at[pos] as usize + self.ahead;
+                    prefetch(d, i);
+                    prefetch(d, i + self.tc.max(self.tb));
+                }
+            }
             let [t00, t10, t01, t11] = if TAPS == PAIRS_B {
                 let (t00, t10) = pair_taps!(d, &at, 0);
                 let (t01, t11) = pair_taps!(d, &at, self.tc);
@@ -1238,6 +1258,12 @@ mod avx2 {
             _mm256_add_ps(_mm256_mul_ps(near, gc), _mm256_mul_ps(far, fc))
         }
     }
+
+    /// Slices ahead whose taps the kernel prefetches, from the first and last lane: 2 measured
+    /// best of 2, 3, 4, 8 and 12 (best of 9, alternating; 256^3 at 30,20,10, default image: MIP
+    /// 19.6 -> 16.1 ms, sum 31 -> 23.5 ms, the half-resolution preview MIP 8.2 -> 6.1 ms; at
+    /// 0,70,0, 70,0,0 and 10,50,80 within noise of none, where 4 lost up to 13%).
+    const AHEAD: usize = 2;
 
     /// The lanes' coordinates as registers: `(hi, lo)` on the first and second in-plane axis.
     type Coords = ((__m256i, __m256i), (__m256i, __m256i));
