@@ -6,7 +6,9 @@
 //! volume), where the slab case is the target. Throughput is in samples due per second (the
 //! samples a caster without skipping takes); each case also prints its skipped and missed fractions.
 //! Images: `default` is the conventions' covering lattice; `NxN` is N^2 pixels of 1 mm, the image
-//! PEERS.md's RTK figures use.
+//! PEERS.md's RTK figures use; `half` is the default at half resolution in each direction, the
+//! window's preview of the refined pane during a drag. `ffp report`'s section 11 times the same
+//! cases over the peers' turntable, on the AVX2 and the portable path.
 //!
 //! Each case also prints its best of five renders as samples per second and as a fraction of this
 //! machine's memory bandwidth, measured first (all threads reading a 1 GiB buffer): the voxel
@@ -89,9 +91,14 @@ fn bench_views(c: &mut Criterion) {
                 .measurement_time(Duration::from_secs(2));
             // Every method with and without skipping at the default image, and `sum` on the N^2
             // image of the RTK comparison.
+            // The window's preview while a drag moves the refined pane: the default image at half
+            // resolution in each direction.
+            let half = default.scaled(0.5).unwrap();
             let mut cases = vec![
                 (RayMethod::Sum, Skipping::Bricks, "NxN", square),
                 (RayMethod::Sum, Skipping::Off, "NxN", square),
+                (RayMethod::Mip, Skipping::Bricks, "NxN", square),
+                (RayMethod::Mip, Skipping::Bricks, "half", half),
             ];
             for method in RayMethod::ALL {
                 for skipping in [Skipping::Bricks, Skipping::Off] {

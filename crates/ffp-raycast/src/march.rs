@@ -686,11 +686,19 @@ pub(crate) trait Acc: Copy {
     /// Whether no sample in any brick of the box `lo..=hi` (brick coordinates) can change it.
     #[inline]
     fn skip_box(&self, bricks: &Bricks, lo: [usize; 3], hi: [usize; 3]) -> bool {
-        (lo[2]..=hi[2]).all(|b2| {
-            (lo[1]..=hi[1]).all(|b1| {
-                (lo[0]..=hi[0]).all(|b0| self.skip(bricks, bricks.index_of([b0, b1, b2])))
-            })
-        })
+        // Rows of the box are runs of consecutive brick indices: exclusive ranges and one index
+        // per row (inclusive ranges cost a flag test a step in the brick tests of every group).
+        for b2 in lo[2]..hi[2] + 1 {
+            for b1 in lo[1]..hi[1] + 1 {
+                let row = bricks.index_of([0, b1, b2]);
+                for b in row + lo[0]..row + hi[0] + 1 {
+                    if !self.skip(bricks, b) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
     /// `(sum or extremum, count of samples)`.
     fn parts(&self) -> (f64, f64);
