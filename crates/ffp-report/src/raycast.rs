@@ -28,9 +28,9 @@ pub const SIZES: [usize; 2] = [256, 512];
 /// One case: a method on one image over the turntable, on one code path.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CaseRow {
-    /// N of the N^3 Shepp-Logan volume.
+    /// N of the N^3 volume.
     pub size: usize,
-    /// `mip`, `sum` (Joseph), `preview mip`, `slab 20 mm mip`.
+    /// `mip`, `sum` (Joseph), `preview mip`, `slab 20 mm mip` of Shepp-Logan, `vessels mip`.
     pub case: String,
     /// `NxN` (RTK's image), `default` (covering every view), `half default`, `512x512`.
     pub image_name: String,
@@ -133,27 +133,9 @@ fn measure_size(
     peers: Option<&PeersFile>,
     out: &mut RayFloor,
 ) -> Result<()> {
-    let volume: Volume<f32> = crate::cued::phantom("shepp-logan", n)?;
     let start = Angles::new(VIEW_DEG[0], VIEW_DEG[1], VIEW_DEG[2])?;
     let frames = if ctx.quick { 3 } else { TURNTABLE };
     let views = ffp_engine::turntable(start, 2, 360.0 / TURNTABLE as f64, frames)?;
-    let square = ImageLattice::new([n, n], [1.0, 1.0])?;
-    let default = ffp_engine::covering_all(&volume, &views, None)?;
-    let half = default.scaled(0.5)?;
-    let slab = ImageLattice::new([512, 512], [n as f64 / 512.0; 2])?;
-    let cases: Vec<(&str, &str, ImageLattice, Kind)> = vec![
-        ("mip", "NxN", square, Kind::Whole(RayMethod::Mip)),
-        ("sum", "NxN", square, Kind::Whole(RayMethod::Sum)),
-        ("mip", "default", default, Kind::Whole(RayMethod::Mip)),
-        ("sum", "default", default, Kind::Whole(RayMethod::Sum)),
-        (
-            "preview mip",
-            "half default",
-            half,
-            Kind::Whole(RayMethod::Mip),
-        ),
-        ("slab 20 mm mip", "512x512", slab, Kind::Slab20),
-    ];
     let avx2 = ffp_core::simd::Avx2::detect(&Limits::system()).is_some();
     let paths: Vec<(&str, Limits)> = if avx2 {
         vec![
@@ -169,32 +151,58 @@ fn measure_size(
     } else {
         vec![("portable", Limits::system())]
     };
-    for (path, limits) in paths {
-        ctx.say(&format!("ray caster: {n}^3, {path} path"));
-        let caster = RayCaster::with_limits(&volume, limits)?;
-        for (case, image_name, lattice, kind) in &cases {
-            let (ms, stats) = time_views(&caster, &views, lattice, kind)?;
-            let due: Vec<f64> = stats.iter().map(|s| s.samples_due() as f64).collect();
-            let taken: Vec<f64> = stats.iter().map(|s| s.samples as f64).collect();
-            let skipped: Vec<f64> = stats.iter().map(RayStats::skipped_fraction).collect();
-            let view_ms = median(&ms);
-            let samples_due = median(&due);
-            out.rows.push(CaseRow {
-                size: n,
-                case: (*case).to_owned(),
-                image_name: (*image_name).to_owned(),
-                image: lattice.size(),
-                path: path.to_owned(),
-                view_ms,
-                samples: median(&taken),
-                skipped: median(&skipped),
-                samples_due,
-                bandwidth_fraction: 4.0 * samples_due / (view_ms * 1e-3) / out.bandwidth,
-                rtk_s: match (kind, *image_name) {
-                    (Kind::Whole(m), "NxN") => rtk(peers, n, *m),
-                    _ => None,
-                },
-            });
+    // Shepp-Logan for every case; the vessels phantom (thin bright vessels in a dim background,
+    // where skipping has less to skip) for the MIP an angiography reader refines with.
+    for phantom in ["shepp-logan", "vessels"] {
+        let volume: Volume<f32> = crate::cued::phantom(phantom, n)?;
+        let square = ImageLattice::new([n, n], [1.0, 1.0])?;
+        let cases: Vec<(&str, &str, ImageLattice, Kind)> = if phantom == "vessels" {
+            vec![("vessels mip", "NxN", square, Kind::Whole(RayMethod::Mip))]
+        } else {
+            let default = ffp_engine::covering_all(&volume, &views, None)?;
+            let half = default.scaled(0.5)?;
+            let slab = ImageLattice::new([512, 512], [n as f64 / 512.0; 2])?;
+            vec![
+                ("mip", "NxN", square, Kind::Whole(RayMethod::Mip)),
+                ("sum", "NxN", square, Kind::Whole(RayMethod::Sum)),
+                ("mip", "default", default, Kind::Whole(RayMethod::Mip)),
+                ("sum", "default", default, Kind::Whole(RayMethod::Sum)),
+                (
+                    "preview mip",
+                    "half default",
+                    half,
+                    Kind::Whole(RayMethod::Mip),
+                ),
+                ("slab 20 mm mip", "512x512", slab, Kind::Slab20),
+            ]
+        };
+        for (path, limits) in &paths {
+            ctx.say(&format!("ray caster: {phantom} {n}^3, {path} path"));
+            let caster = RayCaster::with_limits(&volume, *limits)?;
+            for (case, image_name, lattice, kind) in &cases {
+                let (ms, stats) = time_views(&caster, &views, lattice, kind)?;
+                let due: Vec<f64> = stats.iter().map(|s| s.samples_due() as f64).collect();
+                let taken: Vec<f64> = stats.iter().map(|s| s.samples as f64).collect();
+                let skipped: Vec<f64> = stats.iter().map(RayStats::skipped_fraction).collect();
+                let view_ms = median(&ms);
+                let samples_due = median(&due);
+                out.rows.push(CaseRow {
+                    size: n,
+                    case: (*case).to_owned(),
+                    image_name: (*image_name).to_owned(),
+                    image: lattice.size(),
+                    path: (*path).to_owned(),
+                    view_ms,
+                    samples: median(&taken),
+                    skipped: median(&skipped),
+                    samples_due,
+                    bandwidth_fraction: 4.0 * samples_due / (view_ms * 1e-3) / out.bandwidth,
+                    rtk_s: match (kind, *image_name, phantom) {
+                        (Kind::Whole(m), "NxN", "shepp-logan") => rtk(peers, n, *m),
+                        _ => None,
+                    },
+                });
+            }
         }
     }
     Ok(())
@@ -234,7 +242,8 @@ pub fn section(r: &RayFloor, peers: Option<&PeersFile>) -> (String, Vec<String>)
     let _ = writeln!(
         md,
         "The ray caster refines what Fourier projection shows (MIP, Joseph sums, slabs), so its frame time \
-         decides whether the refinement follows the mouse. Shepp-Logan N^3 at 1 mm, the views `scripts/peers/run_peers.py` \
+         decides whether the refinement follows the mouse. Shepp-Logan N^3 at 1 mm (and the vessels \
+         phantom for MIP, whose dim background leaves bricks less to skip), the views `scripts/peers/run_peers.py` \
          times RTK on: 25 from ({}, {}, {}) turning beta by 14.4 degrees, the first a warm-up, medians over the other 24. \
          Images: RTK's NxN at 1 mm, the default image covering every view, the preview at half resolution in each \
          direction (what the window's refined pane shows while a drag moves it), and 512^2 pixels for the 20 mm slab \
