@@ -684,17 +684,21 @@ mod avx2 {
     macro_rules! pair_taps {
         ($d:expr, $at:expr, $offset:expr) => {{
             let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
-            let word = |pos: usize| -> i64 {
+            let word = |pos: usize| -> *const f64 {
                 let i = at[pos] as usize + offset;
                 debug_assert!(i + 1 < d.len());
                 // SAFETY: `i + 1 < d.len()`, which the caller checked.
-                unsafe { d.as_ptr().add(i).cast::<i64>().read_unaligned() }
+                unsafe { d.as_ptr().add(i).cast::<f64>() }
+            };
+            // Two 64-bit words straight into the halves of a register (movlpd, movhpd: moves
+            // of bits, unaligned allowed), not through general registers.
+            // SAFETY: as above; each pointer reads 8 bytes within `d`.
+            let two = |a: usize, b: usize| unsafe {
+                _mm_loadh_pd(_mm_loadl_pd(_mm_setzero_pd(), word(a)), word(b))
             };
             // Register position 4 holds lane 2 and position 2 lane 4 (LANE), and so on.
-            let (w0, w1, w2, w3) = (word(0), word(1), word(2), word(3));
-            let (w4, w5, w6, w7) = (word(4), word(5), word(6), word(7));
-            let low = _mm256_castsi256_ps(_mm256_set_epi64x(w5, w4, w1, w0));
-            let high = _mm256_castsi256_ps(_mm256_set_epi64x(w7, w6, w3, w2));
+            let low = _mm256_castpd_ps(_mm256_set_m128d(two(4, 5), two(0, 1)));
+            let high = _mm256_castpd_ps(_mm256_set_m128d(two(6, 7), two(2, 3)));
             (
                 _mm256_shuffle_ps::<0b10_00_10_00>(low, high),
                 _mm256_shuffle_ps::<0b11_01_11_01>(low, high),
