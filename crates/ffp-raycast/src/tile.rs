@@ -62,13 +62,16 @@ pub(crate) trait TileAcc: Acc {
     /// every lane with nodes there would), and how many nodes of the lanes lie there.
     fn group(lanes: &avx2::Lanes, k: i64, end: i64) -> (Self, i64);
     /// The lanes' nodes on the slices from the next one to `last`; `masked(j, node)` is lane
-    /// `j`'s node by the careful rules, for a node with a NaN tap.
+    /// `j`'s node by the careful rules, for a node with a NaN tap. `inside`: every lane is
+    /// active on every one of those slices and its cells lie in the array, so the kernel may
+    /// leave out the activity mask and the clamps (the identity there).
     fn run(
         lanes: &mut avx2::Lanes,
         d: &[f32],
         r: &SweepRay,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
+        inside: bool,
     );
 }
 
@@ -85,8 +88,9 @@ impl<A: Extremum> TileAcc for A {
         r: &SweepRay,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
+        inside: bool,
     ) {
-        lanes.run::<A>(d, r, last, masked);
+        lanes.run::<A>(d, r, last, masked, inside);
     }
 }
 
@@ -103,8 +107,9 @@ impl TileAcc for SumAcc {
         r: &SweepRay,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
+        inside: bool,
     ) {
-        lanes.run_sum(d, r, last, masked);
+        lanes.run_sum(d, r, last, masked, inside);
     }
 }
 
@@ -633,6 +638,18 @@ impl Ctx<'_> {
             }
             (lo, hi)
         };
+        // Whether every tap the nodes `k..=end` of any lane read lies in the array without
+        // clamping: the bounds of `brick_box` before its clamps, inside the cells.
+        let cells_inside = |k: i64, end: i64| {
+            [(0, (r.dqb, r.lb)), (1, (r.dqc, r.lc))]
+                .into_iter()
+                .all(|(axis, (dq, last))| {
+                    let (x, y) = (k * dq, end * dq);
+                    let bound = starts[axis];
+                    (bound.0 + x.min(y)) >> FIXED_BITS >= 0
+                        && (bound.1 + x.max(y)) >> FIXED_BITS <= last
+                })
+        };
         // The lanes are kept from group to group (moved past skipped slices).
         let mut k = kmin;
         while k <= kmax {
@@ -654,9 +671,15 @@ impl Ctx<'_> {
                 vector.skip_to(r, end + 1);
             } else {
                 st.samples += due as u64;
-                A::run(vector, d, r, end, &|j, node| {
-                    lane_ray(j).masked(d, node, A::RULE)
-                });
+                let inside = due == TILE as i64 * (end - k + 1) && cells_inside(k, end);
+                A::run(
+                    vector,
+                    d,
+                    r,
+                    end,
+                    &|j, node| lane_ray(j).masked(d, node, A::RULE),
+                    inside,
+                );
             }
             k = end + 1;
         }
@@ -837,16 +860,22 @@ mod avx2 {
             r: &SweepRay,
             last: i64,
             masked: &dyn Fn(usize, i64) -> f32,
+            inside: bool,
         ) {
             let _ = self.proof;
             let masked = |pos: usize, node: i64| masked(LANE[pos], node);
             // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU; `new` checked
-            // the taps of every slice up to its `last`, which bounds this one.
+            // the taps of every slice up to its `last`, which bounds this one, and `inside` is
+            // the caller's promise that the clamps are the identity.
             unsafe {
-                match (r.tb == 1, r.tc == 1) {
-                    (true, _) => run_avx2::<A, PAIRS_B>(self, d, r, last, &masked),
-                    (false, true) => run_avx2::<A, PAIRS_C>(self, d, r, last, &masked),
-                    (false, false) => run_avx2::<A, SINGLES>(self, d, r, last, &masked),
+                match (r.tb == 1, r.tc == 1, inside) {
+                    (true, _, false) => run_avx2::<A, PAIRS_B, false>(self, d, r, last, &masked),
+                    (true, _, true) => run_avx2::<A, PAIRS_B, true>(self, d, r, last, &masked),
+                    (false, true, false) => {
+                        run_avx2::<A, PAIRS_C, false>(self, d, r, last, &masked)
+                    }
+                    (false, true, true) => run_avx2::<A, PAIRS_C, true>(self, d, r, last, &masked),
+                    (false, false, _) => run_avx2::<A, SINGLES, false>(self, d, r, last, &masked),
                 }
             };
         }
@@ -899,15 +928,20 @@ mod avx2 {
             r: &SweepRay,
             last: i64,
             masked: &dyn Fn(usize, i64) -> f32,
+            inside: bool,
         ) {
             let _ = self.proof;
             let masked = |pos: usize, node: i64| masked(LANE[pos], node);
             // SAFETY: as `run`.
             unsafe {
-                match (r.tb == 1, r.tc == 1) {
-                    (true, _) => run_sum_avx2::<PAIRS_B>(self, d, r, last, &masked),
-                    (false, true) => run_sum_avx2::<PAIRS_C>(self, d, r, last, &masked),
-                    (false, false) => run_sum_avx2::<SINGLES>(self, d, r, last, &masked),
+                match (r.tb == 1, r.tc == 1, inside) {
+                    (true, _, false) => run_sum_avx2::<PAIRS_B, false>(self, d, r, last, &masked),
+                    (true, _, true) => run_sum_avx2::<PAIRS_B, true>(self, d, r, last, &masked),
+                    (false, true, false) => {
+                        run_sum_avx2::<PAIRS_C, false>(self, d, r, last, &masked)
+                    }
+                    (false, true, true) => run_sum_avx2::<PAIRS_C, true>(self, d, r, last, &masked),
+                    (false, false, _) => run_sum_avx2::<SINGLES, false>(self, d, r, last, &masked),
                 }
             };
         }
@@ -1110,17 +1144,25 @@ mod avx2 {
         out
     }
 
+    /// The fraction bits as an unsigned 32-bit integer, rounded once to f32 as `fixed_fraction`
+    /// rounds them: both 16-bit halves convert exactly and the product by 2^16 is exact, so the
+    /// sum is the one rounding; then the exact scaling by 2^-32. The fraction of a cell inside
+    /// the array (`fixed_cell_inside`).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn fraction(lo: __m256i) -> __m256 {
+        let top = _mm256_cvtepi32_ps(_mm256_srli_epi32::<16>(lo));
+        let bottom = _mm256_cvtepi32_ps(_mm256_and_si256(lo, _mm256_set1_epi32(0xFFFF)));
+        let f = _mm256_add_ps(_mm256_mul_ps(top, _mm256_set1_ps(65_536.0)), bottom);
+        _mm256_mul_ps(f, _mm256_set1_ps(1.0 / 4_294_967_296.0))
+    }
+
     /// `q` as cell and fraction on one axis: `fixed_cell(q, last)`.
     #[inline]
     #[target_feature(enable = "avx2")]
     fn cell(hi: __m256i, lo: __m256i, last: __m256i) -> (__m256i, __m256) {
         let cell = _mm256_min_epi32(_mm256_max_epi32(hi, _mm256_setzero_si256()), last);
-        // The fraction bits as an unsigned 32-bit integer, rounded once to f32: both 16-bit
-        // halves convert exactly and the product by 2^16 is exact, so the sum is the one rounding.
-        let top = _mm256_cvtepi32_ps(_mm256_srli_epi32::<16>(lo));
-        let bottom = _mm256_cvtepi32_ps(_mm256_and_si256(lo, _mm256_set1_epi32(0xFFFF)));
-        let f = _mm256_add_ps(_mm256_mul_ps(top, _mm256_set1_ps(65_536.0)), bottom);
-        let f = _mm256_mul_ps(f, _mm256_set1_ps(1.0 / 4_294_967_296.0));
+        let f = fraction(lo);
         // Below cell 0 the fraction clamps to 0, beyond the last cell to 1.
         let below = _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_setzero_si256(), hi));
         let above = _mm256_castsi256_ps(_mm256_cmpgt_epi32(hi, last));
@@ -1210,15 +1252,18 @@ mod avx2 {
         /// Every lane's taps on slice `k`, with its cells clamped, lie in `d`.
         #[inline]
         #[target_feature(enable = "avx2")]
-        unsafe fn bilinear<const TAPS: u8>(
+        unsafe fn bilinear<const TAPS: u8, const INSIDE: bool>(
             &self,
             d: &[f32],
             k: i32,
             (hb, lb): (__m256i, __m256i),
             (hc, lc): (__m256i, __m256i),
         ) -> __m256 {
-            let (ib, fb) = cell(hb, lb, self.last_b);
-            let (ic, fc) = cell(hc, lc, self.last_c);
+            let ((ib, fb), (ic, fc)) = if INSIDE {
+                ((hb, fraction(lb)), (hc, fraction(lc)))
+            } else {
+                (cell(hb, lb, self.last_b), cell(hc, lc, self.last_c))
+            };
             let base = _mm256_add_epi32(
                 _mm256_set1_epi32(k * self.sa),
                 _mm256_add_epi32(
@@ -1294,7 +1339,7 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2<A: Extremum, const TAPS: u8>(
+    unsafe fn run_avx2<A: Extremum, const TAPS: u8, const INSIDE: bool>(
         lanes: &mut Lanes,
         d: &[f32],
         r: &SweepRay,
@@ -1310,9 +1355,13 @@ mod avx2 {
         let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
         for node in first..=last {
             let k = node as i32;
-            let active = Kernel::active(k0, k1, k);
+            let active = if INSIDE {
+                _mm256_castsi256_ps(_mm256_cmpeq_epi32(k0, k0))
+            } else {
+                Kernel::active(k0, k1, k)
+            };
             // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
-            let v = unsafe { kernel.bilinear::<TAPS>(d, k, (hb, lb), (hc, lc)) };
+            let v = unsafe { kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc)) };
             let better = if A::MAX {
                 _mm256_cmp_ps::<_CMP_GT_OQ>(v, vacc)
             } else {
@@ -1344,7 +1393,7 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
-    unsafe fn run_sum_avx2<const TAPS: u8>(
+    unsafe fn run_sum_avx2<const TAPS: u8, const INSIDE: bool>(
         lanes: &mut Lanes,
         d: &[f32],
         r: &SweepRay,
@@ -1365,9 +1414,13 @@ mod avx2 {
         };
         for node in first..=last {
             let k = node as i32;
-            let active = Kernel::active(k0, k1, k);
+            let active = if INSIDE {
+                _mm256_castsi256_ps(_mm256_cmpeq_epi32(k0, k0))
+            } else {
+                Kernel::active(k0, k1, k)
+            };
             // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
-            let v = unsafe { kernel.bilinear::<TAPS>(d, k, (hb, lb), (hc, lc)) };
+            let v = unsafe { kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc)) };
             let nan_mask = _mm256_and_ps(_mm256_cmp_ps::<_CMP_UNORD_Q>(v, v), active);
             // The active lanes' values, +0 elsewhere (and for NaN, added below).
             let x = _mm256_andnot_ps(nan_mask, _mm256_and_ps(v, active));
