@@ -872,7 +872,7 @@ mod avx2 {
                     (true, _, false) => run_avx2::<A, PAIRS_B, false>(self, d, r, last, &masked),
                     (true, _, true) => run_avx2::<A, PAIRS_B, true>(self, d, r, last, &masked),
                     (false, true, false) => {
-                        run_avx2::<A, PAIRS_C, false>(self, d, r, last, &masked)
+                        run_avx2::<A, PAIRS_C, false>(self, d, r, last, &masked);
                     }
                     (false, true, true) => run_avx2::<A, PAIRS_C, true>(self, d, r, last, &masked),
                     (false, false, _) => run_avx2::<A, SINGLES, false>(self, d, r, last, &masked),
@@ -938,7 +938,7 @@ mod avx2 {
                     (true, _, false) => run_sum_avx2::<PAIRS_B, false>(self, d, r, last, &masked),
                     (true, _, true) => run_sum_avx2::<PAIRS_B, true>(self, d, r, last, &masked),
                     (false, true, false) => {
-                        run_sum_avx2::<PAIRS_C, false>(self, d, r, last, &masked)
+                        run_sum_avx2::<PAIRS_C, false>(self, d, r, last, &masked);
                     }
                     (false, true, true) => run_sum_avx2::<PAIRS_C, true>(self, d, r, last, &masked),
                     (false, false, _) => run_sum_avx2::<SINGLES, false>(self, d, r, last, &masked),
