@@ -803,14 +803,12 @@ pub(crate) trait Extremum: Acc {
     const MAX: bool;
     fn get(self) -> f32;
     fn of(v: f32) -> Self;
-    /// A value that skips a brick only where both `self` and `other` would: the test of a tile of
-    /// rays (`Ctx::cast_tile`) by one value.
-    fn weaker(self, other: Self) -> Self;
 }
 
-/// [`Extremum`] for `$acc`, whose weaker value of two is their `$weaker` (`min` for a maximum).
+/// [`Extremum`] for `$acc` (a maximum if `$max`). A tile's brick test takes its lanes' weakest
+/// value, the least of their maxima (`Lanes::group`).
 macro_rules! extremum {
-    ($acc:ident, $max:expr, $weaker:ident) => {
+    ($acc:ident, $max:expr) => {
         impl Extremum for $acc {
             const MAX: bool = $max;
             #[inline(always)]
@@ -821,15 +819,11 @@ macro_rules! extremum {
             fn of(v: f32) -> Self {
                 Self(v)
             }
-            #[inline(always)]
-            fn weaker(self, other: Self) -> Self {
-                Self(self.0.$weaker(other.0))
-            }
         }
     };
 }
-extremum!(MaxAcc, true, min);
-extremum!(MinAcc, false, max);
+extremum!(MaxAcc, true);
+extremum!(MinAcc, false);
 
 #[derive(Clone, Copy)]
 pub(crate) struct MeanAcc {

@@ -838,12 +838,7 @@ mod avx2 {
             // Slices of the array, whose count `Engine::vector` bounded.
             let (k, end) = (k as i32, end as i32);
             // SAFETY: as `skip_to`.
-            let (values, counts) = unsafe { group_avx2(self, k, end, A::MAX) };
-            let due = counts.iter().map(|&x| i64::from(x)).sum();
-            let weakest = values
-                .into_iter()
-                .reduce(|a, b| A::of(a).weaker(A::of(b)).get());
-            (weakest.unwrap_or(values[0]), due)
+            unsafe { group_avx2(self, k, end, A::MAX) }
         }
 
         /// Slices `next..=last` of every lane whose range holds them, as the ray-by-ray sweep
@@ -969,7 +964,7 @@ mod avx2 {
     /// [`Lanes::group`]'s lanes: each lane's running value (the neutral one, infinity for a
     /// maximum, where its range misses `k..=end`) and its count of nodes there.
     #[target_feature(enable = "avx2")]
-    fn group_avx2(lanes: &Lanes, k: i32, end: i32, max: bool) -> ([f32; TILE], [i32; TILE]) {
+    fn group_avx2(lanes: &Lanes, k: i32, end: i32, max: bool) -> (f32, i64) {
         let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
         let (kv, ev) = (_mm256_set1_epi32(k), _mm256_set1_epi32(end));
         // A lane misses the group if its range ends before it or starts after it (an empty
@@ -986,13 +981,29 @@ mod avx2 {
         // SAFETY: eight f32 in bounds.
         let acc = unsafe { _mm256_loadu_ps(lanes.acc.as_ptr()) };
         let values = _mm256_blendv_ps(acc, neutral, _mm256_castsi256_ps(apart));
-        let (mut v, mut n) = ([0f32; TILE], [0i32; TILE]);
-        // SAFETY: eight f32 or i32 in bounds, each.
-        unsafe {
-            _mm256_storeu_ps(v.as_mut_ptr(), values);
-            _mm256_storeu_si256(n.as_mut_ptr().cast(), count);
-        }
-        (v, n)
+        // The weakest (least for a maximum) and the total, across the register: the halves,
+        // then pairs, then neighbours. Running values are never NaN, and a zero's sign does not
+        // change a brick test (`hi <= value`), so `minps` serves for `f32::min`.
+        let fold = |x: __m128, y: __m128| {
+            if max {
+                _mm_min_ps(x, y)
+            } else {
+                _mm_max_ps(x, y)
+            }
+        };
+        let w = fold(
+            _mm256_castps256_ps128(values),
+            _mm256_extractf128_ps::<1>(values),
+        );
+        let w = fold(w, _mm_movehl_ps(w, w));
+        let w = fold(w, _mm_shuffle_ps::<0b01>(w, w));
+        let c = _mm_add_epi32(
+            _mm256_castsi256_si128(count),
+            _mm256_extracti128_si256::<1>(count),
+        );
+        let c = _mm_add_epi32(c, _mm_unpackhi_epi64(c, c));
+        let c = _mm_add_epi32(c, _mm_shuffle_epi32::<0b01>(c));
+        (_mm_cvtss_f32(w), i64::from(_mm_cvtsi128_si32(c)))
     }
 
     /// The tile lane in each position of a register: tap pairs of lanes 0-3 and 4-7 loaded as
