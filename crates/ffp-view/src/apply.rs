@@ -656,8 +656,13 @@ pub fn apply(state: &mut State, command: Command) -> Vec<Effect> {
             }
         }
         Command::PlayCine(on) => {
+            let stopped = state.cine.playing && !on;
             state.cine.playing = on;
             state.cine.pending_s = 0.0;
+            // The refined pane followed the turning view in preview: now it rests.
+            if stopped && refine_follows(state) {
+                follow_refine(state, &mut fx);
+            }
         }
         Command::SetCineStep(s) => {
             if s.is_finite() && s != 0.0 && s.abs() <= 90.0 {
@@ -770,7 +775,7 @@ fn refine_follows(state: &State) -> bool {
 }
 
 /// A refinement of the view as it is now, as the live pane's progressive images: a preview while
-/// dragging, the full lattice when the drag rests. A running full-resolution refinement is of an
+/// a drag or the cine moves the view, the full lattice when it rests. A running full-resolution refinement is of an
 /// older view and long, so it is cancelled; a running preview is short and is left to finish and
 /// show (a newer result still replaces it, and the worker takes only the newest request).
 fn follow_refine(state: &mut State, fx: &mut Vec<Effect>) {
@@ -781,7 +786,7 @@ fn follow_refine(state: &mut State, fx: &mut Vec<Effect>) {
             generation: running.generation,
         });
     }
-    let preview = state.view.dragging;
+    let preview = state.view.dragging || state.cine.playing;
     request_refine(state, preview, fx);
 }
 

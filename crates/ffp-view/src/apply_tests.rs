@@ -417,6 +417,17 @@ fn the_refined_pane_follows_a_drag_at_half_resolution_and_sharpens_at_rest() {
     apply(&mut s, refined(g2, first));
     assert_eq!(s.jobs.get(JobKind::Refine).shown, g4);
     assert!(s.jobs.get(JobKind::Refine).dropped >= 1);
+    // The cine turns the view: the refined pane follows in preview, and at full quality when
+    // the cine stops.
+    apply(&mut s, Command::EndDrag);
+    apply(&mut s, Command::PlayCine(true));
+    let fx = apply(&mut s, Command::Tick { dt_s: 1.0 });
+    assert!(matches!(refines(&fx)[..], [(_, _, true)]), "{fx:?}");
+    let fx = apply(&mut s, Command::PlayCine(false));
+    let [(_, lattice, false)] = refines(&fx)[..] else {
+        panic!("{fx:?}")
+    };
+    assert_eq!(lattice, full);
     // With the refined pane hidden, turning makes it stale again.
     apply(&mut s, Command::SetCompare(Compare::Live));
     let fx = apply(&mut s, Command::StandardView(StandardView::Axial));
