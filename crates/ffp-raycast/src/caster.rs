@@ -806,6 +806,40 @@ impl Along {
             Along::V => band,
         }
     }
+
+    /// The tiles of a band of rows `m1` pixels wide: how many, and the step from one tile's
+    /// first pixel to the next (along u a row's tiles of [`TILE`], along v one per column).
+    #[cfg(target_arch = "x86_64")]
+    fn tiles(self, m1: usize) -> (usize, usize) {
+        match self {
+            Along::U => (m1.div_ceil(TILE), TILE),
+            Along::V => (m1, 1),
+        }
+    }
+
+    /// Runs `cast` on the `lanes` pixels of the tile that starts at pixel `i` of a band `m1`
+    /// pixels wide: lane `j` is pixel `i + j` along u (the band's own pixels) and `i + j m1`
+    /// along v (through a tile's worth of values, then spread down the column).
+    #[cfg(target_arch = "x86_64")]
+    fn place(
+        self,
+        pixels: &mut [f32],
+        m1: usize,
+        i: usize,
+        lanes: usize,
+        cast: impl FnOnce(&mut [f32]),
+    ) {
+        match self {
+            Along::U => cast(&mut pixels[i..i + lanes]),
+            Along::V => {
+                let mut values = [0.0f32; TILE];
+                cast(&mut values[..lanes]);
+                for (j, &v) in values[..lanes].iter().enumerate() {
+                    pixels[i + j * m1] = v;
+                }
+            }
+        }
+    }
 }
 
 /// [`rows`] for MIP and MinIP on slices, [`TILE`] rays at a time ([`Ctx::cast_tile`]), the
@@ -827,28 +861,18 @@ fn tile_rows<A: Extremum>(
     // The tiles of a row (along u) or of a band of rows (along v), in order, each with its
     // pixels' places in `pixels`: lane `j` of the tile at `i` is pixel `i + j * lane_stride`.
     let run = |v0: usize, pixels: &mut [f32], st: &mut RayStats, hint: &mut SkipHint| {
-        let (count, tile_step, lane_stride) = match along {
-            Along::U => (m1.div_ceil(TILE), TILE, 1),
-            Along::V => (m1, 1, m1),
-        };
+        let (count, tile_step) = along.tiles(m1);
         let setup = |t: usize| ctx.setup_tile(s, &geometry.tile(t * tile_step, v0, along), engine);
         let mut set = setup(0);
-        let mut values = [0.0f32; TILE];
         for t in 0..count {
             let ahead = (t + 1 < count).then(|| {
                 let set = setup(t + 1);
                 ctx.prefetch_tile(&set);
                 set
             });
-            let (i, lanes) = (t * tile_step, set.lanes());
-            if lane_stride == 1 {
-                ctx.cast_tile::<A>(s, &set, &mut pixels[i..i + lanes], st, hint, engine);
-            } else {
-                ctx.cast_tile::<A>(s, &set, &mut values[..lanes], st, hint, engine);
-                for (j, &v) in values[..lanes].iter().enumerate() {
-                    pixels[i + j * lane_stride] = v;
-                }
-            }
+            along.place(pixels, m1, t * tile_step, set.lanes(), |lanes| {
+                ctx.cast_tile::<A>(s, &set, lanes, st, hint, engine);
+            });
             if let Some(a) = ahead {
                 set = a;
             }
@@ -871,22 +895,12 @@ fn sum_tile_rows(
     let m1 = geometry.lattice.size()[0];
     let along = geometry.tile_axis(ctx, s.axes);
     let run = |v0: usize, pixels: &mut [f32], st: &mut RayStats, hint: &mut SkipHint| {
-        let (count, tile_step, lane_stride) = match along {
-            Along::U => (m1.div_ceil(TILE), TILE, 1),
-            Along::V => (m1, 1, m1),
-        };
-        let mut values = [0.0f32; TILE];
+        let (count, tile_step) = along.tiles(m1);
         for t in 0..count {
             let rays = geometry.tile(t * tile_step, v0, along);
-            let (i, lanes) = (t * tile_step, rays.lanes);
-            if lane_stride == 1 {
-                ctx.cast_sum_tile(s, &rays, &mut pixels[i..i + lanes], st, hint, engine);
-            } else {
-                ctx.cast_sum_tile(s, &rays, &mut values[..lanes], st, hint, engine);
-                for (j, &v) in values[..lanes].iter().enumerate() {
-                    pixels[i + j * lane_stride] = v;
-                }
-            }
+            along.place(pixels, m1, t * tile_step, rays.lanes, |lanes| {
+                ctx.cast_sum_tile(s, &rays, lanes, st, hint, engine);
+            });
         }
     };
     each_band(geometry, out, control, along.rows(TILE), run)

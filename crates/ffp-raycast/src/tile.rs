@@ -17,6 +17,35 @@ use crate::march::{
 /// each slice.
 pub(crate) const TILE: usize = 8;
 
+/// `march::shrink` of every lane's node range `k0[j]..=k1[j]` (integers held in f64) to the
+/// nodes `keep(j, k)` holds on, each lane by the same steps as the ray-by-ray shrink, written
+/// without branches on lanes so that the compiler takes four lanes a register.
+#[inline(always)]
+fn shrink_lanes(k0: &mut [f64; TILE], k1: &mut [f64; TILE], keep: impl Fn(usize, f64) -> bool) {
+    loop {
+        let mut moved = false;
+        for j in 0..TILE {
+            let step = (k0[j] <= k1[j]) & !keep(j, k0[j]);
+            k0[j] += if step { 1.0 } else { 0.0 };
+            moved |= step;
+        }
+        if !moved {
+            break;
+        }
+    }
+    loop {
+        let mut moved = false;
+        for j in 0..TILE {
+            let step = (k1[j] >= k0[j]) & !keep(j, k1[j]);
+            k1[j] -= if step { 1.0 } else { 0.0 };
+            moved |= step;
+        }
+        if !moved {
+            break;
+        }
+    }
+}
+
 /// The vector engine: proof that this CPU has AVX2 and the caller allowed it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Engine(Avx2);
@@ -437,28 +466,7 @@ impl Ctx<'_> {
                 & inside(c, a[c][j] + k * cv[c])
         };
         let [mut f0, mut f1] = f;
-        loop {
-            let mut moved = false;
-            for j in 0..TILE {
-                let step = (f0[j] <= f1[j]) & !keep(j, f0[j]);
-                f0[j] += if step { 1.0 } else { 0.0 };
-                moved |= step;
-            }
-            if !moved {
-                break;
-            }
-        }
-        loop {
-            let mut moved = false;
-            for j in 0..TILE {
-                let step = (f1[j] >= f0[j]) & !keep(j, f1[j]);
-                f1[j] -= if step { 1.0 } else { 0.0 };
-                moved |= step;
-            }
-            if !moved {
-                break;
-            }
-        }
+        shrink_lanes(&mut f0, &mut f1, keep);
         let f = [f0, f1];
         SumSetup { hit, a, t0, k, f }
     }
@@ -533,28 +541,7 @@ impl Ctx<'_> {
                 & (t >= slo)
                 & (t <= shi)
         };
-        loop {
-            let mut moved = false;
-            for j in 0..TILE {
-                let step = (k0[j] <= k1[j]) & !keep(j, k0[j]);
-                k0[j] += if step { 1.0 } else { 0.0 };
-                moved |= step;
-            }
-            if !moved {
-                break;
-            }
-        }
-        loop {
-            let mut moved = false;
-            for j in 0..TILE {
-                let step = (k1[j] >= k0[j]) & !keep(j, k1[j]);
-                k1[j] -= if step { 1.0 } else { 0.0 };
-                moved |= step;
-            }
-            if !moved {
-                break;
-            }
-        }
+        shrink_lanes(&mut k0, &mut k1, keep);
         // `SweepRay::new`'s starts and `Ctx::ends`' points.
         let q0 = [ab.map(fixed), ac.map(fixed)];
         let (mut near, mut far) = ([[0.0; TILE]; 3], [[0.0; TILE]; 3]);
@@ -619,36 +606,37 @@ impl Ctx<'_> {
             }
         }
         let [ax, b, c] = axes;
-        // The bricks of every tap the nodes `k..=end` of any lane read: a superset of the box of
-        // the lanes' own nodes (lanes whose range ends inside the group, or starts after it, are
-        // taken over the whole group), so that a skip is never wrong, only sometimes missed. Cells
-        // are clamped as `fixed_cell` clamps them (monotone, so the bounds' cells bound the cells).
+        // The cells, before `fixed_cell`'s clamps, that bound every tap the nodes `k..=end` of
+        // any lane read on the two in-plane axes: a superset of the lanes' own (lanes whose range
+        // ends inside the group, or starts after it, are taken over the whole group).
+        let cell_bounds = |k: i64, end: i64| {
+            [(r.dqb, starts[0]), (r.dqc, starts[1])].map(|(dq, (lo, hi))| {
+                let (x, y) = (k * dq, end * dq);
+                ((lo + x.min(y)) >> FIXED_BITS, (hi + x.max(y)) >> FIXED_BITS)
+            })
+        };
+        // Their bricks, the cells clamped as `fixed_cell` clamps them (monotone, so the bounds'
+        // cells bound the cells): a skip is never wrong, only sometimes missed.
         let brick_box = |k: i64, end: i64| {
             let mut lo = [0; 3];
             let mut hi = [0; 3];
             lo[ax] = (k.clamp(0, r.la) as usize) >> BRICK_SHIFT;
             hi[ax] = (end.clamp(0, r.la) as usize) >> BRICK_SHIFT;
-            for (axis, (dq, last)) in [(b, (r.dqb, r.lb)), (c, (r.dqc, r.lc))] {
-                let bound = starts[usize::from(axis == c)];
-                let (x, y) = (k * dq, end * dq);
-                let cell =
-                    |q: i64| ((q >> FIXED_BITS).clamp(0, last.max(0)) as usize) >> BRICK_SHIFT;
-                lo[axis] = cell(bound.0 + x.min(y));
-                hi[axis] = cell(bound.1 + x.max(y));
+            for ((axis, last), (lo_cell, hi_cell)) in
+                [(b, r.lb), (c, r.lc)].into_iter().zip(cell_bounds(k, end))
+            {
+                let brick = |cell: i64| (cell.clamp(0, last.max(0)) as usize) >> BRICK_SHIFT;
+                lo[axis] = brick(lo_cell);
+                hi[axis] = brick(hi_cell);
             }
             (lo, hi)
         };
-        // Whether every tap the nodes `k..=end` of any lane read lies in the array without
-        // clamping: the bounds of `brick_box` before its clamps, inside the cells.
+        // Whether those cells lie in the array, so that the clamps are the identity.
         let cells_inside = |k: i64, end: i64| {
-            [(0, (r.dqb, r.lb)), (1, (r.dqc, r.lc))]
+            [r.lb, r.lc]
                 .into_iter()
-                .all(|(axis, (dq, last))| {
-                    let (x, y) = (k * dq, end * dq);
-                    let bound = starts[axis];
-                    (bound.0 + x.min(y)) >> FIXED_BITS >= 0
-                        && (bound.1 + x.max(y)) >> FIXED_BITS <= last
-                })
+                .zip(cell_bounds(k, end))
+                .all(|(last, (lo_cell, hi_cell))| lo_cell >= 0 && hi_cell <= last)
         };
         // The lanes are kept from group to group (moved past skipped slices).
         let mut k = kmin;
@@ -1285,15 +1273,13 @@ mod avx2 {
             let mut at = [0i32; TILE];
             // SAFETY: eight i32 in bounds.
             unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
-            {
-                // The rows the first and last lane will read `AHEAD` slices on: the slices are a
-                // whole plane apart, a stride no prefetcher follows, and the lanes' taps lie
-                // between those rows' lines when the lanes are neighbours on a slice.
-                for pos in [0, TILE - 1] {
-                    let i = at[pos] as usize + self.ahead;
-                    prefetch(d, i);
-                    prefetch(d, i + self.tc.max(self.tb));
-                }
+            // The rows the first and last lane will read `AHEAD` slices on: the slices are a
+            // whole plane apart, a stride no prefetcher follows, and the lanes' taps lie between
+            // those rows' lines when the lanes are neighbours on a slice.
+            for pos in [0, TILE - 1] {
+                let i = at[pos] as usize + self.ahead;
+                prefetch(d, i);
+                prefetch(d, i + self.tc.max(self.tb));
             }
             let [t00, t10, t01, t11] = if TAPS == PAIRS_B {
                 let (t00, t10) = pair_taps!(d, &at, 0);
