@@ -470,7 +470,17 @@ struct TapPolynomials {
     /// The degree used: `w + 4` (capped), enough for the smooth interior taps, where a fit of degree
     /// `w + 3` already reaches FINUFFT's accuracy; only `degree + 1` rows of `w` taps are evaluated.
     degree: usize,
+    /// `coef` packed for three coordinates at once, for `w <= PACKED / 3`: row `k` holds tap `j`'s
+    /// coefficient at lanes `j`, `w + j` and `2 w + j` (zero past `3 w`), so the three coordinates'
+    /// `3 w` weights fill `ceil(3 w / 4)` AVX2 registers instead of three registers each of
+    /// `ceil(w / 4)` (at `w = 5`: 4 instead of 6).
+    coef3: [[f64; PACKED]; TAP_DEGREE + 1],
+    /// `dcoef` packed as `coef3`.
+    dcoef3: [[f64; PACKED]; TAP_DEGREE + 1],
 }
+
+/// Lanes of a packed coefficient row ([`TapPolynomials::coef3`]): three coordinates of up to 8 taps.
+const PACKED: usize = 24;
 
 impl TapPolynomials {
     fn zero() -> Self {
@@ -478,6 +488,8 @@ impl TapPolynomials {
             coef: [[0.0; MAX_WIDTH]; TAP_DEGREE + 1],
             dcoef: [[0.0; MAX_WIDTH]; TAP_DEGREE + 1],
             degree: 0,
+            coef3: [[0.0; PACKED]; TAP_DEGREE + 1],
+            dcoef3: [[0.0; PACKED]; TAP_DEGREE + 1],
         }
     }
 
@@ -532,6 +544,18 @@ impl TapPolynomials {
             }
         }
         poly.degree = degree;
+        if 3 * w <= PACKED {
+            for (packed, rows) in [
+                (&mut poly.coef3, &poly.coef),
+                (&mut poly.dcoef3, &poly.dcoef),
+            ] {
+                for (p, row) in packed.iter_mut().zip(rows) {
+                    for a in 0..3 {
+                        p[a * w..(a + 1) * w].copy_from_slice(&row[..w]);
+                    }
+                }
+            }
+        }
         poly
     }
 
@@ -576,7 +600,12 @@ impl TapPolynomials {
             ];
         }
         let (start, s) = Self::offsets3::<W>(g);
-        Self::horner3_exact::<W>(&self.coef[..=degree_for(W)], s, out, avx2);
+        match avx2 {
+            Some(proof) if 3 * W <= PACKED => {
+                Self::horner3_packed_avx2::<W>(&self.coef3[..=degree_for(W)], s, out, proof);
+            }
+            _ => Self::horner3_exact::<W>(&self.coef[..=degree_for(W)], s, out, avx2),
+        }
         start
     }
 
@@ -599,8 +628,16 @@ impl TapPolynomials {
             return start;
         }
         let (start, s) = Self::offsets3::<W>(g);
-        Self::horner3_exact::<W>(&self.coef[..=degree_for(W)], s, out, avx2);
-        Self::horner3_exact::<W>(&self.dcoef[..degree_for(W)], s, dw, avx2);
+        match avx2 {
+            Some(proof) if 3 * W <= PACKED => {
+                Self::horner3_packed_avx2::<W>(&self.coef3[..=degree_for(W)], s, out, proof);
+                Self::horner3_packed_avx2::<W>(&self.dcoef3[..degree_for(W)], s, dw, proof);
+            }
+            _ => {
+                Self::horner3_exact::<W>(&self.coef[..=degree_for(W)], s, out, avx2);
+                Self::horner3_exact::<W>(&self.dcoef[..degree_for(W)], s, dw, avx2);
+            }
+        }
         start
     }
 
@@ -702,6 +739,68 @@ impl TapPolynomials {
         {
             let _ = avx2;
             Self::horner3::<L, W>(rows, s, out);
+        }
+    }
+
+    /// [`TapPolynomials::horner3`] on packed rows ([`TapPolynomials::coef3`], `3 W <= PACKED`):
+    /// the three coordinates' taps side by side, lane `a W + j` evaluating tap `j` at `s[a]`. Per
+    /// lane the same multiply, then add, in f64, and the same rounding to f32, so the same bits as
+    /// the portable path, in fewer registers where `W` is not a multiple of 4.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn horner3_packed_avx2<const W: usize>(
+        rows: &[[f64; PACKED]],
+        s: [f64; 3],
+        out: &mut [[f32; W]; 3],
+        avx2: Avx2,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{
+                __m128, _mm256_add_pd, _mm256_cvtpd_ps, _mm256_loadu_pd, _mm256_mul_pd,
+                _mm256_set_pd, _mm256_setzero_pd,
+            };
+            let _ = avx2;
+            let quads = (3 * W).div_ceil(4);
+            // The variable of lane `l`: its coordinate's (lanes past `3 W` hold zero coefficients
+            // and take the last coordinate's).
+            let var = |l: usize| s[(l / W).min(2)];
+            // SAFETY (every block here): an `Avx2` exists only where AVX2 was detected on this
+            // CPU; the loads read `row[4 q .. 4 q + 4]` with `4 q + 4 <= PACKED`, bounds-checked.
+            let sv: [_; PACKED / 4] = std::array::from_fn(|q| unsafe {
+                _mm256_set_pd(var(4 * q + 3), var(4 * q + 2), var(4 * q + 1), var(4 * q))
+            });
+            let mut acc = [unsafe { _mm256_setzero_pd() }; PACKED / 4];
+            for row in rows {
+                for q in 0..quads {
+                    let c = unsafe { _mm256_loadu_pd(row[4 * q..4 * q + 4].as_ptr()) };
+                    acc[q] = unsafe { _mm256_add_pd(_mm256_mul_pd(acc[q], sv[q]), c) };
+                }
+            }
+            let mut lanes = [0.0f32; PACKED];
+            for (q, &a) in acc.iter().enumerate().take(quads) {
+                let v: __m128 = unsafe { _mm256_cvtpd_ps(a) };
+                lanes[4 * q..4 * q + 4].copy_from_slice(&bytemuck::cast::<__m128, [f32; 4]>(v));
+            }
+            for (a, o) in out.iter_mut().enumerate() {
+                o.copy_from_slice(&lanes[a * W..(a + 1) * W]);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            // No `Avx2` exists off x86-64; the same per-lane operations for completeness.
+            let _ = avx2;
+            let mut acc = [0.0f64; PACKED];
+            for row in rows {
+                for (l, a) in acc.iter_mut().enumerate().take(3 * W) {
+                    *a = *a * s[l / W] + row[l];
+                }
+            }
+            for (a, o) in out.iter_mut().enumerate() {
+                for (o, &v) in o.iter_mut().zip(&acc[a * W..]) {
+                    *o = v as f32;
+                }
+            }
         }
     }
 
@@ -1128,7 +1227,7 @@ mod tests {
                     }
                 )*};
             }
-            widths!(2 3 4 5 8 9 13 16);
+            widths!(2 3 4 5 6 7 8 9 13 16);
         }
     }
 

@@ -673,7 +673,7 @@ mod wide {
             dw: &[[f32; W]; 3],
             dir: [f32; 3],
         ) -> (T, T) {
-            use super::{CHUNK, MAX_LINE_LANES, jet_axis0, line_chunks};
+            use super::{CHUNK, MAX_LINE_LANES, jet_axis0_avx2, line_chunks};
             use std::arch::x86_64::{
                 __m128, __m256, _mm_add_ps, _mm_mul_ps, _mm_set1_ps, _mm256_add_ps,
                 _mm256_broadcast_ps, _mm256_castps256_ps128, _mm256_extractf128_ps,
@@ -809,7 +809,7 @@ mod wide {
                 col[full][..4].copy_from_slice(&value);
                 dcol[full][..4].copy_from_slice(&d);
             }
-            jet_axis0::<T, W>(&col, &dcol, &w[0], &dw[0], dir[0])
+            jet_axis0_avx2::<T, W>(&col, &dcol, &w[0], &dw[0], dir[0])
         }
 
         #[inline(always)]
@@ -823,6 +823,52 @@ mod wide {
             kernel.jet_weights3_exact_avx2::<W>(g, out, dout, self)
         }
     }
+}
+
+/// [`jet_axis0`] of complex taps with AVX2: per tap `j` one register holds the tap's value partial
+/// sums and derivative partial sums twice, `[col_j, dcol_j | col_j, dcol_j]`, against
+/// `[w0_j x 4 | dw0_j x 4]`, so one multiply and one add update the three sums that
+/// [`jet_axis0`] keeps in six scalar accumulators (its lanes `0..2`: `col` against `w0`, the
+/// value; `2..4`: `dcol` against `w0`; `4..6`: `col` against `dw0`). Lane by lane the same
+/// operations in the same order, so the same bits; other sample types take [`jet_axis0`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(unsafe_code)]
+fn jet_axis0_avx2<T: Sample, const W: usize>(
+    col: &[[f32; CHUNK]; MAX_LINE_LANES / CHUNK],
+    dcol: &[[f32; CHUNK]; MAX_LINE_LANES / CHUNK],
+    w0: &[f32; W],
+    dw0: &[f32; W],
+    dir0: f32,
+) -> (T, T) {
+    use std::arch::x86_64::{
+        _mm_castpd_ps, _mm_set_pd, _mm_set1_ps, _mm256_add_ps, _mm256_mul_ps, _mm256_set_m128,
+        _mm256_setzero_ps,
+    };
+    if T::LANES != 2 {
+        return jet_axis0::<T, W>(col, dcol, w0, dw0, dir0);
+    }
+    let (c, dc) = (col.as_flattened(), dcol.as_flattened());
+    // Tap `j`'s two lanes as one 64-bit word (read unaligned: the arrays are f32-aligned).
+    let word = |lanes: &[f32], j: usize| -> f64 {
+        let pair = &lanes[2 * j..2 * j + 2];
+        // SAFETY: `pair` is 8 readable bytes; `read_unaligned` asks no alignment.
+        unsafe { std::ptr::read_unaligned(pair.as_ptr().cast::<f64>()) }
+    };
+    // SAFETY (the intrinsics): callers run under the AVX2 engine, which exists only where
+    // AVX2 was detected on this CPU.
+    let mut acc = unsafe { _mm256_setzero_ps() };
+    for j in 0..W {
+        unsafe {
+            let pair = _mm_castpd_ps(_mm_set_pd(word(dc, j), word(c, j)));
+            let weights = _mm256_set_m128(_mm_set1_ps(dw0[j]), _mm_set1_ps(w0[j]));
+            acc = _mm256_add_ps(acc, _mm256_mul_ps(_mm256_set_m128(pair, pair), weights));
+        }
+    }
+    let lanes: [f32; 8] = bytemuck::cast(acc);
+    let v = T::from_lanes(&lanes[0..2]);
+    let d = T::from_lanes(&lanes[4..6]) * dir0 + T::from_lanes(&lanes[2..4]);
+    (v, d)
 }
 
 /// How a band computes an interior point's weights and sums its taps: [`Portable`], or in AVX2
