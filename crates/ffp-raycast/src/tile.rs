@@ -695,18 +695,17 @@ mod avx2 {
     macro_rules! pair_taps {
         ($d:expr, $at:expr, $offset:expr) => {{
             let (d, at, offset): (&[f32], &[i32; TILE], usize) = ($d, $at, $offset);
-            let word = |pos: usize| -> *const f64 {
+            let word = |pos: usize| -> f64 {
                 let i = at[pos] as usize + offset;
                 debug_assert!(i + 1 < d.len());
-                // SAFETY: `i + 1 < d.len()`, which the caller checked.
-                unsafe { d.as_ptr().add(i).cast::<f64>() }
+                // SAFETY: `i + 1 < d.len()`, which the caller checked, so the 8 bytes read are
+                // within `d`; `read_unaligned` asks no alignment (the taps are f32-aligned, and
+                // a plain `*const f64` read would assume 8).
+                unsafe { std::ptr::read_unaligned(d.as_ptr().add(i).cast::<f64>()) }
             };
-            // Two 64-bit words straight into the halves of a register (movlpd, movhpd: moves
-            // of bits, unaligned allowed), not through general registers.
-            // SAFETY: as above; each pointer reads 8 bytes within `d`.
-            let two = |a: usize, b: usize| unsafe {
-                _mm_loadh_pd(_mm_loadl_pd(_mm_setzero_pd(), word(a)), word(b))
-            };
+            // Two 64-bit words into the halves of a register (movsd and movhpd: moves of bits),
+            // not through general registers.
+            let two = |a: usize, b: usize| _mm_set_pd(word(b), word(a));
             // Register position 4 holds lane 2 and position 2 lane 4 (LANE), and so on.
             let low = _mm256_castpd_ps(_mm256_set_m128d(two(4, 5), two(0, 1)));
             let high = _mm256_castpd_ps(_mm256_set_m128d(two(6, 7), two(2, 3)));
