@@ -703,8 +703,8 @@ mod avx2 {
                 // a plain `*const f64` read would assume 8).
                 unsafe { std::ptr::read_unaligned(d.as_ptr().add(i).cast::<f64>()) }
             };
-            // Two 64-bit words into the halves of a register (movsd and movhpd: moves of bits),
-            // not through general registers.
+            // Two 64-bit words into the halves of a register (a 64-bit load and a load into the
+            // high half: moves of bits), not through general registers.
             let two = |a: usize, b: usize| _mm_set_pd(word(b), word(a));
             // Register position 4 holds lane 2 and position 2 lane 4 (LANE), and so on.
             let low = _mm256_castpd_ps(_mm256_set_m128d(two(4, 5), two(0, 1)));
