@@ -591,20 +591,52 @@ const PARALLEL: f64 = 1e-12;
 
 impl RayGeometry {
     /// The rays of the tile of pixels from `(u0, v0)` on along `along` (those in the image; the
-    /// columns past them hold rays beyond its edge, which the tile ignores), by [`RayGeometry::ray`].
+    /// columns past them hold rays beyond its edge, which the tile ignores): [`RayGeometry::ray`]
+    /// lane by lane by the same operations, written without branches on lanes and compiled for
+    /// AVX2 (`engine`), so that four lanes take one instruction (one by one, the eight rays
+    /// cost a slab tile more instructions than its setup).
     #[cfg(target_arch = "x86_64")]
     #[inline]
-    fn tile(&self, u0: usize, v0: usize, along: Along) -> TileRays {
+    fn tile(&self, u0: usize, v0: usize, along: Along, engine: Engine) -> TileRays {
+        engine.run(|| self.tile_lanes(u0, v0, along))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    // Lanes indexed by `j` across rows, as the setups are written (`array::from_fn` here cost a
+    // slab view 1% more instructions).
+    #[allow(clippy::needless_range_loop)]
+    fn tile_lanes(&self, u0: usize, v0: usize, along: Along) -> TileRays {
         let [m1, m2] = self.lattice.size();
         let (step, lanes) = match along {
             Along::U => ([1, 0], m1 - u0),
             Along::V => ([0, 1], m2 - v0),
         };
-        let mut x = [[0.0; TILE]; 3];
+        // `ImageLattice::position_mm` of each lane's pixel.
+        let c = self.lattice.centre();
+        let p = self.lattice.pixel_mm();
+        let mut s = [[0.0; TILE]; 2];
         for j in 0..TILE {
-            let g = self.ray(u0 + j * step[0], v0 + j * step[1]);
-            for (a, row) in x.iter_mut().enumerate() {
-                row[j] = g[a];
+            s[0][j] = ((u0 + j * step[0]) as f64 - c[0] as f64) * p[0];
+            s[1][j] = ((v0 + j * step[1]) as f64 - c[1] as f64) * p[1];
+        }
+        let mut x = [[0.0; TILE]; 3];
+        for (a, row) in x.iter_mut().enumerate() {
+            let (parallel, hi, slack) = self.faces[a];
+            for j in 0..TILE {
+                let g = snap(
+                    self.centre[a]
+                        + (s[0][j] * self.rows[0][a] + s[1][j] * self.rows[1][a]) / self.spacing[a],
+                );
+                let below = parallel & (g < 0.0) & (g >= -slack);
+                let beyond = parallel & (g > hi) & (g <= hi + slack);
+                row[j] = if below {
+                    0.0
+                } else if beyond {
+                    hi
+                } else {
+                    g
+                };
             }
         }
         TileRays {
@@ -862,20 +894,23 @@ fn tile_rows<A: Extremum>(
     // pixels' places in `pixels`: lane `j` of the tile at `i` is pixel `i + j * lane_stride`.
     let run = |v0: usize, pixels: &mut [f32], st: &mut RayStats, hint: &mut SkipHint| {
         let (count, tile_step) = along.tiles(m1);
-        let setup = |t: usize| ctx.setup_tile(s, &geometry.tile(t * tile_step, v0, along), engine);
-        let mut set = setup(0);
+        let setup =
+            |t: usize| ctx.setup_tile(s, &geometry.tile(t * tile_step, v0, along, engine), engine);
+        // Tile `t`'s setup in slot `t % 2`, so that the next one is written beside it rather
+        // than moved in (a setup is 660 bytes, and the moves cost a slab tile 5% of its
+        // instructions).
+        let mut sets = [setup(0), setup(count.min(2) - 1)];
         for t in 0..count {
-            let ahead = (t + 1 < count).then(|| {
-                let set = setup(t + 1);
-                ctx.prefetch_tile(&set);
-                set
-            });
-            along.place(pixels, m1, t * tile_step, set.lanes(), |lanes| {
-                ctx.cast_tile::<A>(s, &set, lanes, st, hint, engine);
-            });
-            if let Some(a) = ahead {
-                set = a;
+            if t + 1 < count {
+                if t > 0 {
+                    sets[(t + 1) % 2] = setup(t + 1);
+                }
+                ctx.prefetch_tile(&sets[(t + 1) % 2], engine);
             }
+            let set = &sets[t % 2];
+            along.place(pixels, m1, t * tile_step, set.lanes(), |lanes| {
+                ctx.cast_tile::<A>(s, set, lanes, st, hint, engine);
+            });
         }
     };
     each_band(geometry, out, control, along.rows(TILE), run)
@@ -897,7 +932,7 @@ fn sum_tile_rows(
     let run = |v0: usize, pixels: &mut [f32], st: &mut RayStats, hint: &mut SkipHint| {
         let (count, tile_step) = along.tiles(m1);
         for t in 0..count {
-            let rays = geometry.tile(t * tile_step, v0, along);
+            let rays = geometry.tile(t * tile_step, v0, along, engine);
             along.place(pixels, m1, t * tile_step, rays.lanes, |lanes| {
                 ctx.cast_sum_tile(s, &rays, lanes, st, hint, engine);
             });

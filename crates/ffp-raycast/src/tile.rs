@@ -51,6 +51,12 @@ fn shrink_lanes(k0: &mut [f64; TILE], k1: &mut [f64; TILE], keep: impl Fn(usize,
 pub(crate) struct Engine(Avx2);
 
 impl Engine {
+    /// `f()` compiled for AVX2 where inlined into it (as the tile setups are).
+    #[inline]
+    pub fn run<R>(self, f: impl FnOnce() -> R) -> R {
+        avx2::enabled(self.0, f)
+    }
+
     /// The vector engine, if `simd` allows it ([`Avx2::detect`]) and voxel indices fit in 32
     /// bits (a volume of `len` voxels).
     pub fn vector(len: usize, simd: Option<Avx2>) -> Option<Self> {
@@ -361,11 +367,9 @@ impl Ctx<'_> {
 
     /// Asks the memory system for the cache lines a tile's chord-end lookups will read: the first
     /// reads of each ray, which would otherwise wait for memory. A hint: it changes no value.
-    pub fn prefetch_tile(&self, set: &Setup) {
+    pub fn prefetch_tile(&self, set: &Setup, engine: Engine) {
         for g in [&set.near, &set.far] {
-            for j in (0..set.lanes).filter(|&j| set.hit[j]) {
-                self.vol.prefetch_trilinear([g[0][j], g[1][j], g[2][j]]);
-            }
+            avx2::prefetch8(engine.0, &self.vol, g, &set.hit, set.lanes);
         }
     }
 
@@ -809,6 +813,13 @@ mod avx2 {
             lanes
         }
 
+        /// The coordinates at slice `to` after a run of the kernel that kept only the taps'
+        /// index and the fractions: [`Lanes::skip_to`]'s sums, the integers stepping gives.
+        #[inline]
+        fn skip_coords(&mut self, r: &SweepRay, to: i64) {
+            self.skip_to(r, to);
+        }
+
         /// Moves the coordinates on to slice `to` without sampling (skipped slices): the same
         /// 64-bit fixed-point sums as stepping slice by slice (one add with carry of `n dq`).
         pub fn skip_to(&mut self, r: &SweepRay, to: i64) {
@@ -1074,8 +1085,13 @@ mod avx2 {
         out
     }
 
+    /// The index of the first tap of [`VolView::trilinear`]'s lookup at eight points (lane `j`
+    /// in column `j` of `x`) and the fractions per axis, as `trilinear8` takes them: the cells
+    /// truncated to 32 bits and clamped, the fractions the f64 differences rounded to f32 and
+    /// clamped as `f32::clamp` does. Indices fit in 32 bits (the caller's [`super::Engine`]).
+    #[inline]
     #[target_feature(enable = "avx2")]
-    unsafe fn trilinear8_avx2(vol: &VolView<'_>, x: &[[f64; TILE]; 3]) -> [f32; TILE] {
+    fn corners8(vol: &VolView<'_>, x: &[[f64; TILE]; 3]) -> (__m256i, [__m256; 3]) {
         let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
         let mut cells = [_mm256_setzero_si256(); 3];
         let mut fractions = [zero; 3];
@@ -1111,6 +1127,46 @@ mod avx2 {
                 _mm256_mullo_epi32(cells[2], s2),
             ),
         );
+        (base, fractions)
+    }
+
+    /// Asks the memory system for the cache lines of the trilinear lookups at the points of the
+    /// lanes `j < lanes` with `hit[j]` (lane `j` in column `j` of `g`): [`super::Ctx::prefetch_tile`]'s
+    /// corners eight at a time (one by one in f64 they cost more instructions than a slab
+    /// ray's nodes). A hint: it changes no value.
+    pub(super) fn prefetch8(
+        _: Avx2,
+        vol: &VolView<'_>,
+        g: &[[f64; TILE]; 3],
+        hit: &[bool; TILE],
+        lanes: usize,
+    ) {
+        assert!(i32::try_from(vol.data.len()).is_ok());
+        // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU.
+        let base = unsafe { prefetch8_avx2(vol, g) };
+        let [_, t1, t2] = vol.tap_stride;
+        for j in (0..lanes).filter(|&j| hit[j]) {
+            // Cells are clamped to the array, so the index is not negative.
+            let i = base[j] as usize;
+            for at in [i, i + t1, i + t2, i + t1 + t2] {
+                prefetch(vol.data, at);
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn prefetch8_avx2(vol: &VolView<'_>, g: &[[f64; TILE]; 3]) -> [i32; TILE] {
+        let (base, _) = corners8(vol, g);
+        let mut at = [0i32; TILE];
+        // SAFETY: eight i32 in bounds.
+        unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+        at
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn trilinear8_avx2(vol: &VolView<'_>, x: &[[f64; TILE]; 3]) -> [f32; TILE] {
+        let one = _mm256_set1_ps(1.0);
+        let (base, fractions) = corners8(vol, x);
         let mut at = [0i32; TILE];
         // SAFETY: eight i32 in bounds.
         unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
@@ -1169,6 +1225,17 @@ mod avx2 {
         (cell, f)
     }
 
+    /// `lo + dlo` and the mask (all ones) of the lanes where the sum carried out of the low word:
+    /// [`step`]'s low word and carry.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn carried(lo: __m256i, dlo: __m256i) -> (__m256i, __m256i) {
+        let sum = _mm256_add_epi32(lo, dlo);
+        let sign = _mm256_set1_epi32(i32::MIN);
+        let carry = _mm256_cmpgt_epi32(_mm256_xor_si256(lo, sign), _mm256_xor_si256(sum, sign));
+        (sum, carry)
+    }
+
     /// `(hi, lo) + (dhi, dlo)` as one 64-bit fixed-point number per lane.
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -1198,6 +1265,9 @@ mod avx2 {
         last_c: __m256i,
         vsb: __m256i,
         vsc: __m256i,
+        /// `sa + dhb sb + dhc sc` (wrapping): a slice's step of the first taps' index without
+        /// carries.
+        slice_step: __m256i,
         sa: i32,
         tb: usize,
         tc: usize,
@@ -1220,6 +1290,11 @@ mod avx2 {
                 last_c: _mm256_set1_epi32(r.lc as i32),
                 vsb: _mm256_set1_epi32(r.sb as i32),
                 vsc: _mm256_set1_epi32(r.sc as i32),
+                slice_step: _mm256_set1_epi32(
+                    (r.sa as i32)
+                        .wrapping_add(((r.dqb >> FIXED_BITS) as i32).wrapping_mul(r.sb as i32))
+                        .wrapping_add(((r.dqc >> FIXED_BITS) as i32).wrapping_mul(r.sc as i32)),
+                ),
                 sa: r.sa as i32,
                 tb: r.tb,
                 tc: r.tc,
@@ -1230,6 +1305,21 @@ mod avx2 {
                     (AHEAD as f64 * step).round().max(0.0) as usize
                 },
             }
+        }
+
+        /// The first taps' index on the next slice from `base` on this one, where the cells
+        /// need no clamps: `base + sa + dhb sb + dhc sc`, plus `sb` where the first in-plane
+        /// fraction carried (`cb`) and `sc` where the second did (`cc`). The same integers as
+        /// `k sa + hb sb + hc sc` of the stepped cells, in the 32-bit wrapping arithmetic both
+        /// use (every index lies in the array, which `Engine::vector` bounded).
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn next_base(&self, base: __m256i, cb: __m256i, cc: __m256i) -> __m256i {
+            let carries = _mm256_add_epi32(
+                _mm256_and_si256(cb, self.vsb),
+                _mm256_and_si256(cc, self.vsc),
+            );
+            _mm256_add_epi32(_mm256_add_epi32(base, self.slice_step), carries)
         }
 
         /// The eight lanes' mask of those whose range holds slice `k`.
@@ -1269,6 +1359,25 @@ mod avx2 {
                     _mm256_mullo_epi32(ic, self.vsc),
                 ),
             );
+            // SAFETY: the caller's promise.
+            unsafe { self.interpolate::<TAPS>(d, base, fb, fc) }
+        }
+
+        /// The bilinear interpolant of the eight lanes whose first taps are at `base`, with
+        /// fractions `fb` and `fc`: the taps read as `TAPS` says, then `bilerp`'s products and
+        /// sums in its order (no fused multiply-add).
+        ///
+        /// # Safety
+        /// Every lane's taps from `base` lie in `d`.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn interpolate<const TAPS: u8>(
+            &self,
+            d: &[f32],
+            base: __m256i,
+            fb: __m256,
+            fc: __m256,
+        ) -> __m256 {
             let mut at = [0i32; TILE];
             // SAFETY: eight i32 in bounds.
             unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
@@ -1349,6 +1458,16 @@ mod avx2 {
         let acc = &mut lanes.acc;
         // SAFETY: eight f32 in bounds.
         let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
+        // Inside the array the cells need no clamps, and the first taps' index moves from slice
+        // to slice by the same integers as `k sa + hb sb + hc sc` does: the steps' cells times
+        // the strides, plus each stride where the fraction carried.
+        let mut base = _mm256_add_epi32(
+            _mm256_set1_epi32(first as i32 * kernel.sa),
+            _mm256_add_epi32(
+                _mm256_mullo_epi32(hb, kernel.vsb),
+                _mm256_mullo_epi32(hc, kernel.vsc),
+            ),
+        );
         for node in first..=last {
             let k = node as i32;
             let active = if INSIDE {
@@ -1357,7 +1476,13 @@ mod avx2 {
                 Kernel::active(k0, k1, k)
             };
             // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
-            let v = unsafe { kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc)) };
+            let v = unsafe {
+                if INSIDE {
+                    kernel.interpolate::<TAPS>(d, base, fraction(lb), fraction(lc))
+                } else {
+                    kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc))
+                }
+            };
             let better = if A::MAX {
                 _mm256_cmp_ps::<_CMP_GT_OQ>(v, vacc)
             } else {
@@ -1379,13 +1504,24 @@ mod avx2 {
                 // SAFETY: as above.
                 vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
             }
-            (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
-            (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
+            if INSIDE {
+                let (nb, cb) = carried(lb, kernel.dlb);
+                let (nc, cc) = carried(lc, kernel.dlc);
+                base = kernel.next_base(base, cb, cc);
+                (lb, lc) = (nb, nc);
+            } else {
+                (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
+                (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
+            }
         }
         // SAFETY: eight f32 in bounds.
         unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
-        store_coords(lanes, ((hb, lb), (hc, lc)));
-        lanes.next = last + 1;
+        if INSIDE {
+            lanes.skip_coords(r, last + 1);
+        } else {
+            store_coords(lanes, ((hb, lb), (hc, lc)));
+            lanes.next = last + 1;
+        }
     }
 
     #[target_feature(enable = "avx2")]
@@ -1408,6 +1544,14 @@ mod avx2 {
                 _mm256_loadu_pd(sums.as_ptr().add(4)),
             )
         };
+        // As `run_avx2`: inside the array the taps' index moves by the stepped cells' integers.
+        let mut base = _mm256_add_epi32(
+            _mm256_set1_epi32(first as i32 * kernel.sa),
+            _mm256_add_epi32(
+                _mm256_mullo_epi32(hb, kernel.vsb),
+                _mm256_mullo_epi32(hc, kernel.vsc),
+            ),
+        );
         for node in first..=last {
             let k = node as i32;
             let active = if INSIDE {
@@ -1416,7 +1560,13 @@ mod avx2 {
                 Kernel::active(k0, k1, k)
             };
             // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
-            let v = unsafe { kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc)) };
+            let v = unsafe {
+                if INSIDE {
+                    kernel.interpolate::<TAPS>(d, base, fraction(lb), fraction(lc))
+                } else {
+                    kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc))
+                }
+            };
             let nan_mask = _mm256_and_ps(_mm256_cmp_ps::<_CMP_UNORD_Q>(v, v), active);
             // The active lanes' values, +0 elsewhere (and for NaN, added below).
             let x = _mm256_andnot_ps(nan_mask, _mm256_and_ps(v, active));
@@ -1440,15 +1590,26 @@ mod avx2 {
                     high = _mm256_loadu_pd(sums.as_ptr().add(4));
                 }
             }
-            (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
-            (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
+            if INSIDE {
+                let (nb, cb) = carried(lb, kernel.dlb);
+                let (nc, cc) = carried(lc, kernel.dlc);
+                base = kernel.next_base(base, cb, cc);
+                (lb, lc) = (nb, nc);
+            } else {
+                (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
+                (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
+            }
         }
         // SAFETY: four f64 in bounds, twice.
         unsafe {
             _mm256_storeu_pd(sums.as_mut_ptr(), low);
             _mm256_storeu_pd(sums.as_mut_ptr().add(4), high);
         }
-        store_coords(lanes, ((hb, lb), (hc, lc)));
-        lanes.next = last + 1;
+        if INSIDE {
+            lanes.skip_coords(r, last + 1);
+        } else {
+            store_coords(lanes, ((hb, lb), (hc, lc)));
+            lanes.next = last + 1;
+        }
     }
 }
