@@ -96,7 +96,7 @@ pub(crate) trait TileAcc: Acc {
     /// The value a brick test of the group `k..=end` uses (one that skips a brick only where
     /// every lane with nodes there would), and how many nodes of the lanes lie there.
     fn group(lanes: &avx2::Lanes, k: i64, end: i64) -> (Self, i64);
-    /// The lanes' nodes on the slices from the next one to `last`; `masked(j, node)` is lane
+    /// The lanes' nodes on the slices `from..=last`; `masked(j, node)` is lane
     /// `j`'s node by the careful rules, for a node with a NaN tap. `inside`: every lane is
     /// active on every one of those slices and its cells lie in the array, so the kernel may
     /// leave out the activity mask and the clamps (the identity there).
@@ -104,6 +104,7 @@ pub(crate) trait TileAcc: Acc {
         lanes: &mut avx2::Lanes,
         d: &[f32],
         r: &SweepRay,
+        from: i64,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
         inside: bool,
@@ -121,11 +122,12 @@ impl<A: Extremum> TileAcc for A {
         lanes: &mut avx2::Lanes,
         d: &[f32],
         r: &SweepRay,
+        from: i64,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
         inside: bool,
     ) {
-        lanes.run::<A>(d, r, last, masked, inside);
+        lanes.run::<A>(d, r, from, last, masked, inside);
     }
 }
 
@@ -140,11 +142,12 @@ impl TileAcc for SumAcc {
         lanes: &mut avx2::Lanes,
         d: &[f32],
         r: &SweepRay,
+        from: i64,
         last: i64,
         masked: &dyn Fn(usize, i64) -> f32,
         inside: bool,
     ) {
-        lanes.run_sum(d, r, last, masked, inside);
+        lanes.run_sum(d, r, from, last, masked, inside);
     }
 }
 
@@ -642,7 +645,8 @@ impl Ctx<'_> {
                 .zip(cell_bounds(k, end))
                 .all(|(last, (lo_cell, hi_cell))| lo_cell >= 0 && hi_cell <= last)
         };
-        // The lanes are kept from group to group (moved past skipped slices).
+        // The lanes are kept from group to group (their coordinates moved on to a group only
+        // when it runs, by one sum however many groups were skipped since).
         let mut k = kmin;
         while k <= kmax {
             // Nodes are slices 0..n, so k >= 0 and `k | (GROUP - 1)` ends k's aligned group.
@@ -659,8 +663,8 @@ impl Ctx<'_> {
                     _ => false,
                 };
             if skip {
+                // The lanes' coordinates stay where they are: the next run moves them on.
                 st.samples_skipped += due as u64;
-                vector.skip_to(r, end + 1);
             } else {
                 st.samples += due as u64;
                 let inside = due == TILE as i64 * (end - k + 1) && cells_inside(k, end);
@@ -668,6 +672,7 @@ impl Ctx<'_> {
                     vector,
                     d,
                     r,
+                    k,
                     end,
                     &|j, node| lane_ray(j).masked(d, node, A::RULE),
                     inside,
@@ -813,11 +818,15 @@ mod avx2 {
             lanes
         }
 
-        /// The coordinates at slice `to` after a run of the kernel that kept only the taps'
-        /// index and the fractions: [`Lanes::skip_to`]'s sums, the integers stepping gives.
+        /// The coordinates moved on to slice `from` if they are not there (after skipped groups
+        /// or a run of the kernel that kept only the taps' index and the fractions):
+        /// [`Lanes::skip_to`]'s sums, the integers stepping gives.
         #[inline]
-        fn skip_coords(&mut self, r: &SweepRay, to: i64) {
-            self.skip_to(r, to);
+        fn catch_up(&mut self, r: &SweepRay, from: i64) {
+            debug_assert!(self.next <= from, "coordinates only move forward");
+            if self.next != from {
+                self.skip_to(r, from);
+            }
         }
 
         /// Moves the coordinates on to slice `to` without sampling (skipped slices): the same
@@ -851,11 +860,13 @@ mod avx2 {
             &mut self,
             d: &[f32],
             r: &SweepRay,
+            from: i64,
             last: i64,
             masked: &dyn Fn(usize, i64) -> f32,
             inside: bool,
         ) {
             let _ = self.proof;
+            self.catch_up(r, from);
             let masked = |pos: usize, node: i64| masked(LANE[pos], node);
             // SAFETY: an `Avx2` exists only where AVX2 was detected on this CPU; `new` checked
             // the taps of every slice up to its `last`, which bounds this one, and `inside` is
@@ -919,11 +930,13 @@ mod avx2 {
             &mut self,
             d: &[f32],
             r: &SweepRay,
+            from: i64,
             last: i64,
             masked: &dyn Fn(usize, i64) -> f32,
             inside: bool,
         ) {
             let _ = self.proof;
+            self.catch_up(r, from);
             let masked = |pos: usize, node: i64| masked(LANE[pos], node);
             // SAFETY: as `run`.
             unsafe {
@@ -1516,9 +1529,8 @@ mod avx2 {
         }
         // SAFETY: eight f32 in bounds.
         unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
-        if INSIDE {
-            lanes.skip_coords(r, last + 1);
-        } else {
+        // Inside, the coordinates stay at `first` (`lanes.next`): the next run moves them on.
+        if !INSIDE {
             store_coords(lanes, ((hb, lb), (hc, lc)));
             lanes.next = last + 1;
         }
@@ -1605,9 +1617,8 @@ mod avx2 {
             _mm256_storeu_pd(sums.as_mut_ptr(), low);
             _mm256_storeu_pd(sums.as_mut_ptr().add(4), high);
         }
-        if INSIDE {
-            lanes.skip_coords(r, last + 1);
-        } else {
+        // Inside, the coordinates stay at `first` (`lanes.next`): the next run moves them on.
+        if !INSIDE {
             store_coords(lanes, ((hb, lb), (hc, lc)));
             lanes.next = last + 1;
         }
