@@ -1394,6 +1394,9 @@ mod avx2 {
             let mut at = [0i32; TILE];
             // SAFETY: eight i32 in bounds.
             unsafe { _mm256_storeu_si256(at.as_mut_ptr().cast(), base) };
+            // Read back from memory (eight loads) rather than taken out of the register (the
+            // compiler's choice otherwise: an extract and a sign extension per lane).
+            std::hint::black_box(&at);
             // The rows the first and last lane will read `AHEAD` slices on: the slices are a
             // whole plane apart, a stride no prefetcher follows, and the lanes' taps lie between
             // those rows' lines when the lanes are neighbours on a slice.
