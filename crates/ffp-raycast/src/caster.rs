@@ -594,7 +594,7 @@ impl RayGeometry {
     /// columns past them hold rays beyond its edge, which the tile ignores): [`RayGeometry::ray`]
     /// lane by lane by the same operations, written without branches on lanes and compiled for
     /// AVX2 (`engine`), so that four lanes take one instruction (one by one, the eight rays
-    /// cost a slab tile more instructions than its setup).
+    /// cost a 20 mm slab view 3% of its instructions).
     #[cfg(target_arch = "x86_64")]
     #[inline]
     fn tile(&self, u0: usize, v0: usize, along: Along, engine: Engine) -> TileRays {
@@ -897,7 +897,7 @@ fn tile_rows<A: Extremum>(
         let setup =
             |t: usize| ctx.setup_tile(s, &geometry.tile(t * tile_step, v0, along, engine), engine);
         // Tile `t`'s setup in slot `t % 2`, so that the next one is written beside it rather
-        // than moved in (a setup is 660 bytes, and the moves cost a slab tile 5% of its
+        // than moved in (a setup is 660 bytes, and its moves cost a 20 mm slab view 3% of its
         // instructions).
         let mut sets = [setup(0), setup(count.min(2) - 1)];
         for t in 0..count {

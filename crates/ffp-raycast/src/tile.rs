@@ -1145,8 +1145,8 @@ mod avx2 {
 
     /// Asks the memory system for the cache lines of the trilinear lookups at the points of the
     /// lanes `j < lanes` with `hit[j]` (lane `j` in column `j` of `g`): [`super::Ctx::prefetch_tile`]'s
-    /// corners eight at a time (one by one in f64 they cost more instructions than a slab
-    /// ray's nodes). A hint: it changes no value.
+    /// corners eight at a time (one by one in f64 they cost a slab tile more instructions than
+    /// its setup). A hint: it changes no value.
     pub(super) fn prefetch8(
         _: Avx2,
         vol: &VolView<'_>,
