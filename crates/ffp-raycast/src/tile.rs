@@ -1244,6 +1244,8 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     fn carried(lo: __m256i, dlo: __m256i) -> (__m256i, __m256i) {
         let sum = _mm256_add_epi32(lo, dlo);
+        // The sum wrapped below the old value (unsigned), which flipping the sign bits turns
+        // into a signed comparison.
         let sign = _mm256_set1_epi32(i32::MIN);
         let carry = _mm256_cmpgt_epi32(_mm256_xor_si256(lo, sign), _mm256_xor_si256(sum, sign));
         (sum, carry)
@@ -1253,11 +1255,7 @@ mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn step(hi: __m256i, lo: __m256i, dhi: __m256i, dlo: __m256i) -> (__m256i, __m256i) {
-        let sum = _mm256_add_epi32(lo, dlo);
-        // A carry out of the low word: the sum wrapped below the old value (unsigned), which
-        // flipping the sign bits turns into a signed comparison. The mask is -1 for a carry.
-        let sign = _mm256_set1_epi32(i32::MIN);
-        let carry = _mm256_cmpgt_epi32(_mm256_xor_si256(lo, sign), _mm256_xor_si256(sum, sign));
+        let (sum, carry) = carried(lo, dlo);
         (_mm256_sub_epi32(_mm256_add_epi32(hi, dhi), carry), sum)
     }
 
@@ -1353,27 +1351,95 @@ mod avx2 {
         /// Every lane's taps on slice `k`, with its cells clamped, lie in `d`.
         #[inline]
         #[target_feature(enable = "avx2")]
-        unsafe fn bilinear<const TAPS: u8, const INSIDE: bool>(
+        unsafe fn bilinear<const TAPS: u8>(
             &self,
             d: &[f32],
             k: i32,
             (hb, lb): (__m256i, __m256i),
             (hc, lc): (__m256i, __m256i),
         ) -> __m256 {
-            let ((ib, fb), (ic, fc)) = if INSIDE {
-                ((hb, fraction(lb)), (hc, fraction(lc)))
-            } else {
-                (cell(hb, lb, self.last_b), cell(hc, lc, self.last_c))
-            };
-            let base = _mm256_add_epi32(
+            let ((ib, fb), (ic, fc)) = (cell(hb, lb, self.last_b), cell(hc, lc, self.last_c));
+            // SAFETY: the caller's promise.
+            unsafe { self.interpolate::<TAPS>(d, self.index(k, ib, ic), fb, fc) }
+        }
+
+        /// The first taps' index on slice `k` of cells `ib` and `ic`: `k sa + ib sb + ic sc`.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn index(&self, k: i32, ib: __m256i, ic: __m256i) -> __m256i {
+            _mm256_add_epi32(
                 _mm256_set1_epi32(k * self.sa),
                 _mm256_add_epi32(
                     _mm256_mullo_epi32(ib, self.vsb),
                     _mm256_mullo_epi32(ic, self.vsc),
                 ),
-            );
+            )
+        }
+
+        /// The lanes of a run at its first slice, `lanes.next`: their coordinates, and inside
+        /// the array (`INSIDE`) their first taps' index there.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn cursor<const INSIDE: bool>(&self, lanes: &Lanes) -> Cursor {
+            let (b, c) = load_coords(lanes);
+            let base = if INSIDE {
+                self.index(lanes.next as i32, b.0, c.0)
+            } else {
+                _mm256_setzero_si256()
+            };
+            Cursor { b, c, base }
+        }
+
+        /// The eight lanes' bilinear lookups on slice `k` where `at` has them: inside the array
+        /// from the first taps' index and the fractions, else by the clamped cells of
+        /// [`Kernel::bilinear`].
+        ///
+        /// # Safety
+        /// As [`Kernel::bilinear`].
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn sample<const TAPS: u8, const INSIDE: bool>(
+            &self,
+            d: &[f32],
+            k: i32,
+            at: &Cursor,
+        ) -> __m256 {
             // SAFETY: the caller's promise.
-            unsafe { self.interpolate::<TAPS>(d, base, fb, fc) }
+            unsafe {
+                if INSIDE {
+                    self.interpolate::<TAPS>(d, at.base, fraction(at.b.1), fraction(at.c.1))
+                } else {
+                    self.bilinear::<TAPS>(d, k, at.b, at.c)
+                }
+            }
+        }
+
+        /// `at` moved on one slice: inside the array its fractions and its first taps' index
+        /// ([`Kernel::next_base`]; the cells are left behind), else its coordinates ([`step`]).
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn advance<const INSIDE: bool>(&self, at: &mut Cursor) {
+            if INSIDE {
+                let (lb, cb) = carried(at.b.1, self.dlb);
+                let (lc, cc) = carried(at.c.1, self.dlc);
+                at.base = self.next_base(at.base, cb, cc);
+                (at.b.1, at.c.1) = (lb, lc);
+            } else {
+                at.b = step(at.b.0, at.b.1, self.dhb, self.dlb);
+                at.c = step(at.c.0, at.c.1, self.dhc, self.dlc);
+            }
+        }
+
+        /// The end of a run to slice `last` from `at`: outside the array the lanes' coordinates
+        /// stepped on past it; inside they stay at the run's first slice (`lanes.next`), and
+        /// the next run moves them on ([`Lanes::catch_up`]).
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        fn finish<const INSIDE: bool>(lanes: &mut Lanes, at: &Cursor, last: i64) {
+            if !INSIDE {
+                store_coords(lanes, (at.b, at.c));
+                lanes.next = last + 1;
+            }
         }
 
         /// The bilinear interpolant of the eight lanes whose first taps are at `base`, with
@@ -1438,6 +1504,15 @@ mod avx2 {
     /// The lanes' coordinates as registers: `(hi, lo)` on the first and second in-plane axis.
     type Coords = ((__m256i, __m256i), (__m256i, __m256i));
 
+    /// Where a run's lanes are: their fixed-point coordinates `(hi, lo)` on each in-plane axis
+    /// (inside the array only the fractions `lo` are kept up) and, inside the array, their first
+    /// taps' index.
+    struct Cursor {
+        b: (__m256i, __m256i),
+        c: (__m256i, __m256i),
+        base: __m256i,
+    }
+
     #[inline]
     #[target_feature(enable = "avx2")]
     fn load_coords(lanes: &Lanes) -> Coords {
@@ -1469,21 +1544,13 @@ mod avx2 {
     ) {
         let first = lanes.next;
         let kernel = Kernel::new(r);
-        let ((mut hb, mut lb), (mut hc, mut lc)) = load_coords(lanes);
+        // Inside the array the cells need no clamps, and the first taps' index moves from slice
+        // to slice by the same integers as `k sa + hb sb + hc sc` does (`Kernel::advance`).
+        let mut at = kernel.cursor::<INSIDE>(lanes);
         let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
         let acc = &mut lanes.acc;
         // SAFETY: eight f32 in bounds.
         let mut vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
-        // Inside the array the cells need no clamps, and the first taps' index moves from slice
-        // to slice by the same integers as `k sa + hb sb + hc sc` does: the steps' cells times
-        // the strides, plus each stride where the fraction carried.
-        let mut base = _mm256_add_epi32(
-            _mm256_set1_epi32(first as i32 * kernel.sa),
-            _mm256_add_epi32(
-                _mm256_mullo_epi32(hb, kernel.vsb),
-                _mm256_mullo_epi32(hc, kernel.vsc),
-            ),
-        );
         for node in first..=last {
             let k = node as i32;
             let active = if INSIDE {
@@ -1492,13 +1559,7 @@ mod avx2 {
                 Kernel::active(k0, k1, k)
             };
             // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
-            let v = unsafe {
-                if INSIDE {
-                    kernel.interpolate::<TAPS>(d, base, fraction(lb), fraction(lc))
-                } else {
-                    kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc))
-                }
-            };
+            let v = unsafe { kernel.sample::<TAPS, INSIDE>(d, k, &at) };
             let better = if A::MAX {
                 _mm256_cmp_ps::<_CMP_GT_OQ>(v, vacc)
             } else {
@@ -1520,23 +1581,11 @@ mod avx2 {
                 // SAFETY: as above.
                 vacc = unsafe { _mm256_loadu_ps(acc.as_ptr()) };
             }
-            if INSIDE {
-                let (nb, cb) = carried(lb, kernel.dlb);
-                let (nc, cc) = carried(lc, kernel.dlc);
-                base = kernel.next_base(base, cb, cc);
-                (lb, lc) = (nb, nc);
-            } else {
-                (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
-                (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
-            }
+            kernel.advance::<INSIDE>(&mut at);
         }
         // SAFETY: eight f32 in bounds.
         unsafe { _mm256_storeu_ps(acc.as_mut_ptr(), vacc) };
-        // Inside, the coordinates stay at `first` (`lanes.next`): the next run moves them on.
-        if !INSIDE {
-            store_coords(lanes, ((hb, lb), (hc, lc)));
-            lanes.next = last + 1;
-        }
+        Kernel::finish::<INSIDE>(lanes, &at, last);
     }
 
     #[target_feature(enable = "avx2")]
@@ -1549,7 +1598,8 @@ mod avx2 {
     ) {
         let first = lanes.next;
         let kernel = Kernel::new(r);
-        let ((mut hb, mut lb), (mut hc, mut lc)) = load_coords(lanes);
+        // As `run_avx2`: inside the array the taps' index moves by the stepped cells' integers.
+        let mut at = kernel.cursor::<INSIDE>(lanes);
         let (k0, k1) = (load(&lanes.k0), load(&lanes.k1));
         let sums = &mut lanes.sums;
         // SAFETY: four f64 in bounds, twice.
@@ -1559,14 +1609,6 @@ mod avx2 {
                 _mm256_loadu_pd(sums.as_ptr().add(4)),
             )
         };
-        // As `run_avx2`: inside the array the taps' index moves by the stepped cells' integers.
-        let mut base = _mm256_add_epi32(
-            _mm256_set1_epi32(first as i32 * kernel.sa),
-            _mm256_add_epi32(
-                _mm256_mullo_epi32(hb, kernel.vsb),
-                _mm256_mullo_epi32(hc, kernel.vsc),
-            ),
-        );
         for node in first..=last {
             let k = node as i32;
             let active = if INSIDE {
@@ -1575,13 +1617,7 @@ mod avx2 {
                 Kernel::active(k0, k1, k)
             };
             // SAFETY: the caller's promise (`Lanes::new` checked every slice up to `last`).
-            let v = unsafe {
-                if INSIDE {
-                    kernel.interpolate::<TAPS>(d, base, fraction(lb), fraction(lc))
-                } else {
-                    kernel.bilinear::<TAPS, INSIDE>(d, k, (hb, lb), (hc, lc))
-                }
-            };
+            let v = unsafe { kernel.sample::<TAPS, INSIDE>(d, k, &at) };
             let nan_mask = _mm256_and_ps(_mm256_cmp_ps::<_CMP_UNORD_Q>(v, v), active);
             // The active lanes' values, +0 elsewhere (and for NaN, added below).
             let x = _mm256_andnot_ps(nan_mask, _mm256_and_ps(v, active));
@@ -1605,25 +1641,13 @@ mod avx2 {
                     high = _mm256_loadu_pd(sums.as_ptr().add(4));
                 }
             }
-            if INSIDE {
-                let (nb, cb) = carried(lb, kernel.dlb);
-                let (nc, cc) = carried(lc, kernel.dlc);
-                base = kernel.next_base(base, cb, cc);
-                (lb, lc) = (nb, nc);
-            } else {
-                (hb, lb) = step(hb, lb, kernel.dhb, kernel.dlb);
-                (hc, lc) = step(hc, lc, kernel.dhc, kernel.dlc);
-            }
+            kernel.advance::<INSIDE>(&mut at);
         }
         // SAFETY: four f64 in bounds, twice.
         unsafe {
             _mm256_storeu_pd(sums.as_mut_ptr(), low);
             _mm256_storeu_pd(sums.as_mut_ptr().add(4), high);
         }
-        // Inside, the coordinates stay at `first` (`lanes.next`): the next run moves them on.
-        if !INSIDE {
-            store_coords(lanes, ((hb, lb), (hc, lc)));
-            lanes.next = last + 1;
-        }
+        Kernel::finish::<INSIDE>(lanes, &at, last);
     }
 }
